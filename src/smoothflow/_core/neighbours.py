@@ -1,0 +1,140 @@
+"""Cell-linked-list neighbour search into a compressed (CSR) neighbour list.
+
+The list for particle ``i`` is ``nbr_j[nbr_start[i]:nbr_start[i+1]]``: every
+``j != i`` with ``|x_ij| < radius`` (minimum image on periodic axes), in
+ascending cell order. Cells are at least ``radius`` wide, so the 3^dim
+surrounding cells hold every candidate. The build is a serial counting sort of
+particles by cell followed by two parallel gather passes (count, then fill);
+no atomics, so the result is deterministic for any thread count.
+"""
+
+import numba as nb
+
+from ._fast import FAST
+import numpy as np
+
+
+@nb.njit(cache=True, inline="always", fastmath=FAST)
+def min_image(d, period):
+    """Wrap a separation ``d`` onto ``[-period/2, period/2]``; ``period <= 0``
+    means the axis is not periodic."""
+    if period > 0.0:
+        d -= period * np.rint(d / period)
+    return d
+
+
+@nb.njit(cache=True)
+def sort_by_cell(x, lo, cell, ncell, periodic, cell_of, cell_start, cell_particles):
+    """Counting sort of particles into cells.
+
+    Outputs: ``cell_of[i]`` the linear cell index of particle i,
+    ``cell_start`` (ncells + 1) offsets into ``cell_particles``, the particle
+    ids ordered by cell (and by id within a cell).
+    """
+    n, dim = x.shape
+    ncells = cell_start.shape[0] - 1
+    for i in range(n):
+        lin = 0
+        stride = 1
+        for d in range(dim):
+            c = int(np.floor((x[i, d] - lo[d]) / cell[d]))
+            if periodic[d]:
+                c = c % ncell[d]
+            else:
+                c = min(max(c, 0), ncell[d] - 1)
+            lin += c * stride
+            stride *= ncell[d]
+        cell_of[i] = lin
+    cell_start[:] = 0
+    for i in range(n):
+        cell_start[cell_of[i] + 1] += 1
+    for c in range(ncells):
+        cell_start[c + 1] += cell_start[c]
+    fill = cell_start[:-1].copy()
+    for i in range(n):
+        c = cell_of[i]
+        cell_particles[fill[c]] = i
+        fill[c] += 1
+
+
+@nb.njit(cache=True, inline="always", fastmath=FAST)
+def _axis_offsets(c, n, periodic):
+    """First neighbouring cell offset and how many distinct ones there are."""
+    if periodic:
+        return -1, min(3, n)
+    lo = -1 if c > 0 else 0
+    hi = 1 if c < n - 1 else 0
+    return lo, hi - lo + 1
+
+
+@nb.njit(cache=True, inline="always", fastmath=FAST)
+def _scan(i, x, radius2, period, ncell, periodic, cell_of, cell_start, cell_particles, out, k0, write):
+    """Visit the candidates of particle i; count them, and store them if
+    ``write``. Returns the number found."""
+    dim = x.shape[1]
+    nx, ny, nz = ncell[0], ncell[1], ncell[2]
+    c = cell_of[i]
+    cx0 = c % nx
+    cy0 = (c // nx) % ny
+    cz0 = c // (nx * ny)
+    ox0, nox = _axis_offsets(cx0, nx, periodic[0])
+    oy0, noy = _axis_offsets(cy0, ny, periodic[1])
+    oz0, noz = _axis_offsets(cz0, nz, periodic[2])
+    found = 0
+    for kz in range(noz):
+        cz = (cz0 + oz0 + kz) % nz
+        for ky in range(noy):
+            cy = (cy0 + oy0 + ky) % ny
+            for kx in range(nox):
+                cx = (cx0 + ox0 + kx) % nx
+                lin = cx + nx * (cy + ny * cz)
+                for k in range(cell_start[lin], cell_start[lin + 1]):
+                    j = cell_particles[k]
+                    if j == i:
+                        continue
+                    r2 = 0.0
+                    for d in range(dim):
+                        dx = min_image(x[i, d] - x[j, d], period[d])
+                        r2 += dx * dx
+                    if r2 < radius2:
+                        if write:
+                            out[k0 + found] = j
+                        found += 1
+    return found
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FAST)
+def build_neighbour_list(x, radius, period, ncell, periodic, cell_of, cell_start, cell_particles, nbr_start):
+    """Count pass and fill pass; returns ``nbr_j`` and fills ``nbr_start``.
+
+    ``period[d]`` is the box length on periodic axes and 0 elsewhere;
+    ``ncell`` and ``periodic`` always have 3 entries (1 and False on axes
+    beyond ``dim``).
+    """
+    n = x.shape[0]
+    radius2 = radius * radius
+    counts = np.zeros(n, np.int64)
+    dummy = np.zeros(1, np.int32)
+    for i in nb.prange(n):
+        counts[i] = _scan(i, x, radius2, period, ncell, periodic, cell_of, cell_start, cell_particles, dummy, 0, False)
+    nbr_start[0] = 0
+    for i in range(n):
+        nbr_start[i + 1] = nbr_start[i] + counts[i]
+    nbr_j = np.empty(nbr_start[n], np.int32)
+    for i in nb.prange(n):
+        _scan(i, x, radius2, period, ncell, periodic, cell_of, cell_start, cell_particles, nbr_j, nbr_start[i], True)
+    return nbr_j
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FAST)
+def max_displacement2(x, x0, period):
+    """max_i |x_i - x0_i|^2 with the minimum image (Verlet-list check)."""
+    n, dim = x.shape
+    out = np.zeros(n)
+    for i in nb.prange(n):
+        s = 0.0
+        for d in range(dim):
+            dx = min_image(x[i, d] - x0[i, d], period[d])
+            s += dx * dx
+        out[i] = s
+    return out.max() if n > 0 else 0.0

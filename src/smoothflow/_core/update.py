@@ -1,0 +1,87 @@
+"""In-place array updates used by the integrators and the wall geometry."""
+
+import numba as nb
+import numpy as np
+
+from ._fast import FAST
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FAST)
+def axpy(y, a, x, mask):
+    """``y[i] += a * x[i]`` for rows with ``mask[i]`` true (y, x: (N,) or (N, d))."""
+    yf = y.reshape(y.shape[0], -1)
+    xf = x.reshape(x.shape[0], -1)
+    for i in nb.prange(yf.shape[0]):
+        if mask[i]:
+            for d in range(yf.shape[1]):
+                yf[i, d] += a * xf[i, d]
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FAST)
+def wrap_periodic(x, lo, period):
+    """Map coordinates on periodic axes (``period[d] > 0``) into ``[lo, lo + L)``."""
+    n, dim = x.shape
+    for i in nb.prange(n):
+        for d in range(dim):
+            if period[d] > 0.0:
+                x[i, d] = lo[d] + (x[i, d] - lo[d]) % period[d]
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FAST)
+def collide_planes(x, v, mask, plane_p, plane_n, restitution, gap, hits):
+    """Rigid-body collision of particles with planar walls.
+
+    The fluid must stay on the side each unit normal ``plane_n[k]`` points
+    to, at least ``gap`` from the plane through ``plane_p[k]``. A particle
+    found closer (or beyond) is put back at distance ``gap`` and its normal
+    velocity, if it points into the wall, is reflected with the restitution
+    coefficient ``e``: ``u_n <- -e u_n`` (seed section 5: collisions handled
+    as in rigid-body simulation). ``hits[i]`` counts the collisions of
+    particle i in this call.
+    """
+    n, dim = x.shape
+    for i in nb.prange(n):
+        hits[i] = 0
+        if not mask[i]:
+            continue
+        for k in range(plane_p.shape[0]):
+            dist = 0.0
+            for d in range(dim):
+                dist += (x[i, d] - plane_p[k, d]) * plane_n[k, d]
+            if dist < gap:
+                un = 0.0
+                for d in range(dim):
+                    x[i, d] += (gap - dist) * plane_n[k, d]
+                    un += v[i, d] * plane_n[k, d]
+                if un < 0.0:
+                    for d in range(dim):
+                        v[i, d] -= (1.0 + restitution) * un * plane_n[k, d]
+                hits[i] += 1
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FAST)
+def fluid_extremes(v, a, rho, mask, rho0, out):
+    """Per fluid row: |v|^2, |a|^2 and |rho/rho0 - 1| into ``out`` (N, 3)
+    (zero on other rows); returns the three maxima and whether all of them
+    are finite."""
+    n, dim = v.shape
+    for i in nb.prange(n):
+        sv = 0.0
+        sa = 0.0
+        e = 0.0
+        if mask[i]:
+            for d in range(dim):
+                sv += v[i, d] * v[i, d]
+                sa += a[i, d] * a[i, d]
+            e = abs(rho[i] / rho0 - 1.0)
+        out[i, 0] = sv
+        out[i, 1] = sa
+        out[i, 2] = e
+    m0 = m1 = m2 = 0.0
+    finite = True
+    for i in range(n):
+        finite = finite and np.isfinite(out[i, 0]) and np.isfinite(out[i, 1]) and np.isfinite(out[i, 2])
+        m0 = max(m0, out[i, 0])
+        m1 = max(m1, out[i, 1])
+        m2 = max(m2, out[i, 2])
+    return np.sqrt(m0), np.sqrt(m1), m2, finite

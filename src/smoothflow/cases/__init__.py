@@ -1,0 +1,13 @@
+"""Registered cases: each module has a frozen ``Params`` dataclass, a
+``build(params, out)`` returning a :class:`~smoothflow.simulation.Simulation`,
+and a one-line ``SUMMARY``."""
+
+from . import dam_break, hydrostatic
+
+#: case name -> (module, Params class)
+CASES = {
+    "dam_break": (dam_break, dam_break.Params),
+    "dam_break_3d": (dam_break, dam_break.Params3D),
+    "hydrostatic": (hydrostatic, hydrostatic.Params),
+    "hydrostatic_3d": (hydrostatic, hydrostatic.Params3D),
+}

@@ -1,0 +1,70 @@
+"""What every case shares: turning the numerical parameters into a run."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..domain import Domain
+from ..geometry import tank_walls
+from ..particles import FLUID, WALL, Particles
+from ..scheme import Scheme
+from ..simulation import Simulation
+from ..timestep import TimeStepPolicy
+from ..walls import Planes
+
+
+def sound_speed(params, u_ref: float) -> float:
+    """``c0`` as given, or ten times the expected maximum speed (Mach 0.1)."""
+    return params.c0 if params.c0 > 0 else 10.0 * u_ref
+
+
+def gravity(params) -> tuple:
+    g = [0.0] * params.dim
+    g[1] = -params.g
+    return tuple(g)
+
+
+def scheme_for(params, dx: float, u_ref: float) -> Scheme:
+    return Scheme(
+        dim=params.dim, h=params.h_factor * dx, c0=sound_speed(params, u_ref), rho0=params.rho0,
+        kernel=params.kernel, eos=params.eos, gamma=params.gamma, viscosity=params.viscosity,
+        mu=params.mu, lam=params.lam, alpha=params.alpha, beta=params.beta,
+        diffusion=params.diffusion, delta=params.delta, wall=params.wall,
+        no_slip=params.slip == "no_slip", g=gravity(params),
+    )
+
+
+def hydrostatic_density(scheme: Scheme, y: np.ndarray, surface: float) -> np.ndarray:
+    """rho from p = rho0 g (surface - y) through the inverse EOS, so a
+    column starts near equilibrium."""
+    from .._core.physics import eos_rho
+    from ..scheme import EOS
+
+    p = scheme.rho0 * -scheme.g[1] * np.clip(surface - y, 0.0, None)
+    return np.array([eos_rho(pk, EOS[scheme.eos], scheme.rho0, scheme.c0, scheme.gamma) for pk in p])
+
+
+def tank_run(params, fluid_x: np.ndarray, surface: float, tank: list, tank_height: float, dx: float,
+             u_ref: float, out, name: str) -> Simulation:
+    """A fluid block in an open box tank ``[0, tank]`` with wall particles and
+    collision planes on its inner faces."""
+    scheme = scheme_for(params, dx, u_ref)
+    wall_x = tank_walls(tank, tank_height, dx, params.wall_layers)
+    mass = params.rho0 * dx**params.dim
+    fluid = Particles(x=fluid_x, v=0.0, m=mass, rho=hydrostatic_density(scheme, fluid_x[:, 1], surface),
+                      kind=FLUID)
+    walls = Particles(x=wall_x, v=0.0, m=mass, rho=params.rho0, kind=WALL)
+    pad = (params.wall_layers + 1) * dx
+    lo = [-pad] * params.dim
+    hi = [t + pad for t in tank]
+    hi[1] = max(tank_height, surface) + pad
+    domain = Domain(lo, hi, [False] * params.dim)
+    nu = params.mu / params.rho0
+    policy = TimeStepPolicy(h=scheme.h, c0=scheme.c0, nu=nu if params.viscosity != "none" else 0.0,
+                            cfl=params.cfl, dt_fixed=params.dt)
+    return Simulation(
+        Particles.concat(fluid, walls), domain, scheme, params.end_time, policy,
+        integrator=params.integrator, walls=Planes.open_box(tank, params.restitution), out=out,
+        output_interval=params.output_interval, reorder_every=params.reorder_every, skin=params.skin,
+        name=name,
+    )

@@ -1,0 +1,155 @@
+"""Command line: ``smoothflow run|list|info``."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import tomli_w
+
+from .cases import CASES
+from .params import ConfigError, as_dict, help_table, make
+
+EXIT_CONFIG = 2
+
+
+def _parse_sets(items: list[str]) -> tuple[dict, list[str]]:
+    out, problems = {}, []
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            problems.append(f"--set {item!r}: expected key=value")
+            continue
+        out[key.strip()] = value.strip()
+    return out, problems
+
+
+def _read_config(path: str) -> tuple[str | None, dict]:
+    """A TOML file of flat ``key = value`` lines and an optional ``case``."""
+    try:
+        data = tomllib.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise ConfigError([f"--config {path}: no such file"])
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ConfigError([f"--config {path}: not valid TOML ({exc})"])
+    case = data.pop("case", None)
+    nested = [k for k, v in data.items() if isinstance(v, dict)]
+    if nested:
+        raise ConfigError([f"--config {path}: tables are not used ({', '.join(nested)}); write flat key = value lines"])
+    return case, data
+
+
+def resolve(case: str | None, config: str | None, sets: list[str]):
+    """Case name and validated parameters from the config file and --set
+    options (--set wins); raises ConfigError listing every problem."""
+    values, problems = {}, []
+    file_case = None
+    if config:
+        file_case, values = _read_config(config)
+    case = case or file_case or "dam_break"
+    if case not in CASES:
+        import difflib
+
+        near = difflib.get_close_matches(case, CASES, n=1)
+        hint = f"; did you mean '{near[0]}'?" if near else ""
+        raise ConfigError([f"case '{case}' is not known{hint}; cases: {', '.join(CASES)}"])
+    more, bad = _parse_sets(sets)
+    problems += bad
+    values.update(more)
+    try:
+        params = make(CASES[case][1], values)
+    except ConfigError as exc:
+        problems += exc.problems
+    if problems:
+        raise ConfigError(problems)
+    return case, params
+
+
+def cmd_run(args) -> int:
+    if args.help_params:
+        name = args.case or "dam_break"
+        if name not in CASES:
+            print(f"unknown case '{name}'; cases: {', '.join(CASES)}", file=sys.stderr)
+            return EXIT_CONFIG
+        module, cls = CASES[name]
+        print(f"{name}: {module.SUMMARY}\n\nparameters (--set key=value):")
+        print(help_table(cls))
+        return 0
+    try:
+        case, params = resolve(args.case, args.config, args.set or [])
+    except ConfigError as exc:
+        print("smoothflow: bad configuration:", file=sys.stderr)
+        for prob in exc.problems:
+            print(f"  - {prob}", file=sys.stderr)
+        return EXIT_CONFIG
+    if args.threads:
+        import numba
+
+        numba.set_num_threads(args.threads)
+    out = Path(args.out) if args.out else Path("runs") / f"{case}_{time.strftime('%Y%m%d-%H%M%S')}"
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.toml").write_text(tomli_w.dumps({"case": case, **as_dict(params)}))
+    module = CASES[case][0]
+    sim = module.build(params, out=out)
+    n = sim.particles.n
+    print(f"smoothflow: {case}, {int(sim.particles.fluid.sum())} fluid + {int((~sim.particles.fluid).sum())} "
+          f"wall particles, to t = {params.end_time:g} s; writing to {out}")
+    stats = sim.run(progress=not args.quiet)
+    print(
+        f"done: {stats.steps} steps in {stats.wall_s:.1f} s ({stats.particle_steps_per_s(n) / 1e6:.2f} M "
+        f"particle-steps/s), dt {stats.dt_min:.2e}..{stats.dt_max:.2e} s, "
+        f"max |rho/rho0 - 1| = {stats.max_density_error:.2%}, wall collisions = {stats.collisions}"
+    )
+    print(f"results: {out.resolve()}")
+    return 0
+
+
+def cmd_list(args) -> int:
+    for name, (module, _) in CASES.items():
+        print(f"{name:<16} {module.SUMMARY} [{module.EXPECTED_RUNTIME[name]}]")
+    return 0
+
+
+def cmd_info(args) -> int:
+    import numba
+
+    from . import __version__
+
+    print(f"smoothflow {__version__}, numba {numba.__version__}, numpy {np.__version__}")
+    print(f"threads: {numba.get_num_threads()} (threading layer {numba.config.THREADING_LAYER!r})")
+    return 0
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="smoothflow", description="SPH fluid simulator")
+    sub = parser.add_subparsers(dest="command")
+    run = sub.add_parser("run", help="run a case", add_help=False)
+    run.add_argument("case", nargs="?", help="case name (default dam_break); see 'smoothflow list'")
+    run.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter")
+    run.add_argument("--config", metavar="FILE.toml", help="parameters from a TOML file")
+    run.add_argument("--out", metavar="DIR", help="run folder (default runs/CASE_TIMESTAMP)")
+    run.add_argument("--threads", type=int, help="number of threads")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("-h", "--help", dest="help_params", action="store_true",
+                     help="list the case's parameters with units and defaults")
+    sub.add_parser("list", help="list the cases")
+    sub.add_parser("info", help="versions and threading")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING)
+    if args.command == "run":
+        return cmd_run(args)
+    if args.command == "list":
+        return cmd_list(args)
+    if args.command == "info":
+        return cmd_info(args)
+    parser.print_help()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

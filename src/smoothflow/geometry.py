@@ -1,0 +1,41 @@
+"""Particle lattices for fluid blocks and wall layers."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def lattice(lo, hi, dx: float) -> np.ndarray:
+    """Cell-centred square/cubic lattice filling the box ``[lo, hi]``.
+
+    Points sit at ``lo + (k + 1/2) dx``, so a block of width ``L`` holds
+    ``round(L / dx)`` particles along that axis and its edges lie half a
+    spacing beyond the outermost particles.
+    """
+    lo = np.asarray(lo, float)
+    hi = np.asarray(hi, float)
+    counts = np.rint((hi - lo) / dx).astype(int)
+    if np.any(counts < 1):
+        raise ValueError(f"box {lo.tolist()}..{hi.tolist()} is thinner than one spacing dx={dx:g}")
+    axes = [lo[d] + (np.arange(counts[d]) + 0.5) * dx for d in range(lo.size)]
+    grid = np.meshgrid(*axes, indexing="ij")
+    return np.stack([g.ravel() for g in grid], axis=1)
+
+
+def tank_walls(size, height: float, dx: float, layers: int) -> np.ndarray:
+    """Wall particles of an open-topped box tank ``[0, size]`` (inner faces).
+
+    ``size`` gives the inner extent per axis, the vertical axis (index 1)
+    replaced by the wall ``height``. ``layers`` rows of particles lie behind
+    the bottom and each side, on the same lattice as :func:`lattice` fluid.
+    """
+    size = np.asarray(size, float).copy()
+    size[1] = height
+    pad = layers * dx
+    lo = -pad * np.ones(size.size)
+    hi = size + pad
+    hi[1] = height
+    pts = lattice(lo, hi, dx)
+    side = [d for d in range(size.size) if d != 1]
+    inside = (pts[:, 1] > 0.0) & np.all((pts[:, side] > 0.0) & (pts[:, side] < size[side]), axis=1)
+    return pts[~inside]

@@ -1,0 +1,117 @@
+"""Time integrators. They know nothing of physics: they get the state, a
+right-hand side and the map of evolved fields.
+
+The state is any object with the array attributes named in ``evolved`` and a
+boolean ``fluid`` mask. Three kinds of field:
+
+- drift fields, whose rate is another state field (``x <- v``): they move
+  only fluid rows (walls carry a velocity but stay in place);
+- kicked fields (``v <- dv_dt``), whose rate depends on the positions and
+  the drift-type fields;
+- drift-type fields (``rho <- drho_dt``), whose rate depends on positions
+  and velocities.
+
+``rhs(names)`` evaluates the named rates at the current state and returns
+them by name; ``constrain()`` is applied after every position update
+(periodic wrap, wall collisions).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._core.update import axpy
+
+
+class _Integrator:
+    def __init__(self, evolved: dict, kicked: tuple):
+        self.evolved = evolved
+        self.kicked = {f: r for f, r in evolved.items() if f in kicked}
+        self.rates = None
+
+    def _split(self, state):
+        drift = {f: r for f, r in self.evolved.items() if hasattr(state, r)}
+        density = {f: r for f, r in self.evolved.items() if f not in drift and f not in self.kicked}
+        return drift, density
+
+    def _everyone(self, state) -> np.ndarray:
+        n = state.fluid.shape[0]
+        if getattr(self, "_all", None) is None or self._all.shape[0] != n:
+            self._all = np.ones(n, np.bool_)
+        return self._all
+
+    def invalidate(self) -> None:
+        """Forget cached rates (after the state was changed from outside)."""
+        self.rates = None
+
+
+class KickDriftKick(_Integrator):
+    """Symplectic kick-drift-kick (velocity Verlet), with the density
+    advanced like a position::
+
+        v_{n+1/2} = v_n + dt/2 a(x_n, rho_n)
+        x_{n+1}   = x_n + dt v_{n+1/2}
+        rho_{n+1} = rho_n + dt rho'(x_{n+1}, v_{n+1/2})
+        v_{n+1}   = v_{n+1/2} + dt/2 a(x_{n+1}, rho_{n+1})
+
+    The density must sit on the position side of the staggering: kicked
+    together with the velocity, the acoustic pair (v, rho) is advanced like
+    forward Euler and every sound wave grows. One evaluation of each rate
+    per step; the acceleration at the end of a step is kept in
+    :attr:`rates` for the first kick of the next. Second order for rates
+    that do not depend on position (the 0-D test); the density rate taken
+    at x_{n+1} instead of x_{n+1/2} costs an O(dt^2) local error otherwise.
+    """
+
+    name = "kdk"
+    evaluations_per_step = 1
+
+    def step(self, state, rhs, constrain, dt: float) -> None:
+        drift, density = self._split(state)
+        everyone = self._everyone(state)
+        if self.rates is None:
+            self.rates = rhs(tuple(self.kicked.values()))
+        for f, r in self.kicked.items():
+            axpy(getattr(state, f), 0.5 * dt, self.rates[r], everyone)
+        for f, r in drift.items():
+            axpy(getattr(state, f), dt, getattr(state, r), state.fluid)
+        constrain()
+        rates = rhs(tuple(density.values()))
+        for f, r in density.items():
+            axpy(getattr(state, f), dt, rates[r], everyone)
+        self.rates = rhs(tuple(self.kicked.values()))
+        for f, r in self.kicked.items():
+            axpy(getattr(state, f), 0.5 * dt, self.rates[r], everyone)
+
+
+class PredictorCorrector(_Integrator):
+    """Explicit midpoint predictor-corrector, second order, two evaluations
+    of every rate per step::
+
+        y_{n+1/2} = y_n + dt/2 F(y_n)          (predictor, every evolved field)
+        y_{n+1}   = y_n + dt F(y_{n+1/2})      (corrector)
+    """
+
+    name = "pc"
+    evaluations_per_step = 2
+
+    def step(self, state, rhs, constrain, dt: float) -> None:
+        drift, _ = self._split(state)
+        everyone = self._everyone(state)
+        rated = {f: r for f, r in self.evolved.items() if f not in drift}
+        y0 = {f: getattr(state, f).copy() for f in self.evolved}
+        for half, factor in ((True, 0.5), (False, 1.0)):
+            rates = self.rates if half and self.rates is not None else rhs(tuple(rated.values()))
+            velocity = {r: getattr(state, r).copy() for r in drift.values()}
+            if not half:
+                for f in self.evolved:
+                    getattr(state, f)[...] = y0[f]
+            for f, r in rated.items():
+                axpy(getattr(state, f), factor * dt, rates[r], everyone)
+            for f, r in drift.items():
+                axpy(getattr(state, f), factor * dt, velocity[r], state.fluid)
+            constrain()
+        self.rates = None
+
+
+INTEGRATORS = {c.name: c for c in (KickDriftKick, PredictorCorrector)}

@@ -1,0 +1,109 @@
+"""Writers: ParaView series (.vtu + .pvd), HDF5 snapshots, PNG pictures.
+
+Every file is written under a temporary name and renamed into place, so a
+run killed at any moment leaves only complete files.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import h5py
+import numpy as np
+from pyevtk.hl import pointsToVTK
+from pyevtk.vtk import VtkGroup
+
+
+def _fields(pa) -> dict[str, np.ndarray]:
+    out = pa.arrays()
+    out["speed"] = np.linalg.norm(pa.v, axis=1)
+    return out
+
+
+class VTUSeries:
+    """One ``.vtu`` per snapshot under ``out/vtk`` and a ``.pvd`` index that
+    names only complete files."""
+
+    def __init__(self, out: Path, name: str = "particles"):
+        self.dir = Path(out) / "vtk"
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self.name = name
+        self.entries: list[tuple[float, str]] = []
+
+    def write(self, pa, t: float) -> Path:
+        k = len(self.entries)
+        final = self.dir / f"{self.name}_{k:05d}.vtu"
+        tmp = self.dir / f".{self.name}_{k:05d}.tmp"
+        xyz = [np.ascontiguousarray(pa.x[:, d]) if d < pa.dim else np.zeros(pa.n) for d in range(3)]
+        data = {}
+        for key, a in _fields(pa).items():
+            if key == "x":
+                continue
+            if a.ndim == 2:
+                data[key] = tuple(np.ascontiguousarray(a[:, d]) if d < pa.dim else np.zeros(pa.n) for d in range(3))
+            else:
+                data[key] = np.ascontiguousarray(a, dtype=np.float64 if a.dtype.kind == "f" else np.int32)
+        pointsToVTK(str(tmp), *xyz, data=data)
+        os.replace(str(tmp) + ".vtu", final)
+        self.entries.append((t, final.name))
+        # VtkGroup stores paths relative to the folder of the .pvd
+        group = VtkGroup(str(self.dir.parent / f".{self.name}.tmp"))
+        for tk, fname in self.entries:
+            group.addFile(filepath=str(self.dir / fname), sim_time=tk)
+        group.save()
+        os.replace(self.dir.parent / f".{self.name}.tmp.pvd", self.dir.parent / f"{self.name}.pvd")
+        return final
+
+
+def write_h5(path: Path, pa, t: float, step: int, **attrs) -> None:
+    """Every particle field of ``pa`` as a dataset; time, step and ``attrs``
+    as file attributes."""
+    path = Path(path)
+    tmp = path.with_name("." + path.name + ".tmp")
+    with h5py.File(tmp, "w") as f:
+        for key, a in _fields(pa).items():
+            f.create_dataset(key, data=a)
+        f.attrs["t"] = t
+        f.attrs["step"] = step
+        for k, v in attrs.items():
+            f.attrs[k] = v
+    os.replace(tmp, path)
+
+
+def read_h5(path: Path) -> tuple[dict[str, np.ndarray], dict]:
+    """Datasets and attributes of a snapshot written by :func:`write_h5`."""
+    with h5py.File(path, "r") as f:
+        return {k: f[k][()] for k in f}, dict(f.attrs)
+
+
+def plot_state(path: Path, pa, t: float, title: str = "") -> None:
+    """PNG of the particles coloured by speed (2D; 3D shows an x-y projection)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    speed = np.linalg.norm(pa.v, axis=1)
+    fluid = pa.kind == 0
+    fig, ax = plt.subplots(figsize=(8, 4.5), dpi=120)
+    x = pa.x
+    size = max(0.5, 2e4 / max(pa.n, 1))
+    ax.scatter(x[~fluid, 0], x[~fluid, 1], s=size, c="0.6", marker="s", linewidths=0)
+    sc = ax.scatter(x[fluid, 0], x[fluid, 1], s=size, c=speed[fluid], cmap="viridis", linewidths=0)
+    fig.colorbar(sc, ax=ax, label="speed [m/s]")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(f"{title} t = {t:.3f} s".strip())
+    fig.tight_layout()
+    save_figure(fig, path)
+    plt.close(fig)
+
+
+def save_figure(fig, path: Path) -> None:
+    """Save a matplotlib figure atomically."""
+    path = Path(path)
+    tmp = path.with_name("." + path.stem + ".tmp" + path.suffix)
+    fig.savefig(tmp)
+    os.replace(tmp, path)

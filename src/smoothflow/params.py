@@ -1,0 +1,185 @@
+"""Case parameters: frozen dataclasses whose fields carry help, unit and the
+allowed values; the command line and the TOML configuration come from them.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import types
+import typing
+from dataclasses import MISSING, dataclass, field, fields, replace
+
+from .integrators import INTEGRATORS
+from .kernels import KERNELS
+from .scheme import DIFFUSION, EOS, VISCOSITY, WALLS
+
+
+class ConfigError(ValueError):
+    """One or more bad configuration values; ``problems`` lists them all."""
+
+    def __init__(self, problems: list[str]):
+        self.problems = problems
+        super().__init__("\n".join(problems))
+
+
+def param(default, help: str, unit: str = "", choices=None, lo=None, hi=None, lo_open=False):
+    """A parameter field with its help text, unit and allowed values."""
+    return field(default=default, metadata=dict(help=help, unit=unit, choices=choices, lo=lo, hi=hi,
+                                                lo_open=lo_open))
+
+
+@dataclass(frozen=True)
+class NumericsParams:
+    """The numerical method and run control, shared by every case."""
+
+    dim: int = param(2, "spatial dimension", choices=(2, 3))
+    kernel: str = param("quintic", "smoothing kernel", choices=tuple(KERNELS))
+    h_factor: float = param(1.0, "smoothing length h / dx", lo=0.8, hi=3.0)
+    eos: str = param("tait", "equation of state p = f(rho) (seed eq. 14)", choices=tuple(EOS))
+    gamma: float = param(7.0, "Tait exponent", lo=1.0, hi=10.0)
+    c0: float = param(0.0, "sound speed; 0 derives it from the expected maximum speed at Mach 0.1", "m/s", lo=0.0)
+    rho0: float = param(1000.0, "reference density", "kg/m^3", lo=0.0, lo_open=True)
+    viscosity: str = param("stress", "viscous term: the seed's Newtonian stress (eq. 15-16), Morris 1997 "
+                           "laminar viscosity, or none", choices=tuple(VISCOSITY))
+    mu: float = param(1.0e-3, "dynamic viscosity", "Pa s", lo=0.0)
+    lam: float | None = param(None, "second viscosity lambda; none means -2 mu / dim (zero bulk viscosity)", "Pa s")
+    alpha: float = param(0.02, "Monaghan artificial viscosity alpha (0: off)", lo=0.0, hi=2.0)
+    beta: float = param(0.0, "Monaghan artificial viscosity beta", lo=0.0, hi=4.0)
+    diffusion: str = param("fourtakas", "density diffusion (delta-SPH)", choices=tuple(DIFFUSION))
+    delta: float = param(0.1, "density diffusion coefficient", lo=0.0, hi=1.0)
+    wall: str = param("adami", "wall model: Adami et al. 2012 or dynamic boundary particles", choices=WALLS)
+    slip: str = param("no_slip", "wall condition for the viscous terms", choices=("no_slip", "free_slip"))
+    wall_layers: int = param(3, "layers of wall particles", lo=1, hi=8)
+    restitution: float = param(0.0, "restitution coefficient of particle-wall collisions", lo=0.0, hi=1.0)
+    integrator: str = param("kdk", "time integrator: symplectic kick-drift-kick or predictor-corrector",
+                            choices=tuple(INTEGRATORS))
+    cfl: float = param(0.25, "time-step safety factor C", lo=0.0, hi=1.0, lo_open=True)
+    dt: float = param(0.0, "fixed time step; 0 means adaptive", "s", lo=0.0)
+    end_time: float = param(1.0, "simulated time", "s", lo=0.0, lo_open=True)
+    output_interval: float = param(0.05, "interval between snapshots; 0 writes first and last only", "s", lo=0.0)
+    skin: float = param(0.05, "Verlet skin of the neighbour list / support radius (0: rebuild every step)",
+                        lo=0.0, hi=1.0)
+    reorder_every: int = param(25, "sort particles by cell every N steps (0: never)", lo=0)
+    g: float = param(9.81, "gravity magnitude, along -y", "m/s^2", lo=0.0)
+
+
+def _base_type(tp):
+    """The concrete type of an annotation, and whether None is allowed."""
+    args = typing.get_args(tp)
+    if isinstance(tp, types.UnionType) or typing.get_origin(tp) is typing.Union:
+        inner = [a for a in args if a is not type(None)]
+        return inner[0], True
+    return tp, False
+
+
+def describe(f) -> str:
+    """What values a field accepts, in words."""
+    md = f.metadata
+    if md.get("choices"):
+        return "one of " + ", ".join(str(c) for c in md["choices"])
+    lo, hi = md.get("lo"), md.get("hi")
+    parts = []
+    if lo is not None:
+        parts.append(f"{'>' if md.get('lo_open') else '>='} {lo}")
+    if hi is not None:
+        parts.append(f"<= {hi}")
+    return " and ".join(parts) if parts else "any"
+
+
+def _coerce(name, raw, tp, optional):
+    if optional and (raw is None or (isinstance(raw, str) and raw.lower() in ("none", "auto", ""))):
+        return None
+    if tp is bool:
+        if isinstance(raw, bool):
+            return raw
+        if isinstance(raw, str) and raw.lower() in ("true", "false", "1", "0", "yes", "no"):
+            return raw.lower() in ("true", "1", "yes")
+        raise TypeError
+    if tp is int:
+        if isinstance(raw, bool):
+            raise TypeError
+        if isinstance(raw, int):
+            return raw
+        if isinstance(raw, float) and raw.is_integer():
+            return int(raw)
+        return int(str(raw))
+    if tp is float:
+        if isinstance(raw, bool):
+            raise TypeError
+        value = float(raw)
+        if not math.isfinite(value):
+            raise ValueError
+        return value
+    if tp is str:
+        if not isinstance(raw, str):
+            raise TypeError
+        return raw
+    return raw
+
+
+def make(cls, overrides: dict | None = None):
+    """Build ``cls`` from defaults and ``overrides`` (strings or TOML values).
+
+    Every problem is collected and raised together as :class:`ConfigError`:
+    unknown keys (with the nearest valid key), values of the wrong type,
+    values out of range or not among the choices.
+    """
+    overrides = dict(overrides or {})
+    problems = []
+    known = {f.name: f for f in fields(cls)}
+    hints = typing.get_type_hints(cls)
+    values = {}
+    for key, raw in overrides.items():
+        if key not in known:
+            near = difflib.get_close_matches(key, known, n=1)
+            hint = f"; did you mean '{near[0]}'?" if near else f"; valid keys: {', '.join(known)}"
+            problems.append(f"unknown key '{key}'{hint}")
+            continue
+        f = known[key]
+        tp, optional = _base_type(hints[key])
+        try:
+            value = _coerce(key, raw, tp, optional)
+        except (TypeError, ValueError):
+            problems.append(f"{key} = {raw!r}: expected {'none or ' if optional else ''}{tp.__name__} ({describe(f)})")
+            continue
+        values[key] = value
+    for key, f in known.items():
+        value = values.get(key, f.default if f.default is not MISSING else None)
+        problem = _check(f, value)
+        if problem:
+            problems.append(problem)
+    if problems:
+        raise ConfigError(problems)
+    return replace(cls(), **values)
+
+
+def _check(f, value):
+    md = f.metadata
+    if value is None:
+        return None
+    if md.get("choices") and value not in md["choices"]:
+        near = difflib.get_close_matches(str(value), [str(c) for c in md["choices"]], n=1)
+        hint = f"; did you mean '{near[0]}'?" if near else ""
+        return f"{f.name} = {value!r}: not allowed; {describe(f)}{hint}"
+    lo, hi = md.get("lo"), md.get("hi")
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        bad_lo = lo is not None and (value <= lo if md.get("lo_open") else value < lo)
+        bad_hi = hi is not None and value > hi
+        if bad_lo or bad_hi:
+            return f"{f.name} = {value!r}: out of range; must be {describe(f)}"
+    return None
+
+
+def as_dict(params) -> dict:
+    """Plain dictionary of a parameter set (None values dropped, for TOML)."""
+    return {f.name: getattr(params, f.name) for f in fields(params) if getattr(params, f.name) is not None}
+
+
+def help_table(cls) -> str:
+    """Every parameter with its default, unit and allowed values."""
+    rows = []
+    for f in fields(cls):
+        unit = f" [{f.metadata.get('unit')}]" if f.metadata.get("unit") else ""
+        rows.append(f"  {f.name:<16} {str(f.default):<12} {f.metadata.get('help', '')}{unit}; {describe(f)}")
+    return "\n".join(rows)

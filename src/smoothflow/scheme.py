@@ -1,0 +1,182 @@
+"""The numerical method: which term fills each physical slot, and its stages.
+
+A :class:`Scheme` is a frozen description (kernel, EOS, viscosity, density
+diffusion, wall model, body force). :meth:`Scheme.density_rate` and
+:meth:`Scheme.acceleration` run its stages in order over a particle set and
+write the rates into a :class:`Workspace`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._core import physics as core
+from .kernels import Kernel
+from .particles import Particles
+
+EOS = {"tait": core.TAIT, "linear": core.LINEAR}
+VISCOSITY = {"stress": core.VISC_STRESS, "morris": core.VISC_MORRIS, "none": core.VISC_NONE}
+DIFFUSION = {"none": core.DIFF_NONE, "molteni": core.DIFF_MOLTENI, "fourtakas": core.DIFF_FOURTAKAS}
+WALLS = ("adami", "dynamic")
+
+
+@dataclass(frozen=True)
+class Scheme:
+    """Weakly compressible SPH of seed section 4.3, with named options.
+
+    Parameters
+    ----------
+    dim : int
+        Spatial dimension.
+    h : float
+        Smoothing length [m]; the support radius is ``kappa h``.
+    c0 : float
+        Artificial sound speed [m/s].
+    rho0 : float
+        Reference density [kg/m^3].
+    kernel : str
+        ``cubic``, ``quintic``, ``wendland_c2`` or ``wendland_c4``.
+    eos : str
+        ``tait`` (gamma, B = rho0 c0^2 / gamma) or ``linear``.
+    gamma : float
+        Tait exponent.
+    viscosity : str
+        ``stress`` (seed eq. 15-16), ``morris`` (Morris et al. 1997) or ``none``.
+    mu : float
+        Dynamic viscosity [Pa s].
+    lam : float or None
+        Second (Lame) viscosity [Pa s]; None gives ``-2 mu / dim`` (zero bulk
+        viscosity, Stokes' hypothesis; ``-2 mu / 3`` in 3D).
+    alpha, beta : float
+        Monaghan artificial viscosity coefficients (0 switches it off).
+    diffusion : str
+        Density diffusion: ``none``, ``molteni`` or ``fourtakas``.
+    delta : float
+        Density diffusion coefficient.
+    wall : str
+        ``adami`` (Adami et al. 2012) or ``dynamic`` (Crespo et al. 2007).
+    no_slip : bool
+        No-slip (True) or free-slip (False) walls for the viscous terms.
+    g : tuple of float
+        Body force per unit mass [m/s^2], length ``dim``.
+    """
+
+    dim: int
+    h: float
+    c0: float
+    rho0: float = 1000.0
+    kernel: str = "wendland_c2"
+    eos: str = "tait"
+    gamma: float = 7.0
+    viscosity: str = "stress"
+    mu: float = 1e-3
+    lam: float | None = None
+    alpha: float = 0.0
+    beta: float = 0.0
+    diffusion: str = "fourtakas"
+    delta: float = 0.1
+    wall: str = "adami"
+    no_slip: bool = True
+    g: tuple = (0.0, -9.81)
+
+    def __post_init__(self):
+        for key, value, allowed in (
+            ("eos", self.eos, EOS),
+            ("viscosity", self.viscosity, VISCOSITY),
+            ("diffusion", self.diffusion, DIFFUSION),
+            ("wall", self.wall, WALLS),
+        ):
+            if value not in allowed:
+                raise ValueError(f"{key}: unknown {value!r}; allowed: {', '.join(allowed)}")
+        if len(self.g) != self.dim:
+            raise ValueError(f"g: needs {self.dim} components, got {self.g}")
+        Kernel(self.kernel, self.dim)  # validates the name
+
+    @property
+    def W(self) -> Kernel:
+        return Kernel(self.kernel, self.dim)
+
+    @property
+    def support(self) -> float:
+        """Kernel support radius kappa h [m]."""
+        return self.W.kappa * self.h
+
+    @property
+    def lam_value(self) -> float:
+        return -2.0 * self.mu / self.dim if self.lam is None else self.lam
+
+    @property
+    def g3(self) -> np.ndarray:
+        out = np.zeros(3)
+        out[: self.dim] = self.g
+        return out
+
+    #: state field <- its rate; a rate naming a particle field is a drift
+    evolved = {"x": "v", "rho": "drho_dt", "v": "dv_dt"}
+    #: fields advanced by kicks (their rates depend on the positions and on
+    #: the drift-type fields); the others are drift-type
+    kicked = ("v",)
+
+    def _pressure_and_walls(self, pa: Particles, nbrs, period, work) -> None:
+        """EOS (seed eq. 14), then the wall model's pressure and ghost velocity."""
+        W = self.W
+        eos = EOS[self.eos]
+        core.pressure(pa.rho, pa.kind, eos, self.rho0, self.c0, self.gamma, pa.p)
+        if self.wall == "adami":
+            core.adami_wall(
+                pa.x, pa.v, pa.m, pa.rho, pa.kind, nbrs.nbr_start, nbrs.nbr_j, period, self.h, W.id,
+                W.sigma, self.g3, self.no_slip, eos, self.rho0, self.c0, self.gamma, pa.p, pa.rho,
+                work.v_visc,
+            )
+        else:
+            work.v_visc[:] = pa.v
+
+    def density_rate(self, pa: Particles, nbrs, period: np.ndarray, work: "Workspace") -> None:
+        """Stages EOS, wall model, velocity gradient: writes ``drho_dt``,
+        ``grad_v`` and ``sigma`` (seed eqs. 12, 13, 15)."""
+        self._pressure_and_walls(pa, nbrs, period, work)
+        W = self.W
+        core.velocity_gradient(
+            pa.x, pa.v, work.v_visc, pa.m, pa.rho, pa.kind, nbrs.nbr_start, nbrs.nbr_j, period, self.h,
+            W.id, W.sigma, VISCOSITY[self.viscosity], self.mu, self.lam_value, DIFFUSION[self.diffusion],
+            self.delta, self.c0, self.rho0, self.g3, self.wall == "dynamic", work.grad_v, work.sigma,
+            work.drho_dt,
+        )
+
+    def acceleration(self, pa: Particles, nbrs, period: np.ndarray, work: "Workspace") -> None:
+        """Stages EOS, wall model, momentum: writes ``dv_dt`` (seed eq. 16),
+        using the ``sigma`` of the last :meth:`density_rate`."""
+        self._pressure_and_walls(pa, nbrs, period, work)
+        W = self.W
+        core.momentum(
+            pa.x, pa.v, work.v_visc, pa.m, pa.rho, pa.p, work.sigma, pa.kind, nbrs.nbr_start, nbrs.nbr_j,
+            period, self.h, W.id, W.sigma, VISCOSITY[self.viscosity], self.mu, self.alpha, self.beta,
+            self.c0, self.g3, work.dv_dt,
+        )
+
+
+class Workspace:
+    """Rate and scratch arrays, allocated once for N particles.
+
+    Attributes
+    ----------
+    dv_dt : (N, dim)   acceleration [m/s^2]
+    drho_dt : (N,)     density rate [kg/m^3/s]
+    grad_v : (N, dim, dim)  <grad u>, ``grad_v[i, a, b] = du_a/dx_b`` [1/s]
+    sigma : (N, dim, dim)   viscous stress [Pa]
+    v_visc : (N, dim)  velocity seen by viscous terms (ghost velocity on walls)
+    """
+
+    def __init__(self, n: int, dim: int):
+        self.dv_dt = np.zeros((n, dim))
+        self.drho_dt = np.zeros(n)
+        self.grad_v = np.zeros((n, dim, dim))
+        self.sigma = np.zeros((n, dim, dim))
+        self.v_visc = np.zeros((n, dim))
+
+    def permute(self, order: np.ndarray) -> None:
+        for name, a in vars(self).items():
+            setattr(self, name, np.ascontiguousarray(a[order]))
+

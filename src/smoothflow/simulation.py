@@ -1,0 +1,257 @@
+"""Run control: time stepping, schedules, writers and callbacks.
+
+One step::
+
+    dt = policy(|u|max, |a|max)   clipped so the next scheduled time is hit exactly
+    integrator.step(particles, rhs, constrain, dt)
+        rhs():       neighbours.update(x) -> scheme.rates(...)
+        constrain(): periodic wrap, collisions with the wall geometry
+    callbacks and writers whose time has come
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from ._core.update import fluid_extremes, wrap_periodic
+from .domain import Domain
+from .integrators import INTEGRATORS
+from .neighbours import CellList
+from .output import VTUSeries, plot_state, write_h5
+from .particles import Particles
+from .scheme import Scheme, Workspace
+from .timestep import TimeStepPolicy, clip_to
+from .walls import Planes
+
+log = logging.getLogger(__name__)
+
+
+class BlowUp(RuntimeError):
+    """The run went unstable; the message says where and when."""
+
+
+@dataclass
+class Callback:
+    """``fn(sim)`` called every ``interval`` seconds of simulated time, from
+    t = 0 and at the end time."""
+
+    interval: float
+    fn: Callable
+    next_t: float = 0.0
+
+
+@dataclass
+class Stats:
+    steps: int = 0
+    wall_s: float = 0.0
+    max_density_error: float = 0.0
+    collisions: int = 0
+    rhs_evaluations: int = 0
+    dt_min: float = np.inf
+    dt_max: float = 0.0
+    limit_counts: dict = field(default_factory=dict)
+
+    def particle_steps_per_s(self, n: int) -> float:
+        return n * self.steps / self.wall_s if self.wall_s > 0 else 0.0
+
+
+class Simulation:
+    """A particle set advanced in time by a scheme.
+
+    Parameters
+    ----------
+    particles, domain, scheme :
+        State, box and numerical method.
+    t_end : float
+        End time [s].
+    policy : TimeStepPolicy
+        Time-step rule.
+    integrator : str
+        ``kdk`` or ``pc``.
+    walls : Planes or None
+        Wall geometry for collision handling.
+    out : Path or None
+        Run folder; None writes nothing.
+    output_interval : float
+        Snapshot interval [s] for the VTU/HDF5 writers (0: first and last only).
+    reorder_every : int
+        Sort particles by cell every this many steps (memory locality).
+    skin : float
+        Verlet skin of the neighbour list, as a fraction of the support
+        radius (0: rebuild at every evaluation).
+    """
+
+    def __init__(self, particles: Particles, domain: Domain, scheme: Scheme, t_end: float,
+                 policy: TimeStepPolicy, integrator: str = "kdk", walls: Planes | None = None,
+                 out: Path | None = None, output_interval: float = 0.0, reorder_every: int = 25,
+                 skin: float = 0.0, name: str = "run"):
+        if particles.dim != domain.dim or scheme.dim != domain.dim:
+            raise ValueError(f"dimensions differ: particles {particles.dim}, domain {domain.dim}, scheme {scheme.dim}")
+        self.particles = particles
+        self.domain = domain
+        self.scheme = scheme
+        self.t_end = float(t_end)
+        self.policy = policy
+        self.integrator = INTEGRATORS[integrator](scheme.evolved, scheme.kicked)
+        self.walls = walls
+        self.out = Path(out) if out is not None else None
+        self.output_interval = output_interval
+        self.reorder_every = reorder_every
+        self.name = name
+        self.neighbours = CellList(domain, scheme.support, skin * scheme.support)
+        self.work = Workspace(particles.n, particles.dim)
+        self.period = domain.period
+        self.lo = np.zeros(3)
+        self.lo[: domain.dim] = domain.lo
+        self.hits = np.zeros(particles.n, np.int32)
+        self._extremes = np.zeros((particles.n, 3))
+        self.t = 0.0
+        self.step_count = 0
+        self.dt = 0.0
+        self.dt_limit = ""
+        self.stats = Stats()
+        self.callbacks: list[Callback] = []
+        #: ``fn(sim)`` called once when the run has finished (plots, tables)
+        self.finals: list[Callable] = []
+        self.vtu = None
+        self.snapshots = 0
+        if self.out is not None:
+            self.out.mkdir(parents=True, exist_ok=True)
+            self.vtu = VTUSeries(self.out)
+            (self.out / "h5").mkdir(exist_ok=True)
+            self.add_callback(output_interval if output_interval > 0 else self.t_end, self.write_snapshot)
+            self.finals.append(self._final_outputs)
+
+    # ------------------------------------------------------------------ stages
+    def rhs(self, names=("drho_dt", "dv_dt")) -> dict[str, np.ndarray]:
+        """The named rates at the current state.
+
+        ``drho_dt`` rebuilds the neighbour list and runs the velocity
+        gradient pass; ``dv_dt`` alone reuses both (the integrators ask for it
+        at the positions of the last ``drho_dt``).
+        """
+        pa = self.particles
+        if "drho_dt" in names:
+            self.neighbours.update(pa.x)
+            self.scheme.density_rate(pa, self.neighbours, self.period, self.work)
+        if "dv_dt" in names:
+            self.scheme.acceleration(pa, self.neighbours, self.period, self.work)
+            self.stats.rhs_evaluations += 1
+        return {"dv_dt": self.work.dv_dt, "drho_dt": self.work.drho_dt}
+
+    def constrain(self) -> None:
+        """Periodic wrap and collision handling against the wall geometry."""
+        pa = self.particles
+        if np.any(self.period > 0):
+            wrap_periodic(pa.x, self.lo, self.period)
+        if self.walls is not None:
+            self.stats.collisions += self.walls.collide(pa.x, pa.v, pa.fluid, self.hits)
+
+    def reorder(self) -> None:
+        """Put particles in cell order (from the last neighbour build)."""
+        order = self.neighbours.order
+        self.particles.permute(order)
+        self.work.permute(order)
+        self.neighbours.invalidate()
+        if self.integrator.rates is not None:
+            self.integrator.rates = {"dv_dt": self.work.dv_dt, "drho_dt": self.work.drho_dt}
+
+    # ------------------------------------------------------------- schedules
+    def add_callback(self, interval: float, fn: Callable) -> None:
+        self.callbacks.append(Callback(interval, fn, next_t=self.t))
+
+    def _next_event(self) -> float:
+        return min([c.next_t for c in self.callbacks if c.next_t > self.t] + [self.t_end])
+
+    def _run_due(self) -> None:
+        eps = 1e-9 * max(self.t_end, 1.0)
+        for c in self.callbacks:
+            if self.t >= c.next_t - eps:
+                c.fn(self)
+                c.next_t = min(c.next_t + c.interval, self.t_end) if c.next_t < self.t_end - eps else np.inf
+
+    # ---------------------------------------------------------------- output
+    def write_snapshot(self, sim=None) -> None:
+        if self.out is None:
+            return
+        self.vtu.write(self.particles, self.t)
+        write_h5(self.out / "h5" / f"snap_{self.snapshots:05d}.h5", self.particles, self.t, self.step_count)
+        self.snapshots += 1
+
+    def _final_outputs(self, sim=None) -> None:
+        plot_state(self.out / "final_state.png", self.particles, self.t, self.name)
+
+    # ------------------------------------------------------------------- run
+    def diagnose(self) -> tuple[float, float]:
+        """|u|max and |a|max over fluid; stops with a diagnosis if not finite."""
+        pa = self.particles
+        if self.integrator.rates is None:
+            self.integrator.rates = self.rhs()
+        if self._extremes.shape[0] != pa.n:
+            self._extremes = np.zeros((pa.n, 3))
+        u, a, err, finite = fluid_extremes(pa.v, self.work.dv_dt, pa.rho, pa.fluid, self.scheme.rho0,
+                                           self._extremes)
+        if not finite:
+            bad = ~np.isfinite(pa.v).all(1) | ~np.isfinite(self.work.dv_dt).all(1) | ~np.isfinite(pa.rho)
+            ids = pa.id[bad][:10]
+            raise BlowUp(
+                f"non-finite velocity, acceleration or density at t = {self.t:.6g} s, step {self.step_count}, "
+                f"in {int(bad.sum())} particles (ids {ids.tolist()}); last dt = {self.dt:.3g} s limited by "
+                f"'{self.dt_limit}'. Likely causes: a time step above the stability limit (lower cfl), "
+                f"too low a sound speed c0, or particles packed too closely at the start."
+            )
+        self.stats.max_density_error = max(self.stats.max_density_error, err)
+        return u, a
+
+    def step(self) -> None:
+        u, a = self.diagnose()
+        dt, limit = self.policy(u, a)
+        t_next = self._next_event()
+        self.dt = clip_to(self.t, dt, t_next)
+        self.dt_limit = limit
+        self.integrator.step(self.particles, self.rhs, self.constrain, self.dt)
+        # land exactly on scheduled times
+        self.t = t_next if self.dt == t_next - self.t else self.t + self.dt
+        self.step_count += 1
+        st = self.stats
+        st.steps += 1
+        st.dt_min = min(st.dt_min, self.dt)
+        st.dt_max = max(st.dt_max, self.dt)
+        st.limit_counts[limit] = st.limit_counts.get(limit, 0) + 1
+        if self.reorder_every and self.step_count % self.reorder_every == 0:
+            self.reorder()
+
+    def run(self, progress: bool = False) -> Stats:
+        """Advance to ``t_end``; writers and callbacks run on their schedules."""
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=self.t_end, unit="s", unit_scale=False, bar_format=
+                       "{l_bar}{bar}| t={n:.3f}/{total:.3f} s [{elapsed}<{remaining}]{postfix}")
+        start = time.perf_counter()
+        eps = 1e-12 * max(self.t_end, 1.0)
+        try:
+            self._run_due()
+            while self.t < self.t_end - eps:
+                self.step()
+                self._run_due()
+                if bar is not None and (self.step_count % 20 == 0 or self.t >= self.t_end - eps):
+                    bar.n = self.t
+                    bar.set_postfix_str(f"step {self.step_count}, dt {self.dt:.2e} s, N {self.particles.n}",
+                                        refresh=False)
+                    bar.refresh()
+            self.diagnose()
+        finally:
+            self.stats.wall_s += time.perf_counter() - start
+            if bar is not None:
+                bar.close()
+        for fn in self.finals:
+            fn(self)
+        return self.stats

@@ -1,0 +1,61 @@
+"""Adaptive time step: acoustic, body-force and viscous limits."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class TimeStepPolicy:
+    """``dt = C min(h / (c0 + |u|max), sqrt(h / |a|max), 0.125 h^2 / nu)``.
+
+    The acoustic (CFL) limit of Monaghan (1992), the force limit and the
+    viscous limit of Morris et al. (1997).
+
+    Parameters
+    ----------
+    h : float
+        Smoothing length [m].
+    c0 : float
+        Sound speed [m/s].
+    nu : float
+        Kinematic viscosity [m^2/s] (0: no viscous limit).
+    cfl : float
+        Safety factor C.
+    dt_fixed : float
+        If > 0, use this step instead (no adaptivity).
+    """
+
+    h: float
+    c0: float
+    nu: float
+    cfl: float = 0.25
+    dt_fixed: float = 0.0
+
+    def limits(self, u_max: float, a_max: float) -> dict[str, float]:
+        """Each limit by name, before the factor C."""
+        out = {"acoustic": self.h / (self.c0 + u_max)}
+        out["force"] = np.sqrt(self.h / a_max) if a_max > 0 else np.inf
+        out["viscous"] = 0.125 * self.h**2 / self.nu if self.nu > 0 else np.inf
+        return out
+
+    def __call__(self, u_max: float, a_max: float) -> tuple[float, str]:
+        """Return the step and the name of the active constraint."""
+        if self.dt_fixed > 0:
+            return self.dt_fixed, "fixed"
+        lim = self.limits(u_max, a_max)
+        name = min(lim, key=lim.get)
+        return self.cfl * lim[name], name
+
+
+def clip_to(t: float, dt: float, t_next: float) -> float:
+    """Shorten ``dt`` so that ``t_next`` is hit exactly; split the remaining
+    interval in two equal steps rather than leave a sliver."""
+    rest = t_next - t
+    if dt >= rest * (1.0 - 1e-12):
+        return rest
+    if dt > 0.5 * rest:
+        return 0.5 * rest
+    return dt

@@ -1,0 +1,52 @@
+"""Brute-force NumPy versions of the SPH terms: the oracle for the core.
+
+Written from the formulas in the docstrings (seed eqs. 12-16, Adami et al.
+2012, Morris et al. 1997, Monaghan 1992), O(N^2), no neighbour lists.
+"""
+
+import numpy as np
+
+
+def pairs(x, kernel, h, period=None):
+    """x_ij (N, N, dim), r_ij, W_ij and grad_i W_ij, with minimum image."""
+    dx = x[:, None, :] - x[None, :, :]
+    if period is not None:
+        L = np.asarray(period, float)
+        per = L > 0
+        dx[..., per] -= L[per] * np.rint(dx[..., per] / L[per])
+    r = np.linalg.norm(dx, axis=-1)
+    w, f = kernel(r.ravel(), h)
+    w = w.reshape(r.shape)
+    f = f.reshape(r.shape)
+    np.fill_diagonal(w, 0.0)  # self excluded, as in the neighbour lists
+    np.fill_diagonal(f, 0.0)
+    return dx, r, w, f[..., None] * dx
+
+
+def velocity_gradient(x, v, m, rho, kernel, h, period=None):
+    _, _, _, dW = pairs(x, kernel, h, period)
+    V = m / rho
+    du = v[None, :, :] - v[:, None, :]  # u_j - u_i
+    return np.einsum("j,ija,ijb->iab", V, du, dW)
+
+
+def momentum(x, v, m, rho, p, sig, kernel, h, alpha, beta, c0, mu_morris=None, period=None):
+    dx, r, _, dW = pairs(x, kernel, h, period)
+    P = p / rho**2
+    acc = -np.einsum("j,ij,ijd->id", m, P[:, None] + P[None, :], dW)
+    if sig is not None:
+        S = sig / rho[:, None, None] ** 2
+        acc += np.einsum("j,ijab,ijb->ia", m, S[:, None] + S[None, :], dW)
+    vij = v[:, None, :] - v[None, :, :]
+    eta2 = 0.01 * h * h
+    if alpha > 0 or beta > 0:
+        vx = (vij * dx).sum(-1)
+        mu = h * vx / (r**2 + eta2)
+        rhobar = 0.5 * (rho[:, None] + rho[None, :])
+        Pi = np.where(vx < 0, (-alpha * c0 * mu + beta * mu**2) / rhobar, 0.0)
+        acc -= np.einsum("j,ij,ijd->id", m, Pi, dW)
+    if mu_morris is not None:
+        xdW = (dx * dW).sum(-1)
+        c = m[None, :] * 2 * mu_morris * xdW / (rho[:, None] * rho[None, :] * (r**2 + eta2))
+        acc += np.einsum("ij,ijd->id", c, vij)
+    return acc

@@ -1,0 +1,103 @@
+"""Cases end to end: smoke runs with output read back (tier 3) and the
+physics checks of the core-solver issue (tier 2)."""
+
+import os
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+
+import meshio
+import numpy as np
+import pytest
+
+from smoothflow.cases import CASES
+from smoothflow.cases.dam_break import TIME_SHIFT, front_error
+from smoothflow.cases.hydrostatic import profile
+from smoothflow.cli import main
+from smoothflow.output import read_h5
+from smoothflow.params import make
+
+SMOKE = {
+    "dam_break": dict(resolution=8, end_time=0.02, output_interval=0.01),
+    "dam_break_3d": dict(resolution=5, end_time=0.01, output_interval=0.005),
+    "hydrostatic": dict(resolution=8, end_time=0.02, output_interval=0.01),
+    "hydrostatic_3d": dict(resolution=5, end_time=0.01, output_interval=0.005),
+}
+
+
+def _build(name, out=None, **kw):
+    module, cls = CASES[name]
+    return module.build(make(cls, kw), out=out)
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_smoke_every_case_writes_readable_output(name, tmp_path):
+    out = tmp_path / name
+    args = ["run", name, "--out", str(out), "--quiet"]
+    for k, v in SMOKE[name].items():
+        args += ["--set", f"{k}={v}"]
+    assert main(args) == 0
+    for f in ("config.toml", "particles.pvd", "final_state.png"):
+        assert (out / f).stat().st_size > 0
+    entries = ET.parse(out / "particles.pvd").getroot().findall(".//DataSet")
+    assert len(entries) == 3  # t = 0, one interval, end
+    times = [float(e.get("timestep")) for e in entries]
+    assert times[0] == 0.0 and times[-1] == pytest.approx(SMOKE[name]["end_time"])
+    last = meshio.read(out / entries[-1].get("file"))
+    fields, attrs = read_h5(out / "h5" / "snap_00002.h5")
+    assert attrs["t"] == pytest.approx(SMOKE[name]["end_time"])
+    order = np.argsort(fields["id"])
+    vtu_order = np.argsort(last.point_data["id"].ravel())
+    dim = fields["x"].shape[1]
+    assert np.allclose(last.points[vtu_order, :dim], fields["x"][order])
+    assert np.allclose(last.point_data["rho"].ravel()[vtu_order], fields["rho"][order])
+    assert set(fields) >= {"x", "v", "rho", "p", "m", "kind", "id"}
+
+
+def test_kernels_run_without_jit(tmp_path):
+    """The whole step loop also runs as plain Python (NUMBA_DISABLE_JIT=1)."""
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    r = subprocess.run(
+        [sys.executable, "-m", "smoothflow.cli", "run", "hydrostatic", "--quiet", "--out", str(tmp_path / "r"),
+         "--set", "resolution=5", "--set", "dt=1e-4", "--set", "end_time=3e-4", "--set", "output_interval=0"],
+        capture_output=True, text=True, env=env, timeout=600,
+    )
+    assert r.returncode == 0, r.stderr
+    assert "3 steps" in r.stdout
+
+
+def test_hydrostatic_tank_pressure():
+    """H/dx = 40, after 2 s: pressure at the bottom (kernel-interpolated from
+    fluid and wall particles) within 2 % of rho0 g H (the issue's target;
+    weak compressibility and the wall extrapolation each contribute a few
+    0.1 %), the whole profile within 2 % of rho0 g H, the fluid nearly at
+    rest and no particle outside the tank."""
+    sim = _build("hydrostatic", resolution=40, end_time=2.0)
+    p = make(CASES["hydrostatic"][1], dict(resolution=40))
+    sim.run()
+    y, pr = profile(sim, p)
+    exact = p.rho0 * p.g * (p.H - y)
+    scale = p.rho0 * p.g * p.H
+    assert abs(pr[0] - scale) / scale < 0.02
+    assert np.nanmax(np.abs(pr[:-3] - exact[:-3])) / scale < 0.02
+    fluid = sim.particles.fluid
+    assert np.linalg.norm(sim.particles.v[fluid], axis=1).max() < 0.05 * np.sqrt(p.g * p.H)
+    assert not sim.walls.outside(sim.particles.x[fluid]).any()
+
+
+def test_dam_break_front_against_martin_moyce():
+    """Default resolution a/dx = 50. With the stated time shift
+    (TIME_SHIFT = 0.175 in T, the correction Lethe applies to the same data)
+    the front is within 10 % of both digitisations for T in [0.5, 2.5], the
+    issue's target. Raw (unshifted) it runs ahead of the experiment, whose
+    gate took time to open; we only guard that it stays within 20 %."""
+    sim = _build("dam_break", end_time=(2.5 + TIME_SHIFT) / np.sqrt(2 * 9.81) + 0.02)
+    sim.run()
+    rec = sim.finals[-1].__self__
+    TZ = rec.TZ()
+    for which in ("pysph", "lethe"):
+        assert front_error(TZ, which, shift=TIME_SHIFT).max() < 0.10, which
+        assert front_error(TZ, which).max() < 0.20, which
+    fluid = sim.particles.fluid
+    assert not sim.walls.outside(sim.particles.x[fluid]).any()
+    assert sim.stats.max_density_error < 0.1

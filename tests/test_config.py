@@ -1,0 +1,78 @@
+"""Configuration errors: named key, value and what is allowed; exit code 2
+before any compute (tier 1)."""
+
+import subprocess
+import sys
+
+import pytest
+
+from smoothflow.cases import CASES
+from smoothflow.cli import main, resolve
+from smoothflow.params import ConfigError, make
+
+
+def test_defaults_build_for_every_case():
+    for name, (_, cls) in CASES.items():
+        p = make(cls, {})
+        assert p.end_time > 0 and p.dim in (2, 3), name
+
+
+def test_values_from_strings_are_typed():
+    p = make(CASES["dam_break"][1], {"resolution": "30", "alpha": "0.05", "viscosity": "morris", "lam": "none"})
+    assert p.resolution == 30 and p.alpha == 0.05 and p.viscosity == "morris" and p.lam is None
+
+
+def test_every_problem_reported_at_once():
+    with pytest.raises(ConfigError) as exc:
+        make(CASES["dam_break"][1], {"resolutoin": "30", "alpha": "-1", "kernel": "wendland", "cfl": "fast"})
+    text = str(exc.value)
+    assert len(exc.value.problems) == 4
+    assert "unknown key 'resolutoin'; did you mean 'resolution'?" in text
+    assert "alpha = -1.0: out of range; must be >= 0.0" in text
+    assert "kernel = 'wendland': not allowed; one of cubic" in text
+    assert "cfl = 'fast': expected float" in text
+
+
+def test_config_file_and_set_precedence(tmp_path):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text('case = "hydrostatic"\nresolution = 12\nend_time = 0.5\n')
+    case, p = resolve(None, str(cfg), ["end_time=0.25"])
+    assert case == "hydrostatic" and p.resolution == 12 and p.end_time == 0.25
+
+
+def test_bad_toml_is_a_clear_error(tmp_path):
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text("resolution = = 3\n")
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        resolve(None, str(cfg), [])
+
+
+def test_cli_exit_code_2_and_message(tmp_path, capsys):
+    code = main(["run", "dam_break", "--set", "resolutoin=10", "--out", str(tmp_path / "r")])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "did you mean 'resolution'" in err
+    assert not (tmp_path / "r").exists()  # nothing started
+
+
+def test_cli_unknown_case(capsys):
+    assert main(["run", "dam_brake"]) == 2
+    assert "did you mean 'dam_break'" in capsys.readouterr().err
+
+
+def test_cli_help_lists_parameters_with_units(capsys):
+    assert main(["run", "dam_break", "--help"]) == 0
+    out = capsys.readouterr().out
+    assert "resolution" in out and "[m/s]" in out and "one of wendland_c2" not in out
+
+
+def test_cli_list(capsys):
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    for name in CASES:
+        assert name in out
+
+
+def test_console_script_runs():
+    r = subprocess.run([sys.executable, "-m", "smoothflow.cli", "list"], capture_output=True, text=True)
+    assert r.returncode == 0 and "dam_break" in r.stdout

@@ -1,0 +1,83 @@
+"""Cell-linked list against brute force (tier 1)."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from smoothflow.domain import Domain
+from smoothflow.geometry import lattice
+from smoothflow.neighbours import BruteForce, CellList
+
+
+def _sets(nbrs, n):
+    return [set(nbrs.nbr_j[nbrs.nbr_start[i]:nbrs.nbr_start[i + 1]].tolist()) for i in range(n)]
+
+
+def _compare(x, domain, radius):
+    cl = CellList(domain, radius)
+    cl.update(x)
+    bf = BruteForce(domain, radius)
+    bf.update(x)
+    got, want = _sets(cl, len(x)), _sets(bf, len(x))
+    assert got == want
+    assert cl.nbr_start[-1] == bf.nbr_start[-1]  # no duplicates
+    assert sorted(cl.order.tolist()) == list(range(len(x)))
+    return sum(len(s) for s in want)
+
+
+@pytest.mark.parametrize("dim", [1, 2, 3])
+@pytest.mark.parametrize("periodic", [False, True])
+def test_random_points(dim, periodic):
+    rng = np.random.default_rng(dim + 10 * periodic)
+    L = np.array([1.0, 0.7, 0.55][:dim])
+    x = rng.uniform(0, 1, (400, dim)) * L
+    domain = Domain([0.0] * dim, L, [periodic] * dim)
+    pairs = _compare(x, domain, 0.21)
+    assert pairs > 0
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("periodic", [(False, False, False), (True, False, True), (True, True, True)])
+def test_lattice_points(dim, periodic):
+    """A lattice puts many pairs exactly at spacing multiples; radius 2.6 dx
+    (h = 1.3 dx, kappa = 2) keeps them away from the cut-off."""
+    dx = 0.1
+    L = [1.0, 0.8, 0.6][:dim]
+    x = lattice([0.0] * dim, L, dx)
+    domain = Domain([0.0] * dim, L, periodic[:dim])
+    _compare(x, domain, 2.6 * dx)
+    if all(periodic[:dim]):
+        cl = CellList(domain, 2.6 * dx)
+        cl.update(x)
+        counts = np.diff(cl.nbr_start)
+        assert np.all(counts == counts[0])  # every lattice site alike
+
+
+def test_periodic_two_or_three_cells():
+    """Periodic axes only 2 and 3 cells long: each cell visited once."""
+    rng = np.random.default_rng(3)
+    for L in (0.45, 0.65):
+        x = rng.uniform(0, L, (150, 2))
+        _compare(x, Domain([0, 0], [L, L], [True, True]), 0.21)
+
+
+def test_periodic_box_too_small_is_a_clear_error():
+    with pytest.raises(ValueError, match="at least twice the kernel support"):
+        CellList(Domain([0, 0], [0.3, 1], [True, False]), 0.2)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    n=st.integers(1, 120),
+    dim=st.integers(1, 3),
+    radius=st.floats(0.05, 0.4),
+    periodic=st.booleans(),
+    seed=st.integers(0, 2**31),
+)
+def test_property_matches_brute_force(n, dim, radius, periodic, seed):
+    rng = np.random.default_rng(seed)
+    L = 1.0
+    x = rng.uniform(0, L, (n, dim))
+    domain = Domain([0.0] * dim, [L] * dim, [periodic and L >= 2 * radius] * dim)
+    _compare(x, domain, radius)

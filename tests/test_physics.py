@@ -1,0 +1,171 @@
+"""Each SPH term against the brute-force NumPy oracle, conservation and
+consistency (tier 1). Tolerances are round-off: the core and the oracle
+compute the same sums in a different order."""
+
+import numpy as np
+import pytest
+
+import reference_sph as ref
+from smoothflow.domain import Domain
+from smoothflow.geometry import lattice
+from smoothflow.neighbours import CellList
+from smoothflow.particles import FLUID, WALL, Particles
+from smoothflow.scheme import Scheme, Workspace
+
+RTOL = 1e-11
+
+
+def _random_set(dim, n=150, seed=0, walls=0):
+    rng = np.random.default_rng(seed)
+    dx = 0.1
+    L = 1.2
+    x = rng.uniform(0, L, (n, dim))
+    v = rng.normal(size=(n, dim))
+    rho = 1000 * (1 + 0.01 * rng.normal(size=n))
+    kind = np.zeros(n, np.int8)
+    kind[:walls] = WALL
+    return Particles(x=x, v=v, m=1000 * dx**dim, rho=rho, kind=kind), dx, L
+
+
+def _rates(pa, scheme, domain):
+    nb = CellList(domain, scheme.support)
+    nb.update(pa.x)
+    work = Workspace(pa.n, pa.dim)
+    scheme.density_rate(pa, nb, domain.period, work)
+    scheme.acceleration(pa, nb, domain.period, work)
+    return work
+
+
+def _close(a, b):
+    scale = np.abs(b).max()
+    assert np.abs(a - b).max() <= RTOL * scale + 1e-300
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("periodic", [False, True])
+@pytest.mark.parametrize("kernel", ["cubic", "wendland_c2"])
+def test_stress_formulation_matches_reference(dim, periodic, kernel):
+    """Seed eqs. (12), (13), (15), (16) with Monaghan artificial viscosity."""
+    pa, dx, L = _random_set(dim, seed=dim)
+    domain = Domain([0.0] * dim, [L] * dim, [periodic] * dim)
+    mu, alpha, beta, c0 = 0.7, 0.1, 0.2, 20.0
+    s = Scheme(dim=dim, h=1.3 * dx, c0=c0, kernel=kernel, viscosity="stress", mu=mu, alpha=alpha, beta=beta,
+               diffusion="none", wall="dynamic", g=(0.0,) * dim)
+    x, v, m, rho = pa.x.copy(), pa.v.copy(), pa.m.copy(), pa.rho.copy()
+    work = _rates(pa, s, domain)
+    per = domain.period[:dim] if periodic else None
+    gv = ref.velocity_gradient(x, v, m, rho, s.W, s.h, per)
+    _close(work.grad_v, gv)
+    _close(work.drho_dt, -rho * np.einsum("iaa->i", gv))
+    D = 0.5 * (gv + gv.transpose(0, 2, 1))
+    lam = -2 * mu / dim
+    sig = lam * np.einsum("iaa->i", D)[:, None, None] * np.eye(dim) + 2 * mu * D
+    _close(work.sigma, sig)
+    p = 1000 * c0**2 / 7 * ((rho / 1000) ** 7 - 1)
+    _close(pa.p, p)
+    _close(work.dv_dt, ref.momentum(x, v, m, rho, p, sig, s.W, s.h, alpha, beta, c0, period=per))
+
+
+def test_morris_viscosity_and_gravity_match_reference():
+    pa, dx, L = _random_set(2, seed=5)
+    domain = Domain([0.0, 0.0], [L, L], [False, False])
+    s = Scheme(dim=2, h=1.3 * dx, c0=15.0, viscosity="morris", mu=0.3, eos="linear", diffusion="none",
+               wall="dynamic", g=(0.0, -9.81))
+    x, v, m, rho = pa.x.copy(), pa.v.copy(), pa.m.copy(), pa.rho.copy()
+    work = _rates(pa, s, domain)
+    p = 15.0**2 * (rho - 1000)
+    want = ref.momentum(x, v, m, rho, p, None, s.W, s.h, 0, 0, 15.0, mu_morris=0.3) + np.array([0, -9.81])
+    _close(work.dv_dt, want)
+
+
+@pytest.mark.parametrize("kind", ["molteni", "fourtakas"])
+def test_density_diffusion_matches_reference(kind):
+    """delta-SPH terms over fluid-fluid pairs (Molteni & Colagrossi 2009;
+    Fourtakas et al. 2019 with the first-order hydrostatic density)."""
+    pa, dx, L = _random_set(2, seed=7, walls=20)
+    domain = Domain([0.0, 0.0], [L, L], [False, False])
+    g = (0.0, -9.81)
+    c0, delta = 30.0, 0.1
+    s = Scheme(dim=2, h=1.3 * dx, c0=c0, viscosity="none", diffusion=kind, delta=delta, wall="dynamic", g=g)
+    base = Scheme(dim=2, h=1.3 * dx, c0=c0, viscosity="none", diffusion="none", wall="dynamic", g=g)
+    x, rho = pa.x.copy(), pa.rho.copy()
+    d_with = _rates(Particles(**{k: a.copy() for k, a in pa.arrays().items()}), s, domain).drho_dt
+    d_without = _rates(pa, base, domain).drho_dt
+    dxij, r, _, dW = ref.pairs(x, s.W, s.h)
+    fluid = pa.kind == FLUID
+    both = fluid[:, None] & fluid[None, :]
+    drho = rho[None, :] - rho[:, None]  # rho_j - rho_i
+    if kind == "fourtakas":
+        drho = drho - 1000 * (-(dxij @ np.array(g))) / c0**2  # rho0 g . x_ji / c0^2
+    eta2 = 0.01 * s.h**2
+    psi_dW = 2 * drho * (-(dxij * dW).sum(-1)) / (r**2 + eta2)
+    D = delta * s.h * c0 * np.where(both, psi_dW * (pa.m / rho)[None, :], 0).sum(1)
+    _close(d_with - d_without, D)
+
+
+def test_adami_wall_pressure_and_ghost_velocity():
+    """Adami et al. (2012) eq. (27) and the no-slip ghost velocity, by brute force."""
+    dx = 0.1
+    fluid = lattice([0, 0], [1, 0.6], dx)
+    wall = lattice([-0.3, -0.3], [1.3, 0.0], dx)
+    rng = np.random.default_rng(2)
+    n_f = len(fluid)
+    x = np.concatenate([fluid + 0.01 * rng.normal(size=fluid.shape), wall])
+    kind = np.r_[np.zeros(n_f, np.int8), np.ones(len(wall), np.int8)]
+    v = np.zeros_like(x)
+    v[:n_f] = rng.normal(size=(n_f, 2))
+    v[n_f:, 0] = 0.5  # a wall sliding along x
+    rho = np.r_[1000 * (1 + 0.005 * rng.normal(size=n_f)), np.full(len(wall), 1000.0)]
+    pa = Particles(x=x, v=v, m=1000 * dx**2, rho=rho, kind=kind)
+    g = (0.0, -9.81)
+    s = Scheme(dim=2, h=1.3 * dx, c0=20.0, viscosity="stress", mu=1e-3, diffusion="none", wall="adami", g=g)
+    domain = Domain([-0.3, -0.3], [1.3, 0.6], [False, False])
+    work = _rates(pa, s, domain)
+    p_f = 1000 * 400 / 7 * ((rho[:n_f] / 1000) ** 7 - 1)
+    dxij, r, w, _ = ref.pairs(x, s.W, s.h)
+    wf = w[n_f:, :n_f]
+    sw = wf.sum(1)
+    has = sw > 0
+    pw = (wf @ p_f + np.einsum("wf,wf->w", wf * rho[None, :n_f], dxij[n_f:, :n_f] @ np.array(g))) / np.where(has, sw, 1)
+    pw = np.where(has, pw, 0.0)
+    _close(pa.p[n_f:], pw)
+    ut = (wf @ v[:n_f]) / np.where(has, sw, 1)[:, None]
+    ghost = np.where(has[:, None], 2 * v[n_f:] - ut, v[n_f:])
+    _close(work.v_visc[n_f:], ghost)
+    assert np.all(work.dv_dt[n_f:] == 0) and np.all(work.drho_dt[n_f:] == 0)
+    assert has.sum() > len(wall) // 2
+
+
+def test_pair_forces_conserve_linear_momentum():
+    """Periodic box, no walls, no body force: sum_i m_i dv_i/dt = 0 to
+    round-off (symmetric pressure, stress and viscosity terms)."""
+    for visc in ("stress", "morris"):
+        pa, dx, L = _random_set(2, n=300, seed=11)
+        domain = Domain([0.0, 0.0], [L, L], [True, True])
+        s = Scheme(dim=2, h=1.3 * dx, c0=20.0, viscosity=visc, mu=0.5, alpha=0.1, beta=0.1,
+                   diffusion="molteni", wall="dynamic", g=(0.0, 0.0))
+        work = _rates(pa, s, domain)
+        total = (pa.m[:, None] * work.dv_dt).sum(0)
+        scale = np.abs(pa.m[:, None] * work.dv_dt).sum()
+        assert np.abs(total).max() < 1e-13 * scale
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_velocity_gradient_exact_for_linear_field(dim):
+    """<grad u> of u = A x is A in the lattice interior (first-order
+    consistency of the antisymmetric form on a symmetric stencil)."""
+    dx = 0.1
+    L = 1.2
+    x = lattice([0.0] * dim, [L] * dim, dx)
+    rng = np.random.default_rng(dim)
+    A = rng.normal(size=(dim, dim))
+    s = Scheme(dim=dim, h=1.3 * dx, c0=10.0, viscosity="stress", diffusion="none", wall="dynamic",
+               g=(0.0,) * dim, kernel="quintic")
+    pa = Particles(x=x, v=x @ A.T, m=1000 * dx**dim, rho=1000.0, kind=FLUID)
+    work = _rates(pa, s, Domain([0.0] * dim, [L] * dim, [False] * dim))
+    interior = np.all((x > s.support) & (x < L - s.support), axis=1)
+    assert interior.sum() > 10
+    # the lattice sum of x (x) grad W is I up to the kernel's lattice error (< 1e-3 for the quintic)
+    assert np.abs(work.grad_v[interior] - A).max() < 1e-3 * np.abs(A).max()
+    spread = work.grad_v[interior] - work.grad_v[interior][0]
+    assert np.abs(spread).max() < 1e-12 * np.abs(A).max()
