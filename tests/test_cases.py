@@ -101,3 +101,28 @@ def test_dam_break_front_against_martin_moyce():
     fluid = sim.particles.fluid
     assert not sim.walls.outside(sim.particles.x[fluid]).any()
     assert sim.stats.max_density_error < 0.1
+
+
+def test_interrupt_finishes_the_step_and_keeps_the_state(tmp_path):
+    """SIGINT mid-run: the run stops after the current step, writes the
+    state reached as a snapshot and the end-of-run outputs."""
+    import signal
+
+    sim = _build("hydrostatic", out=tmp_path, resolution=8, end_time=1.0, output_interval=0.5)
+    sim.add_callback(0.01, lambda s: os.kill(os.getpid(), signal.SIGINT) if s.t >= 0.02 else None)
+    sim.run()
+    assert sim.interrupted and 0.02 <= sim.t < 0.05
+    fields, attrs = read_h5(tmp_path / "h5" / f"snap_{sim.snapshots - 1:05d}.h5")
+    assert attrs["t"] == pytest.approx(sim.t) and attrs["step"] == sim.step_count
+    assert (tmp_path / "pressure.csv").exists() and (tmp_path / "final_state.png").exists()
+
+
+def test_blow_up_stops_with_a_diagnosis(tmp_path, capsys):
+    """A fixed dt far above the acoustic limit must stop the run with exit
+    code 3 and say what went wrong, keeping what was written."""
+    code = main(["run", "dam_break", "--quiet", "--out", str(tmp_path), "--set", "resolution=8",
+                 "--set", "dt=0.02", "--set", "end_time=2", "--set", "output_interval=0.1"])
+    err = capsys.readouterr().err
+    assert code == 3
+    assert "unstable" in err and "dt" in err
+    assert (tmp_path / "h5" / "snap_00000.h5").exists()

@@ -14,8 +14,10 @@ import tomli_w
 
 from .cases import CASES
 from .params import ConfigError, as_dict, help_table, make
+from .simulation import BlowUp
 
 EXIT_CONFIG = 2
+EXIT_BLOWUP = 3
 
 
 def _parse_sets(items: list[str]) -> tuple[dict, list[str]]:
@@ -99,7 +101,14 @@ def cmd_run(args) -> int:
     n = sim.particles.n
     print(f"smoothflow: {case}, {int(sim.particles.fluid.sum())} fluid + {int((~sim.particles.fluid).sum())} "
           f"wall particles, to t = {params.end_time:g} s; writing to {out}")
-    stats = sim.run(progress=not args.quiet)
+    try:
+        stats = sim.run(progress=not args.quiet)
+    except BlowUp as exc:
+        print(f"smoothflow: the run went unstable: {exc}", file=sys.stderr)
+        print(f"outputs written so far are in {out.resolve()}", file=sys.stderr)
+        return EXIT_BLOWUP
+    if sim.interrupted:
+        print(f"interrupted at t = {sim.t:.6g} s; the state reached is the last snapshot in {out.resolve()}")
     print(
         f"done: {stats.steps} steps in {stats.wall_s:.1f} s ({stats.particle_steps_per_s(n) / 1e6:.2f} M "
         f"particle-steps/s), dt {stats.dt_min:.2e}..{stats.dt_max:.2e} s, "

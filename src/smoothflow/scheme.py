@@ -123,7 +123,7 @@ class Scheme:
         """EOS (seed eq. 14), then the wall model's pressure and ghost velocity."""
         W = self.W
         eos = EOS[self.eos]
-        core.pressure(pa.rho, pa.kind, eos, self.rho0, self.c0, self.gamma, pa.p)
+        core.pressure(pa.rho, eos, self.rho0, self.c0, self.gamma, pa.p)
         if self.wall == "adami":
             core.adami_wall(
                 pa.x, pa.v, pa.m, pa.rho, pa.kind, nbrs.nbr_start, nbrs.nbr_j, period, self.h, W.id,

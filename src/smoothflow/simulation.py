@@ -12,6 +12,8 @@ One step::
 from __future__ import annotations
 
 import logging
+import signal
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -110,7 +112,11 @@ class Simulation:
         self.lo = np.zeros(3)
         self.lo[: domain.dim] = domain.lo
         self.hits = np.zeros(particles.n, np.int32)
-        self._extremes = np.zeros((particles.n, 3))
+        self._extremes = np.zeros((particles.n, 4))
+        self._lo_box = np.full(3, -np.inf)
+        self._hi_box = np.full(3, np.inf)
+        self._lo_box[: domain.dim] = domain.lo
+        self._hi_box[: domain.dim] = domain.hi
         self.t = 0.0
         self.step_count = 0
         self.dt = 0.0
@@ -121,6 +127,7 @@ class Simulation:
         self.finals: list[Callable] = []
         self.vtu = None
         self.snapshots = 0
+        self.interrupted = False
         if self.out is not None:
             self.out.mkdir(parents=True, exist_ok=True)
             self.vtu = VTUSeries(self.out)
@@ -138,7 +145,14 @@ class Simulation:
         """
         pa = self.particles
         if "drho_dt" in names:
-            self.neighbours.update(pa.x)
+            if not np.isfinite(pa.x).all():
+                self._blow_up("non-finite positions", ~np.isfinite(pa.x).all(1))
+            try:
+                self.neighbours.update(pa.x)
+            except ValueError:  # the search grid would be huge: particles have flown off
+                dim = self.domain.dim
+                away = ((pa.x < self._lo_box[:dim]) | (pa.x > self._hi_box[:dim])).any(1) & pa.fluid
+                self._blow_up("particles left the domain during the step", away)
             self.scheme.density_rate(pa, self.neighbours, self.period, self.work)
         if "dv_dt" in names:
             self.scheme.acceleration(pa, self.neighbours, self.period, self.work)
@@ -189,25 +203,36 @@ class Simulation:
 
     # ------------------------------------------------------------------- run
     def diagnose(self) -> tuple[float, float]:
-        """|u|max and |a|max over fluid; stops with a diagnosis if not finite."""
+        """|u|max and |a|max over fluid; stops with :class:`BlowUp` if a value
+        is not finite or a fluid particle has left the domain."""
         pa = self.particles
         if self.integrator.rates is None:
             self.integrator.rates = self.rhs()
         if self._extremes.shape[0] != pa.n:
-            self._extremes = np.zeros((pa.n, 3))
-        u, a, err, finite = fluid_extremes(pa.v, self.work.dv_dt, pa.rho, pa.fluid, self.scheme.rho0,
-                                           self._extremes)
-        if not finite:
-            bad = ~np.isfinite(pa.v).all(1) | ~np.isfinite(self.work.dv_dt).all(1) | ~np.isfinite(pa.rho)
-            ids = pa.id[bad][:10]
-            raise BlowUp(
-                f"non-finite velocity, acceleration or density at t = {self.t:.6g} s, step {self.step_count}, "
-                f"in {int(bad.sum())} particles (ids {ids.tolist()}); last dt = {self.dt:.3g} s limited by "
-                f"'{self.dt_limit}'. Likely causes: a time step above the stability limit (lower cfl), "
-                f"too low a sound speed c0, or particles packed too closely at the start."
-            )
+            self._extremes = np.zeros((pa.n, 4))
+        u, a, err, finite, outside = fluid_extremes(pa.x, pa.v, self.work.dv_dt, pa.rho, pa.fluid,
+                                                    self.scheme.rho0, self._lo_box, self._hi_box,
+                                                    self._extremes)
+        if not finite or outside:
+            bad = self._extremes[:, 3] > 0
+            what = f"{outside} fluid particles left the domain {self.domain.lo}..{self.domain.hi}"
+            if not finite:
+                bad = ~np.isfinite(self._extremes[:, :3]).all(1)
+                what = "non-finite velocity, acceleration or density"
+            self._blow_up(what, bad)
         self.stats.max_density_error = max(self.stats.max_density_error, err)
         return u, a
+
+    def _blow_up(self, what: str, bad: np.ndarray):
+        pa = self.particles
+        ids = pa.id[bad][:5].tolist()
+        where = np.array2string(pa.x[bad][:5], precision=3)
+        raise BlowUp(
+            f"{what} at t = {self.t:.6g} s, step {self.step_count}: {int(bad.sum())} particles, "
+            f"first ids {ids} at {where}; last dt = {self.dt:.3g} s limited by '{self.dt_limit}'. "
+            f"Likely causes: a time step above the stability limit (lower cfl or dt), too low a "
+            f"sound speed c0, or particles packed too closely at the start."
+        )
 
     def step(self) -> None:
         u, a = self.diagnose()
@@ -228,7 +253,17 @@ class Simulation:
             self.reorder()
 
     def run(self, progress: bool = False) -> Stats:
-        """Advance to ``t_end``; writers and callbacks run on their schedules."""
+        """Advance to ``t_end``; writers and callbacks run on their schedules.
+
+        Ctrl-C or SIGTERM ends the run after the current step: the state
+        reached is written as a snapshot and the end-of-run outputs are made,
+        and :attr:`interrupted` is set.
+        """
+        stop = []
+        handlers = {}
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                handlers[sig] = signal.signal(sig, lambda *_: stop.append(True))
         bar = None
         if progress:
             from tqdm import tqdm
@@ -239,7 +274,7 @@ class Simulation:
         eps = 1e-12 * max(self.t_end, 1.0)
         try:
             self._run_due()
-            while self.t < self.t_end - eps:
+            while self.t < self.t_end - eps and not stop:
                 self.step()
                 self._run_due()
                 if bar is not None and (self.step_count % 20 == 0 or self.t >= self.t_end - eps):
@@ -252,6 +287,12 @@ class Simulation:
             self.stats.wall_s += time.perf_counter() - start
             if bar is not None:
                 bar.close()
+            for sig, handler in handlers.items():
+                signal.signal(sig, handler)
+        self.interrupted = bool(stop)
+        if self.interrupted:
+            log.warning("interrupted at t = %.6g s (step %d)", self.t, self.step_count)
+            self.write_snapshot()
         for fn in self.finals:
             fn(self)
         return self.stats

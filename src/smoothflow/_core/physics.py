@@ -67,7 +67,7 @@ def eos_rho(p, eos, rho0, c0, gamma):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def pressure(rho, kind, eos, rho0, c0, gamma, p):
+def pressure(rho, eos, rho0, c0, gamma, p):
     """p_i = f(rho_i) for every particle (seed eq. 14)."""
     for i in nb.prange(rho.shape[0]):
         p[i] = eos_p(rho[i], eos, rho0, c0, gamma)

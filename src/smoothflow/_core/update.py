@@ -60,28 +60,37 @@ def collide_planes(x, v, mask, plane_p, plane_n, restitution, gap, hits):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def fluid_extremes(v, a, rho, mask, rho0, out):
-    """Per fluid row: |v|^2, |a|^2 and |rho/rho0 - 1| into ``out`` (N, 3)
-    (zero on other rows); returns the three maxima and whether all of them
-    are finite."""
+def fluid_extremes(x, v, a, rho, mask, rho0, lo, hi, out):
+    """Per fluid row: |v|^2, |a|^2, |rho/rho0 - 1| and whether x lies outside
+    the box [lo, hi], into ``out`` (N, 4) (zero on other rows).
+
+    Returns max |v|, max |a|, max |rho/rho0 - 1|, whether all of them are
+    finite, and the number of fluid particles outside the box.
+    """
     n, dim = v.shape
     for i in nb.prange(n):
         sv = 0.0
         sa = 0.0
         e = 0.0
+        away = 0.0
         if mask[i]:
             for d in range(dim):
                 sv += v[i, d] * v[i, d]
                 sa += a[i, d] * a[i, d]
+                if not (lo[d] <= x[i, d] <= hi[d]):
+                    away = 1.0
             e = abs(rho[i] / rho0 - 1.0)
         out[i, 0] = sv
         out[i, 1] = sa
         out[i, 2] = e
+        out[i, 3] = away
     m0 = m1 = m2 = 0.0
     finite = True
+    outside = 0
     for i in range(n):
         finite = finite and np.isfinite(out[i, 0]) and np.isfinite(out[i, 1]) and np.isfinite(out[i, 2])
         m0 = max(m0, out[i, 0])
         m1 = max(m1, out[i, 1])
         m2 = max(m2, out[i, 2])
-    return np.sqrt(m0), np.sqrt(m1), m2, finite
+        outside += int(out[i, 3])
+    return np.sqrt(m0), np.sqrt(m1), m2, finite, outside

@@ -57,7 +57,7 @@ def tank_run(params, fluid_x: np.ndarray, surface: float, tank: list, tank_heigh
     pad = (params.wall_layers + 1) * dx
     lo = [-pad] * params.dim
     hi = [t + pad for t in tank]
-    hi[1] = max(tank_height, surface) + pad
+    hi[1] = max(tank_height, surface) + 4.0 * surface  # room for splashes above the walls
     domain = Domain(lo, hi, [False] * params.dim)
     nu = params.mu / params.rho0
     policy = TimeStepPolicy(h=scheme.h, c0=scheme.c0, nu=nu if params.viscosity != "none" else 0.0,
