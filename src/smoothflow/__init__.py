@@ -2,9 +2,12 @@
 
 import os
 
-# numba's OpenMP layer spins while waiting; on a shared or oversubscribed
-# machine that makes threads slower than one. Passive waiting avoids it.
-os.environ.setdefault("OMP_WAIT_POLICY", "passive")
+# numba's OpenMP layer spins while it waits for work. Fully passive waiting
+# (OMP_WAIT_POLICY=passive) cost 20 % per step here; unbounded spinning
+# (active) makes an oversubscribed machine several times slower. A bounded
+# spin (about 20k iterations, tens of microseconds, then sleep) keeps the
+# speed of the default without the trap. Both can be overridden.
+os.environ.setdefault("GOMP_SPINCOUNT", "20000")
 
 __version__ = "0.1.0"
 

@@ -130,7 +130,14 @@ def cmd_info(args) -> int:
     from . import __version__
 
     print(f"smoothflow {__version__}, numba {numba.__version__}, numpy {np.__version__}")
-    print(f"threads: {numba.get_num_threads()} (threading layer {numba.config.THREADING_LAYER!r})")
+    import os
+
+    from ._core.update import axpy
+
+    one = np.ones(4)
+    axpy(one, 1.0, one, np.ones(4, np.bool_))  # start the thread pool, so the layer is known
+    print(f"threads: {numba.get_num_threads()}, threading layer {numba.threading_layer()!r}, "
+          f"GOMP_SPINCOUNT={os.environ.get('GOMP_SPINCOUNT')}, OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')}")
     return 0
 
 

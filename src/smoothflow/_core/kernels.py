@@ -54,26 +54,17 @@ def _w_and_dw(q, kid, dim):
             return 0.25 * t * t * t, -0.75 * t * t
         return 0.0, 0.0
     if kid == QUINTIC:
-        if q >= 3.0:
-            return 0.0, 0.0
-        t = 3.0 - q
-        t2 = t * t
-        t4 = t2 * t2
-        w = t4 * t
-        dw = -5.0 * t4
-        if q < 2.0:
-            t = 2.0 - q
-            t2 = t * t
-            t4 = t2 * t2
-            w -= 6.0 * t4 * t
-            dw += 30.0 * t4
-            if q < 1.0:
-                t = 1.0 - q
-                t2 = t * t
-                t4 = t2 * t2
-                w += 15.0 * t4 * t
-                dw -= 75.0 * t4
-        return w, dw
+        # branch-free: (3-q)_+^5 - 6 (2-q)_+^5 + 15 (1-q)_+^5
+        t3 = max(3.0 - q, 0.0)
+        t2 = max(2.0 - q, 0.0)
+        t1 = max(1.0 - q, 0.0)
+        s3 = t3 * t3
+        s3 *= s3
+        s2 = t2 * t2
+        s2 *= s2
+        s1 = t1 * t1
+        s1 *= s1
+        return s3 * t3 - 6.0 * s2 * t2 + 15.0 * s1 * t1, -5.0 * s3 + 30.0 * s2 - 75.0 * s1
     if q >= 2.0:
         return 0.0, 0.0
     t = 1.0 - 0.5 * q

@@ -96,10 +96,12 @@ def _scan(i, x, radius2, period, ncell, periodic, cell_of, cell_start, cell_part
                     for d in range(dim):
                         dx = min_image(x[i, d] - x[j, d], period[d])
                         r2 += dx * dx
-                    if r2 < radius2:
-                        if write:
+                    if write:
+                        if r2 < radius2:
                             out[k0 + found] = j
-                        found += 1
+                            found += 1
+                    else:
+                        found += r2 < radius2  # branch-free count
     return found
 
 

@@ -264,9 +264,9 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, 
             if use_av:
                 vj0, vj1, vj2 = _row3(v, j)
                 vx = (vi0 - vj0) * d0 + (vi1 - vj1) * d1 + (vi2 - vj2) * d2
-                if vx < 0.0:
-                    mu_ij = h * vx / (r2 + eta2)
-                    s -= (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (0.5 * (rho[i] + rho[j]))
+                # zero for receding pairs (vx >= 0), without a branch
+                mu_ij = h * min(vx, 0.0) / (r2 + eta2)
+                s -= (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (0.5 * (rho[i] + rho[j]))
             c = m[j] * s * f
             a0 += c * d0
             a1 += c * d1
