@@ -176,6 +176,10 @@ class Workspace:
         self.sigma = np.zeros((n, dim, dim))
         self.v_visc = np.zeros((n, dim))
 
+    def rates(self) -> dict[str, np.ndarray]:
+        """The rate arrays by the names used in :attr:`Scheme.evolved`."""
+        return {"dv_dt": self.dv_dt, "drho_dt": self.drho_dt}
+
     def permute(self, order: np.ndarray) -> None:
         for name, a in vars(self).items():
             setattr(self, name, np.ascontiguousarray(a[order]))

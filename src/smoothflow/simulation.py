@@ -109,8 +109,6 @@ class Simulation:
         self.neighbours = CellList(domain, scheme.support, skin * scheme.support)
         self.work = Workspace(particles.n, particles.dim)
         self.period = domain.period
-        self.lo = np.zeros(3)
-        self.lo[: domain.dim] = domain.lo
         self.hits = np.zeros(particles.n, np.int32)
         self._extremes = np.zeros((particles.n, 4))
         self._lo_box = np.full(3, -np.inf)
@@ -157,13 +155,13 @@ class Simulation:
         if "dv_dt" in names:
             self.scheme.acceleration(pa, self.neighbours, self.period, self.work)
             self.stats.rhs_evaluations += 1
-        return {"dv_dt": self.work.dv_dt, "drho_dt": self.work.drho_dt}
+        return self.work.rates()
 
     def constrain(self) -> None:
         """Periodic wrap and collision handling against the wall geometry."""
         pa = self.particles
         if np.any(self.period > 0):
-            wrap_periodic(pa.x, self.lo, self.period)
+            wrap_periodic(pa.x, self._lo_box, self.period)
         if self.walls is not None:
             self.stats.collisions += self.walls.collide(pa.x, pa.v, pa.fluid, self.hits)
 
@@ -174,7 +172,7 @@ class Simulation:
         self.work.permute(order)
         self.neighbours.invalidate()
         if self.integrator.rates is not None:
-            self.integrator.rates = {"dv_dt": self.work.dv_dt, "drho_dt": self.work.drho_dt}
+            self.integrator.rates = self.work.rates()
 
     # ------------------------------------------------------------- schedules
     def add_callback(self, interval: float, fn: Callable) -> None:

@@ -52,8 +52,8 @@ class Params3D(Params):
 #: time shift in T = t sqrt(2g/a) applied to the shifted comparison (stated wherever used)
 TIME_SHIFT = 0.175
 
-EXPECTED_RUNTIME = {"dam_break": "about 1 min (6k particles to t = 1 s)",
-                    "dam_break_3d": "about 10 min (60k particles to t = 0.5 s)"}
+EXPECTED_RUNTIME = {"dam_break": "about 1 min on 2 cores (6.4k particles to t = 1 s)",
+                    "dam_break_3d": "about 5 min on 2 cores (50k particles to t = 0.5 s)"}
 
 
 def build(p: Params, out=None):
