@@ -22,6 +22,7 @@ SMOKE = {
     "dam_break_3d": dict(resolution=5, end_time=0.01, output_interval=0.005),
     "hydrostatic": dict(resolution=8, end_time=0.02, output_interval=0.01),
     "hydrostatic_3d": dict(resolution=5, end_time=0.01, output_interval=0.005),
+    "channel": dict(resolution=8, end_time=0.005, output_interval=0.0025, sample_times="0.005"),
 }
 
 
@@ -93,8 +94,7 @@ def test_dam_break_front_against_martin_moyce():
     gate took time to open; we only guard that it stays within 20 %."""
     sim = _build("dam_break", end_time=(2.5 + TIME_SHIFT) / np.sqrt(2 * 9.81) + 0.02)
     sim.run()
-    rec = sim.finals[-1].__self__
-    TZ = rec.TZ()
+    TZ = sim.recorder.TZ()
     for which in ("pysph", "lethe"):
         assert front_error(TZ, which, shift=TIME_SHIFT).max() < 0.10, which
         assert front_error(TZ, which).max() < 0.20, which

@@ -118,6 +118,26 @@ def cmd_run(args) -> int:
     return 0
 
 
+def cmd_validate(args) -> int:
+    from .validation import suite
+
+    unknown = [c for c in args.cases if c not in suite.CASES]
+    if unknown:
+        print(f"smoothflow: unknown validation case(s) {', '.join(unknown)}; cases: {', '.join(suite.CASES)}",
+              file=sys.stderr)
+        return EXIT_CONFIG
+    if args.threads:
+        import numba
+
+        numba.set_num_threads(args.threads)
+    metrics = suite.run(args.cases or None, quick=args.quick, out=args.out)
+    failed = [m for m in metrics if not m.passed]
+    for m in metrics:
+        print(f"{'pass' if m.passed else 'FAIL'}  {m.case:<18} {m.metric:<48} {m.value:.4g} (tol {m.tolerance:.3g}, {m.resolution})")
+    print(f"{len(metrics) - len(failed)}/{len(metrics)} metrics pass; report: {Path(args.out).resolve() / 'report.md'}")
+    return 1 if failed else 0
+
+
 def cmd_list(args) -> int:
     for name, (module, _) in CASES.items():
         print(f"{name:<16} {module.SUMMARY} [{module.EXPECTED_RUNTIME[name]}]")
@@ -153,6 +173,11 @@ def main(argv=None) -> int:
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("-h", "--help", dest="help_params", action="store_true",
                      help="list the case's parameters with units and defaults")
+    val = sub.add_parser("validate", help="run the validation cases against their references")
+    val.add_argument("cases", nargs="*", help="validation cases (default: all)")
+    val.add_argument("--quick", action="store_true", help="coarse resolutions, a few minutes in total")
+    val.add_argument("--out", default="validation", metavar="DIR", help="report folder (default ./validation)")
+    val.add_argument("--threads", type=int, help="number of threads")
     sub.add_parser("list", help="list the cases")
     sub.add_parser("info", help="versions and threading")
     args = parser.parse_args(argv)
@@ -161,6 +186,8 @@ def main(argv=None) -> int:
         return cmd_run(args)
     if args.command == "list":
         return cmd_list(args)
+    if args.command == "validate":
+        return cmd_validate(args)
     if args.command == "info":
         return cmd_info(args)
     parser.print_help()

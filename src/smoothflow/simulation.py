@@ -126,6 +126,8 @@ class Simulation:
         self.vtu = None
         self.snapshots = 0
         self.interrupted = False
+        #: a case's measurement object (surge front, velocity profiles), if any
+        self.recorder = None
         if self.out is not None:
             self.out.mkdir(parents=True, exist_ok=True)
             self.vtu = VTUSeries(self.out)
@@ -175,8 +177,10 @@ class Simulation:
             self.integrator.rates = self.work.rates()
 
     # ------------------------------------------------------------- schedules
-    def add_callback(self, interval: float, fn: Callable) -> None:
-        self.callbacks.append(Callback(interval, fn, next_t=self.t))
+    def add_callback(self, interval: float, fn: Callable, start: float | None = None) -> None:
+        """Call ``fn(sim)`` at ``start`` (default: now) and every ``interval``
+        after it, and at the end time; ``interval = inf`` calls it once."""
+        self.callbacks.append(Callback(interval, fn, next_t=self.t if start is None else start))
 
     def _next_event(self) -> float:
         return min([c.next_t for c in self.callbacks if c.next_t > self.t] + [self.t_end])
@@ -186,7 +190,11 @@ class Simulation:
         for c in self.callbacks:
             if self.t >= c.next_t - eps:
                 c.fn(self)
-                c.next_t = min(c.next_t + c.interval, self.t_end) if c.next_t < self.t_end - eps else np.inf
+                nxt = c.next_t + c.interval
+                if nxt >= self.t_end - eps:
+                    last = np.isfinite(c.interval) and c.next_t < self.t_end - eps
+                    nxt = self.t_end if last else np.inf
+                c.next_t = nxt
 
     # ---------------------------------------------------------------- output
     def write_snapshot(self, sim=None) -> None:

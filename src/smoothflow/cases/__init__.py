@@ -2,7 +2,7 @@
 ``build(params, out)`` returning a :class:`~smoothflow.simulation.Simulation`,
 and a one-line ``SUMMARY``."""
 
-from . import dam_break, hydrostatic
+from . import channel, dam_break, hydrostatic
 
 #: case name -> (module, Params class)
 CASES = {
@@ -10,4 +10,5 @@ CASES = {
     "dam_break_3d": (dam_break, dam_break.Params3D),
     "hydrostatic": (hydrostatic, hydrostatic.Params),
     "hydrostatic_3d": (hydrostatic, hydrostatic.Params3D),
+    "channel": (channel, channel.Params),
 }

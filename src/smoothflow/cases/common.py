@@ -24,13 +24,15 @@ def gravity(params) -> tuple:
     return tuple(g)
 
 
-def scheme_for(params, dx: float, u_ref: float) -> Scheme:
+def scheme_for(params, dx: float, u_ref: float, g: tuple | None = None) -> Scheme:
+    """The scheme the numerical parameters describe; ``g`` replaces gravity
+    as the body force."""
     return Scheme(
         dim=params.dim, h=params.h_factor * dx, c0=sound_speed(params, u_ref), rho0=params.rho0,
         kernel=params.kernel, eos=params.eos, gamma=params.gamma, viscosity=params.viscosity,
         mu=params.mu, lam=params.lam, alpha=params.alpha, beta=params.beta,
         diffusion=params.diffusion, delta=params.delta, wall=params.wall,
-        no_slip=params.slip == "no_slip", g=gravity(params),
+        no_slip=params.slip == "no_slip", g=gravity(params) if g is None else g,
     )
 
 

@@ -64,7 +64,8 @@ def build(p: Params, out=None):
     fluid = lattice([0.0] * p.dim, block_hi, dx)
     u_ref = np.sqrt(2.0 * p.g * H)  # free-fall speed from the column top
     sim = tank_run(p, fluid, H, tank, p.tank_height * p.a, dx, u_ref, out, "dam break")
-    FrontRecorder(sim, p).attach()
+    sim.recorder = FrontRecorder(sim, p)
+    sim.recorder.attach()
     return sim
 
 

@@ -1,0 +1,233 @@
+"""``smoothflow validate``: run cases, compare with references, report.
+
+Each case is a function ``(quick, out) -> list[Metric]`` registered in
+:data:`CASES`; it runs the solver with the project's default scheme (a case
+chooses only the viscous formulation and its physical inputs), compares with
+an analytic solution or published data, and draws one PNG. The runner writes
+``report.md`` and ``metrics.json`` and passes only if every metric does.
+
+Tolerances for ``--quick`` (coarse resolutions, used by the test suite) are
+stated next to each case with the reason; the full-resolution targets are
+those of the validation issue.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..cases import CASES as RUN_CASES
+from ..params import make
+
+
+@dataclass
+class Metric:
+    case: str
+    metric: str
+    value: float
+    tolerance: float
+    passed: bool
+    resolution: str
+    wall_s: float
+
+    def __post_init__(self):
+        self.value, self.tolerance, self.wall_s = float(self.value), float(self.tolerance), float(self.wall_s)
+        self.passed = bool(self.passed)
+
+    def as_json(self) -> dict:
+        """The fields, with a missing tolerance (NaN) as null."""
+        d = asdict(self)
+        d["tolerance"] = None if np.isnan(self.tolerance) else self.tolerance
+        return d
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _run(case: str, **kw):
+    module, cls = RUN_CASES[case]
+    params = make(cls, kw)
+    sim = module.build(params)
+    start = time.perf_counter()
+    sim.run()
+    return sim, params, time.perf_counter() - start
+
+
+# ---------------------------------------------------------------- channel
+#: Morris et al. (1997) sampling times for L = 1 mm, nu = 1e-6 m^2/s; 1 s is steady (first mode e^-9.9)
+CHANNEL_TIMES = (0.0225, 0.045, 0.1125, 1.0)
+
+
+def _channel(flow: str, viscosity: str, quick: bool, out: Path) -> list[Metric]:
+    """Start-up Poiseuille or Couette flow against the series solution.
+
+    Full: L/dx = 40, targets max|u - u_exact|/u_max < 1 % (Poiseuille) or
+    0.5 % (Couette) at steady state and < 2 % at the transient times.
+    Quick: L/dx = 20; the same targets doubled, since the error of the
+    second-order kernel sums grows about twofold from L/dx = 40 to 20."""
+    res = 20 if quick else 40
+    sim, p, wall = _run("channel", flow=flow, viscosity=viscosity, resolution=res,
+                        sample_times=",".join(map(str, CHANNEL_TIMES)))
+    rec = sim.recorder
+    errs = rec.errors()
+    steady_tol = 0.01 if flow == "poiseuille" else 0.005
+    scale = 2.0 if quick else 1.0
+    name = f"{flow}_{viscosity}"
+    rows = []
+    for t, e in errs.items():
+        tol = scale * (steady_tol if t == max(errs) else 0.02)
+        label = "steady" if t == max(errs) else f"t={t:g}s"
+        rows.append(Metric(name, f"max|u-u_exact|/u_max {label}", e, tol, e < tol, f"L/dx={res}", wall))
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5, 4), dpi=110)
+    from ..cases.channel import u_max
+
+    U = u_max(p)
+    yy = np.linspace(0, p.L, 200)
+    for t, (y, u) in rec.profiles.items():
+        ax.plot(rec.exact(yy, t) / U, yy / p.L, "k-", lw=1)
+        ax.plot(u / U, y / p.L, ".", ms=3, label=f"t = {t:g} s")
+    ax.set_xlabel("u / u_max")
+    ax.set_ylabel("y / L")
+    ax.set_title(f"{flow} ({viscosity} viscosity), L/dx = {res}; lines: Morris et al. 1997")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / f"{name}.png")
+    plt.close(fig)
+    return rows
+
+
+# ------------------------------------------------------------- hydrostatic
+def hydrostatic(quick: bool, out: Path) -> list[Metric]:
+    """Tank at rest, 5 s (quick: H/dx = 20, 2 s). Targets: bottom pressure
+    within 0.5 % of rho g H; max speed below 1e-3 sqrt(g H) at the end.
+    Quick tolerances: 2 % and 2e-2 sqrt(gH), those of the core-solver issue's
+    hydrostatic check, as the coarse column has not settled after 2 s."""
+    from ..cases.hydrostatic import profile
+
+    rows = []
+    for res in ((20,) if quick else (40, 80)):
+        end = 2.0 if quick else 5.0
+        sim, p, wall = _run("hydrostatic", resolution=res, end_time=end)
+        y, pr = profile(sim, p)
+        scale = p.rho0 * p.g * p.H
+        e_p = abs(pr[0] - scale) / scale
+        fluid = sim.particles.fluid
+        speed = np.linalg.norm(sim.particles.v[fluid], axis=1).max() / np.sqrt(p.g * p.H)
+        tol_p, tol_u = (0.02, 0.02) if quick else (0.005, 1e-3)
+        rows += [Metric("hydrostatic", "|p_bottom - rho g H| / rho g H", e_p, tol_p, e_p < tol_p, f"H/dx={res}", wall),
+                 Metric("hydrostatic", "max|u| / sqrt(g H) at end", speed, tol_u, speed < tol_u, f"H/dx={res}", wall)]
+        plt = _plt()
+        fig, ax = plt.subplots(figsize=(4, 4.5), dpi=110)
+        ax.plot(p.rho0 * p.g * (p.H - y) / scale, y / p.H, "k-", label="rho g (H - y)")
+        ax.plot(pr / scale, y / p.H, "o", mfc="none", ms=3, label=f"smoothflow H/dx = {res}")
+        ax.set_xlabel("p / rho g H")
+        ax.set_ylabel("y / H")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out / f"hydrostatic_{res}.png")
+        plt.close(fig)
+    return rows
+
+
+# -------------------------------------------------------------- dam break
+def dam_break(quick: bool, out: Path) -> list[Metric]:
+    """Surge front against Martin & Moyce (1952), both digitisations, T in
+    [0.5, 2.5]. Target at the finest resolution (a/dx = 100; quick: 25):
+    mean relative error <= 5 %, raw and with the stated time shift
+    (:data:`~smoothflow.cases.dam_break.TIME_SHIFT`); the shifted error
+    must shrink with resolution."""
+    from ..cases.dam_break import TIME_SHIFT, front_error
+
+    resolutions = (12, 25) if quick else (25, 50, 100)
+    t_end = (2.5 + TIME_SHIFT) / np.sqrt(2 * 9.81) + 0.02
+    rows, curves, shifted = [], {}, []
+    for res in resolutions:
+        sim, p, wall = _run("dam_break", resolution=res, end_time=t_end)
+        TZ = sim.recorder.TZ()
+        curves[res] = TZ
+        for which in ("pysph", "lethe"):
+            for shift in (0.0, TIME_SHIFT):
+                e = float(front_error(TZ, which, shift=shift).mean())
+                label = f"mean |Z-Z_exp|/Z_exp ({which}, time shift {shift:g})"
+                # the target applies to the shifted comparison at the finest
+                # resolution; the other rows are reported without a tolerance
+                judged = shift > 0 and res == resolutions[-1]
+                tol = 0.05 if judged else float("nan")
+                rows.append(Metric("dam_break", label, e, tol, e <= tol if judged else True, f"a/dx={res}", wall))
+                if shift:
+                    shifted.append((res, which, e))
+    for which in ("pysph", "lethe"):
+        errs = [e for r, w, e in shifted if w == which]
+        shrinks = all(b <= a * 1.02 for a, b in zip(errs, errs[1:]))
+        rows.append(Metric("dam_break", f"shifted error shrinks with resolution ({which})",
+                           float(shrinks), 1.0, shrinks, ",".join(map(str, resolutions)), 0.0))
+    plt = _plt()
+    from ..reference import martin_moyce
+
+    fig, ax = plt.subplots(figsize=(6, 4.5), dpi=110)
+    for res, TZ in curves.items():
+        ax.plot(TZ[:, 0], TZ[:, 1], "-", label=f"a/dx = {res}")
+    for which, mk in (("pysph", "o"), ("lethe", "s")):
+        ref = martin_moyce(which)
+        ax.plot(ref[:, 0], ref[:, 1], mk, mfc="none", label=f"Martin & Moyce ({which})")
+    ax.set_xlim(0, 3.2)
+    ax.set_ylim(1, 4.2)
+    ax.set_xlabel("T = t sqrt(2g/a)")
+    ax.set_ylabel("Z = x/a")
+    ax.set_title("Dam break surge front (unshifted)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "dam_break.png")
+    plt.close(fig)
+    return rows
+
+
+CASES = {
+    "poiseuille_stress": lambda q, o: _channel("poiseuille", "stress", q, o),
+    "poiseuille_morris": lambda q, o: _channel("poiseuille", "morris", q, o),
+    "couette_stress": lambda q, o: _channel("couette", "stress", q, o),
+    "couette_morris": lambda q, o: _channel("couette", "morris", q, o),
+    "hydrostatic": hydrostatic,
+    "dam_break": dam_break,
+}
+
+
+def run(names=None, quick: bool = False, out: Path | str = "validation") -> list[Metric]:
+    """Run the named cases (all by default); write report.md, metrics.json
+    and the figures into ``out``; return every metric."""
+    names = list(names or CASES)
+    unknown = [n for n in names if n not in CASES]
+    if unknown:
+        raise ValueError(f"unknown validation case(s) {unknown}; cases: {', '.join(CASES)}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    metrics: list[Metric] = []
+    for name in names:
+        metrics += CASES[name](quick, out)
+        write_report(metrics, out, quick)
+    return metrics
+
+
+def write_report(metrics: list[Metric], out: Path, quick: bool) -> None:
+    (out / "metrics.json").write_text(json.dumps([m.as_json() for m in metrics], indent=1))
+    lines = [f"# smoothflow validation ({'quick' if quick else 'full'})", "",
+             "| case | metric | value | tolerance | pass | resolution | wall s |", "|---|---|---|---|---|---|---|"]
+    for m in metrics:
+        tol = "-" if np.isnan(m.tolerance) else f"{m.tolerance:.4g}"
+        lines.append(f"| {m.case} | {m.metric} | {m.value:.4g} | {tol} | "
+                     f"{'yes' if m.passed else '**no**'} | {m.resolution} | {m.wall_s:.1f} |")
+    lines.append("")
+    for png in sorted(out.glob("*.png")):
+        lines.append(f"![{png.stem}]({png.name})")
+    (out / "report.md").write_text("\n".join(lines) + "\n")

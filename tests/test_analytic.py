@@ -1,0 +1,40 @@
+"""Self-tests of the analytic reference solutions (Morris et al. 1997)."""
+
+import numpy as np
+import pytest
+
+from smoothflow.validation.analytic import couette, poiseuille
+
+L, NU, F, V0 = 1e-3, 1e-6, 1e-4, 1.25e-5
+UMAX = F * L**2 / (8 * NU)
+
+
+def test_poiseuille_limits():
+    y = np.linspace(0, L, 41)
+    assert np.abs(poiseuille(y, 0.0, F, NU, L)).max() < 1e-5 * UMAX  # at rest (series truncation)
+    steady = F / (2 * NU) * y * (L - y)
+    assert np.allclose(poiseuille(y, 10.0, F, NU, L), steady, atol=1e-12 * UMAX)
+    assert poiseuille(np.array([L / 2]), 10.0, F, NU, L)[0] == pytest.approx(UMAX, rel=1e-12)
+
+
+@pytest.mark.parametrize("t", [0.01, 0.05, 0.2])
+def test_poiseuille_satisfies_the_pde(t):
+    """u_t = nu u_yy + F, by central differences (relative error 1e-5)."""
+    y = np.linspace(0.1 * L, 0.9 * L, 9)
+    dt, dy = 1e-6, 1e-6
+    u_t = (poiseuille(y, t + dt, F, NU, L) - poiseuille(y, t - dt, F, NU, L)) / (2 * dt)
+    u_yy = (poiseuille(y + dy, t, F, NU, L) - 2 * poiseuille(y, t, F, NU, L) + poiseuille(y - dy, t, F, NU, L)) / dy**2
+    assert np.allclose(u_t, NU * u_yy + F, rtol=1e-4, atol=1e-5 * F)
+
+
+def test_couette_limits_and_pde():
+    y = np.linspace(0, L, 41)
+    assert np.allclose(couette(y, 10.0, V0, NU, L), V0 * y / L, atol=1e-12 * V0)
+    for t in (0.01, 0.05):
+        u = couette(np.array([0.0, L]), t, V0, NU, L)
+        assert abs(u[0]) < 1e-12 * V0 and u[1] == pytest.approx(V0, rel=1e-9)
+        yi = np.linspace(0.1 * L, 0.9 * L, 9)
+        dt, dy = 1e-6, 1e-6
+        u_t = (couette(yi, t + dt, V0, NU, L) - couette(yi, t - dt, V0, NU, L)) / (2 * dt)
+        u_yy = (couette(yi + dy, t, V0, NU, L) - 2 * couette(yi, t, V0, NU, L) + couette(yi - dy, t, V0, NU, L)) / dy**2
+        assert np.allclose(u_t, NU * u_yy, rtol=1e-4, atol=1e-6 * V0 / t)
