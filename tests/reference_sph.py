@@ -30,13 +30,19 @@ def velocity_gradient(x, v, m, rho, kernel, h, period=None):
     return np.einsum("j,ija,ijb->iab", V, du, dW)
 
 
-def momentum(x, v, m, rho, p, sig, kernel, h, alpha, beta, c0, mu_morris=None, period=None):
+def momentum(x, v, m, rho, p, sig, kernel, h, alpha, beta, c0, mu_morris=None, period=None, wall=None,
+             v_wall=None):
+    """Fluid accelerations. ``sig`` given: the stress form over fluid pairs
+    and, with ``wall`` (a mask), the Morris term with ``mu_morris`` and the
+    ghost velocities ``v_wall`` for fluid-wall pairs."""
     dx, r, _, dW = pairs(x, kernel, h, period)
     P = p / rho**2
     acc = -np.einsum("j,ij,ijd->id", m, P[:, None] + P[None, :], dW)
+    wall = np.zeros(len(x), bool) if wall is None else wall
     if sig is not None:
         S = sig / rho[:, None, None] ** 2
-        acc += np.einsum("j,ijab,ijb->ia", m, S[:, None] + S[None, :], dW)
+        fluid_j = (~wall)[None, :, None, None]
+        acc += np.einsum("j,ijab,ijb->ia", m, np.where(fluid_j, S[:, None] + S[None, :], 0.0), dW)
     vij = v[:, None, :] - v[None, :, :]
     eta2 = 0.01 * h * h
     if alpha > 0 or beta > 0:
@@ -48,5 +54,9 @@ def momentum(x, v, m, rho, p, sig, kernel, h, alpha, beta, c0, mu_morris=None, p
     if mu_morris is not None:
         xdW = (dx * dW).sum(-1)
         c = m[None, :] * 2 * mu_morris * xdW / (rho[:, None] * rho[None, :] * (r**2 + eta2))
+        if sig is not None:  # walls only, with their ghost velocities
+            c = np.where(wall[None, :], c, 0.0)
+            vij = v[:, None, :] - np.where(wall[:, None], v_wall, v)[None, :, :]
         acc += np.einsum("ij,ijd->id", c, vij)
+    acc[wall] = 0.0
     return acc

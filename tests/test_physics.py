@@ -133,6 +133,16 @@ def test_adami_wall_pressure_and_ghost_velocity():
     ghost = np.where(has[:, None], 2 * v[n_f:] - ut, v[n_f:])
     _close(work.v_visc[n_f:], ghost)
     assert np.all(work.dv_dt[n_f:] == 0) and np.all(work.drho_dt[n_f:] == 0)
+    # fluid accelerations: stress form among fluid, Morris traction from the walls
+    p_all = np.r_[p_f, pw]
+    rho_all = pa.rho.copy()  # wall densities from the inverse EOS of p_w
+    v_visc = np.where((kind == WALL)[:, None], work.v_visc, v)
+    gv = ref.velocity_gradient(x, v_visc, pa.m, rho_all, s.W, s.h)
+    D = 0.5 * (gv + gv.transpose(0, 2, 1))
+    sig = -s.mu * np.einsum("iaa->i", D)[:, None, None] * np.eye(2) + 2 * s.mu * D
+    want = ref.momentum(x, v, pa.m, rho_all, p_all, sig, s.W, s.h, 0, 0, 20.0, mu_morris=s.mu,
+                        wall=kind == WALL, v_wall=work.v_visc) + np.where((kind == WALL)[:, None], 0, g)
+    _close(work.dv_dt, want)
     assert has.sum() > len(wall) // 2
 
 

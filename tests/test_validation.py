@@ -1,11 +1,7 @@
 """The quick validation suite, so CI guards accuracy (tier 2).
 
 Each case states its quick tolerances and why in
-:mod:`smoothflow.validation.suite`. The seed's stress formulation on the
-channel flows is not in this list: at L/dx = 20 it misses its targets
-(Poiseuille 8-14 %, Couette 4 % at steady state, from an odd-even velocity
-mode next to the walls); the validation issue tracks it, and the full
-``smoothflow validate`` reports it.
+:mod:`smoothflow.validation.suite`.
 """
 
 import json
@@ -14,7 +10,7 @@ import pytest
 
 from smoothflow.validation import suite
 
-GUARDED = ["poiseuille_morris", "couette_morris", "hydrostatic", "dam_break"]
+GUARDED = list(suite.CASES)
 
 
 @pytest.mark.parametrize("case", GUARDED)

@@ -2,11 +2,12 @@
 
 import os
 
-# numba's OpenMP layer spins while it waits for work. Fully passive waiting
-# (OMP_WAIT_POLICY=passive) cost 20 % per step here; unbounded spinning
-# (active) makes an oversubscribed machine several times slower. A bounded
-# spin (about 20k iterations, tens of microseconds, then sleep) keeps the
-# speed of the default without the trap. Both can be overridden.
+# Threading layer: numba takes TBB (a dependency) first. Measured here, with
+# two 2-thread runs sharing the 2 cores, a small case took 18 s under the
+# OpenMP layer (with any wait policy) against 1.1 s under TBB, while alone
+# both ran the dam break at the same 3.5 ms per step. Where TBB is missing
+# and OpenMP is used, a bounded spin (about 20k iterations, then sleep)
+# avoids burning the cores while waiting. `smoothflow info` says which.
 os.environ.setdefault("GOMP_SPINCOUNT", "20000")
 
 __version__ = "0.1.0"

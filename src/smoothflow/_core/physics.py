@@ -229,6 +229,14 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, 
 
         sum_j m_j 2 mu (x_ij . grad_i W_ij) / (rho_i rho_j (r_ij^2 + 0.01 h^2)) u_ij
 
+    With the stress form the sum over sigma runs over fluid neighbours only:
+    a wall particle has no stress of its own (its ghost velocity, a Shepard
+    average, is too crude a velocity field to differentiate: the stresses of
+    the deeper wall layers come out with the wrong sign and excite an
+    odd-even velocity mode, 8 % in Poiseuille flow at L/dx = 40). The
+    traction of the walls is the Morris pair term above with the ghost
+    velocities of Adami et al. (2012), u_ij = u_i - v_visc_j.
+
     ``Pi_ij`` is the artificial viscosity of Monaghan (1992)::
 
         Pi_ij = (-alpha c0 mu_ij + beta mu_ij^2) / rho_ij,  mu_ij = h u_ij.x_ij / (r_ij^2 + 0.01 h^2)
@@ -271,7 +279,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, 
             a0 += c * d0
             a1 += c * d1
             a2 += c * d2
-            if visc == VISC_STRESS:
+            if visc == VISC_STRESS and kind[j] == FLUID:
                 # (sigma_i/rho_i^2 + sigma_j/rho_j^2) . grad_i W_ij
                 t0 = t1 = t2 = 0.0
                 for b in range(dim):
@@ -285,7 +293,8 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, 
                 a0 += c * t0
                 a1 += c * t1
                 a2 += c * t2
-            elif visc == VISC_MORRIS:
+            elif visc != VISC_NONE:
+                # Morris et al.; with the stress form, the traction of walls
                 uj0, uj1, uj2 = _row3(v_visc, j)
                 c = m[j] * 2.0 * mu * f * r2 / (rho[i] * rho[j] * (r2 + eta2))
                 a0 += c * (ui0 - uj0)
