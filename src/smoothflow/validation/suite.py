@@ -107,6 +107,44 @@ def _channel(flow: str, viscosity: str, quick: bool, out: Path) -> list[Metric]:
     return rows
 
 
+def convergence(quick: bool, out: Path) -> list[Metric]:
+    """Observed order of the steady Poiseuille error, both viscous forms.
+
+    L/dx = 20, 40, 80 (quick: 10, 20, 40), error max|u - u_exact|/u_max at
+    t = 1 s (steady). The issue asks for the order to be reported; the only
+    check is that the error decreases (order > 0) between the two finest
+    resolutions."""
+    resolutions = (10, 20, 40) if quick else (20, 40, 80)
+    rows = []
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5, 4), dpi=110)
+    for viscosity in ("stress", "morris"):
+        errs, wall_total = [], 0.0
+        for res in resolutions:
+            sim, p, wall = _run("channel", flow="poiseuille", viscosity=viscosity, resolution=res,
+                                sample_times="1.0", end_time=1.0)
+            errs.append(sim.recorder.errors()[1.0])
+            wall_total += wall
+        orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+        label = ",".join(map(str, resolutions))
+        for res, e in zip(resolutions, errs):
+            rows.append(Metric(f"convergence_{viscosity}", "steady Poiseuille error", e, float("nan"), True,
+                               f"L/dx={res}", wall_total))
+        rows.append(Metric(f"convergence_{viscosity}", "observed order (two finest), must be > 0", orders[-1],
+                           0.0, orders[-1] > 0.0, label, wall_total))
+        ax.loglog(resolutions, errs, "o-", label=f"{viscosity}: orders {np.round(orders, 2).tolist()}")
+    ref = np.array(resolutions, float)
+    ax.loglog(ref, errs[0] * (ref[0] / ref) ** 2, "k--", lw=1, label="slope 2")
+    ax.set_xlabel("L / dx")
+    ax.set_ylabel("max|u - u_exact| / u_max (steady)")
+    ax.set_title("Poiseuille flow: convergence")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "convergence_poiseuille.png")
+    plt.close(fig)
+    return rows
+
+
 # ------------------------------------------------------------- hydrostatic
 def hydrostatic(quick: bool, out: Path) -> list[Metric]:
     """Tank at rest, 5 s (quick: H/dx = 20, 2 s). Targets: bottom pressure
@@ -198,6 +236,7 @@ CASES = {
     "poiseuille_morris": lambda q, o: _channel("poiseuille", "morris", q, o),
     "couette_stress": lambda q, o: _channel("couette", "stress", q, o),
     "couette_morris": lambda q, o: _channel("couette", "morris", q, o),
+    "convergence_poiseuille": convergence,
     "hydrostatic": hydrostatic,
     "dam_break": dam_break,
 }
