@@ -130,7 +130,11 @@ def cmd_validate(args) -> int:
         import numba
 
         numba.set_num_threads(args.threads)
-    metrics = suite.run(args.cases or None, quick=args.quick, out=args.out)
+    try:
+        metrics = suite.run(args.cases or None, quick=args.quick, out=args.out)
+    except KeyboardInterrupt:
+        print(f"interrupted; the report so far is in {Path(args.out).resolve()}", file=sys.stderr)
+        return 130
     failed = [m for m in metrics if not m.passed]
     for m in metrics:
         print(f"{'pass' if m.passed else 'FAIL'}  {m.case:<18} {m.metric:<48} {m.value:.4g} (tol {m.tolerance:.3g}, {m.resolution})")

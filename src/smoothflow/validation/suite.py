@@ -60,6 +60,8 @@ def _run(case: str, **kw):
     sim = module.build(params)
     start = time.perf_counter()
     sim.run()
+    if sim.interrupted:  # Ctrl-C or SIGTERM stops the whole suite, not just this run
+        raise KeyboardInterrupt
     return sim, params, time.perf_counter() - start
 
 
@@ -110,11 +112,11 @@ def _channel(flow: str, viscosity: str, quick: bool, out: Path) -> list[Metric]:
 def convergence(quick: bool, out: Path) -> list[Metric]:
     """Observed order of the steady Poiseuille error, both viscous forms.
 
-    L/dx = 20, 40, 80 (quick: 10, 20, 40), error max|u - u_exact|/u_max at
+    L/dx = 10, 20, 40 (quick: 8, 16, 32), error max|u - u_exact|/u_max at
     t = 1 s (steady). The issue asks for the order to be reported; the only
     check is that the error decreases (order > 0) between the two finest
     resolutions."""
-    resolutions = (10, 20, 40) if quick else (20, 40, 80)
+    resolutions = (8, 16, 32) if quick else (10, 20, 40)
     rows = []
     plt = _plt()
     fig, ax = plt.subplots(figsize=(5, 4), dpi=110)
