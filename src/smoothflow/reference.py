@@ -22,6 +22,14 @@ def load(name: str) -> tuple[list[str], np.ndarray]:
     return header, data
 
 
+def buchner_pressure() -> np.ndarray:
+    """Buchner (2002) impact-wall pressure, dam break H x 2H in a tank
+    5.366 H long: rows (T, P), T = t sqrt(g/H), P = p/(rho g H), sorted by T
+    (the digitised points are not time-ordered in the file)."""
+    data = load("dambreak2d_pressure_Buchner2002_P1_pysph.csv")[1]
+    return data[np.argsort(data[:, 0], kind="stable")]
+
+
 def martin_moyce(which: str = "pysph") -> np.ndarray:
     """Martin & Moyce (1952) surge front, column height 2a: rows (T, Z) with
     T = t sqrt(2 g / a), Z = z / a."""

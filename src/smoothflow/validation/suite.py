@@ -233,6 +233,89 @@ def dam_break(quick: bool, out: Path) -> list[Metric]:
     return rows
 
 
+# --------------------------------------------------- dam break wall pressure
+#: probe height on the impact wall, as a fraction of H (the PySPH and jax-sph
+#: placement of the reference's probe P1; TrixiParticles uses 0.267 H)
+BUCHNER_PROBE = 0.2
+#: half-width of the centred moving average applied to the probe signal [s]
+BUCHNER_WINDOW = 0.01
+
+
+def first_crossing(T: np.ndarray, P: np.ndarray, level: float) -> float:
+    """First T at which P reaches ``level`` (linear interpolation)."""
+    k = int(np.argmax(P >= level))
+    if P[k] < level:
+        return float("nan")
+    if k == 0:
+        return float(T[0])
+    return float(T[k - 1] + (level - P[k - 1]) * (T[k] - T[k - 1]) / (P[k] - P[k - 1]))
+
+
+def buchner(quick: bool, out: Path) -> list[Metric]:
+    """Dam break H x 2H (H = 0.6 m) in a tank 5.366 H long and 3 H high,
+    pressure on the impact wall at y = BUCHNER_PROBE H, against Buchner
+    (2002). The probe is the Shepard interpolation of fluid and wall
+    pressures at the wall surface, every 2.5 ms, smoothed by a centred
+    moving average of +-BUCHNER_WINDOW (a sensor's response time).
+    Targets (full, H/dx = 40): impact time (first P >= 0.3) within 5 %;
+    mean P over T in [3, 5] within 10 %. Quick (H/dx = 20): the same."""
+    from ..diagnostics import interpolate
+    from ..reference import buchner_pressure
+
+    H = 0.6
+    res = 20 if quick else 40
+    g = 9.81
+    module, cls = RUN_CASES["dam_break"]
+    params = make(cls, dict(a=2 * H, column_ratio=0.5, resolution=2 * res, tank_length=5.366 / 2,
+                            tank_height=1.5, end_time=6.0 * np.sqrt(H / g), front_interval=1.0))
+    sim = module.build(params)
+    L = 5.366 * H
+    probe = np.array([[L, BUCHNER_PROBE * H]])
+    samples = []
+
+    def sample(s):
+        pa = s.particles
+        samples.append((s.t, interpolate(pa, probe, pa.p, s.scheme.W, s.scheme.h, kinds=(0, 1))[0]))
+
+    sim.add_callback(0.0025, sample)
+    start = time.perf_counter()
+    sim.run()
+    wall = time.perf_counter() - start
+    t, p = np.array(samples).T
+    p = np.nan_to_num(p)
+    k = max(1, int(round(BUCHNER_WINDOW / 0.0025)))
+    p_s = np.convolve(np.pad(p, k, mode="edge"), np.ones(2 * k + 1) / (2 * k + 1), mode="valid")
+    T, P = t * np.sqrt(g / H), p_s / (1000.0 * g * H)
+    ref = buchner_pressure()
+    t_imp_ref = first_crossing(ref[:, 0], ref[:, 1], 0.3)
+    t_imp = first_crossing(T, P, 0.3)
+    e_imp = abs(t_imp - t_imp_ref) / t_imp_ref
+    win = (ref[:, 0] >= 3) & (ref[:, 0] <= 5)
+    mean_ref = ref[win, 1].mean()
+    mean_sim = P[(T >= 3) & (T <= 5)].mean()
+    e_mean = abs(mean_sim - mean_ref) / abs(mean_ref)
+    resl = f"H/dx={res}, probe {BUCHNER_PROBE}H"
+    rows = [Metric("buchner", f"impact time (P=0.3): sim {t_imp:.3f} vs exp {t_imp_ref:.3f}", e_imp, 0.05,
+                   e_imp < 0.05, resl, wall),
+            Metric("buchner", f"mean P, T in [3,5]: sim {mean_sim:.3f} vs exp {mean_ref:.3f}", e_mean, 0.10,
+                   e_mean < 0.10, resl, wall)]
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 4), dpi=110)
+    ax.plot(ref[:, 0], ref[:, 1], "o", mfc="none", ms=4, label="Buchner 2002 (P1)")
+    ax.plot(t * np.sqrt(g / H), p / (1000 * g * H), "-", lw=0.5, alpha=0.5, label="smoothflow raw")
+    ax.plot(T, P, "-", label=f"smoothflow, +-{BUCHNER_WINDOW * 1e3:g} ms average")
+    ax.set_xlim(0, 6)
+    ax.set_ylim(-0.2, 1.5)
+    ax.set_xlabel("T = t sqrt(g/H)")
+    ax.set_ylabel("P = p / (rho g H)")
+    ax.set_title(f"Dam break impact pressure at y = {BUCHNER_PROBE} H, H/dx = {res}")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "buchner.png")
+    plt.close(fig)
+    return rows
+
+
 CASES = {
     "poiseuille_stress": lambda q, o: _channel("poiseuille", "stress", q, o),
     "poiseuille_morris": lambda q, o: _channel("poiseuille", "morris", q, o),
@@ -241,6 +324,7 @@ CASES = {
     "convergence_poiseuille": convergence,
     "hydrostatic": hydrostatic,
     "dam_break": dam_break,
+    "buchner": buchner,
 }
 
 
