@@ -130,10 +130,10 @@ def convergence(quick: bool, out: Path) -> list[Metric]:
         orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
         label = ",".join(map(str, resolutions))
         for res, e in zip(resolutions, errs):
-            rows.append(Metric(f"convergence_{viscosity}", "steady Poiseuille error", e, float("nan"), True,
-                               f"L/dx={res}", wall_total))
-        rows.append(Metric(f"convergence_{viscosity}", "observed order (two finest), must be > 0", orders[-1],
-                           0.0, orders[-1] > 0.0, label, wall_total))
+            rows.append(Metric("convergence_poiseuille", f"steady error, {viscosity} viscosity", e, float("nan"),
+                               True, f"L/dx={res}", wall_total))
+        rows.append(Metric("convergence_poiseuille", f"observed order (two finest), {viscosity}, must be > 0",
+                           orders[-1], 0.0, orders[-1] > 0.0, label, wall_total))
         ax.loglog(resolutions, errs, "o-", label=f"{viscosity}: orders {np.round(orders, 2).tolist()}")
     ref = np.array(resolutions, float)
     ax.loglog(ref, errs[0] * (ref[0] / ref) ** 2, "k--", lw=1, label="slope 2")
