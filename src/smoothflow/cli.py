@@ -114,6 +114,8 @@ def cmd_run(args) -> int:
         f"particle-steps/s), dt {stats.dt_min:.2e}..{stats.dt_max:.2e} s, "
         f"max |rho/rho0 - 1| = {stats.max_density_error:.2%}, wall collisions = {stats.collisions}"
     )
+    limits = ", ".join(f"{k} {v / stats.steps:.0%}" for k, v in sorted(stats.limit_counts.items()))
+    print(f"time step limited by: {limits}; {stats.rhs_evaluations} right-hand-side evaluations")
     print(f"results: {out.resolve()}")
     return 0
 

@@ -64,7 +64,6 @@ class KickDriftKick(_Integrator):
     """
 
     name = "kdk"
-    evaluations_per_step = 1
 
     def step(self, state, rhs, constrain, dt: float) -> None:
         drift, density = self._split(state)
@@ -93,7 +92,6 @@ class PredictorCorrector(_Integrator):
     """
 
     name = "pc"
-    evaluations_per_step = 2
 
     def step(self, state, rhs, constrain, dt: float) -> None:
         drift, _ = self._split(state)

@@ -87,7 +87,7 @@ def describe(f) -> str:
     return " and ".join(parts) if parts else "any"
 
 
-def _coerce(name, raw, tp, optional):
+def _coerce(raw, tp, optional):
     if optional and (raw is None or (isinstance(raw, str) and raw.lower() in ("none", "auto", ""))):
         return None
     if tp is bool:
@@ -139,7 +139,7 @@ def make(cls, overrides: dict | None = None):
         f = known[key]
         tp, optional = _base_type(hints[key])
         try:
-            value = _coerce(key, raw, tp, optional)
+            value = _coerce(raw, tp, optional)
         except (TypeError, ValueError):
             problems.append(f"{key} = {raw!r}: expected {'none or ' if optional else ''}{tp.__name__} ({describe(f)})")
             continue
