@@ -23,6 +23,7 @@ SMOKE = {
     "hydrostatic": dict(resolution=8, end_time=0.02, output_interval=0.01),
     "hydrostatic_3d": dict(resolution=5, end_time=0.01, output_interval=0.005),
     "channel": dict(resolution=8, end_time=0.005, output_interval=0.0025, sample_times="0.005"),
+    "taylor_green": dict(resolution=12, end_time=0.01, output_interval=0.005),
 }
 
 

@@ -12,7 +12,7 @@ from dataclasses import MISSING, dataclass, field, fields, replace
 
 from .integrators import INTEGRATORS
 from .kernels import KERNELS
-from .scheme import DIFFUSION, EOS, VISCOSITY, WALLS
+from .scheme import DIFFUSION, EOS, SHIFTING, VISCOSITY, WALLS
 
 
 class ConfigError(ValueError):
@@ -48,6 +48,8 @@ class NumericsParams:
     beta: float = param(0.0, "Monaghan artificial viscosity beta", lo=0.0, hi=4.0)
     diffusion: str = param("fourtakas", "density diffusion (delta-SPH)", choices=tuple(DIFFUSION))
     delta: float = param(0.1, "density diffusion coefficient", lo=0.0, hi=1.0)
+    shifting: str = param("none", "particle shifting after each step (Sun et al. 2017; no free surface)",
+                          choices=SHIFTING)
     wall: str = param("adami", "wall model: Adami et al. 2012 or dynamic boundary particles", choices=WALLS)
     slip: str = param("no_slip", "wall condition for the viscous terms", choices=("no_slip", "free_slip"))
     wall_layers: int = param(3, "layers of wall particles", lo=1, hi=8)

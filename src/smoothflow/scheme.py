@@ -20,6 +20,7 @@ EOS = {"tait": core.TAIT, "linear": core.LINEAR}
 VISCOSITY = {"stress": core.VISC_STRESS, "morris": core.VISC_MORRIS, "none": core.VISC_NONE}
 DIFFUSION = {"none": core.DIFF_NONE, "molteni": core.DIFF_MOLTENI, "fourtakas": core.DIFF_FOURTAKAS}
 WALLS = ("adami", "dynamic")
+SHIFTING = ("none", "sun2017")
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,13 @@ class Scheme:
         No-slip (True) or free-slip (False) walls for the viscous terms.
     g : tuple of float
         Body force per unit mass [m/s^2], length ``dim``.
+    shifting : str
+        Particle regularisation after each step: ``none`` or ``sun2017``
+        (for flows without a free surface).
+    shift_coef : float
+        CFL * Mach of the shifting law (Sun et al. 2017).
+    dx : float
+        Particle spacing [m] (the shifting law's W(dx)).
     """
 
     dim: int
@@ -80,6 +88,9 @@ class Scheme:
     wall: str = "adami"
     no_slip: bool = True
     g: tuple = (0.0, -9.81)
+    shifting: str = "none"
+    shift_coef: float = 0.025
+    dx: float = 0.0
 
     def __post_init__(self):
         for key, value, allowed in (
@@ -87,6 +98,7 @@ class Scheme:
             ("viscosity", self.viscosity, VISCOSITY),
             ("diffusion", self.diffusion, DIFFUSION),
             ("wall", self.wall, WALLS),
+            ("shifting", self.shifting, SHIFTING),
         ):
             if value not in allowed:
                 raise ValueError(f"{key}: unknown {value!r}; allowed: {', '.join(allowed)}")
@@ -157,6 +169,16 @@ class Scheme:
         )
 
 
+    def shift(self, pa: Particles, nbrs, period: np.ndarray, work: "Workspace") -> None:
+        """Particle shifting (``shifting = sun2017``): writes ``work.dr``;
+        the caller moves the fluid by it. Needs a neighbour list valid for
+        ``pa.x``."""
+        W = self.W
+        w_dx = W(np.array([self.dx]), self.h)[0][0]
+        core.shifting(pa.x, pa.m, pa.rho, pa.kind, nbrs.nbr_start, nbrs.nbr_j, period, self.h, W.id, W.sigma,
+                      w_dx, self.shift_coef, 0.1 * self.dx, work.dr)
+
+
 class Workspace:
     """Rate and scratch arrays, allocated once for N particles.
 
@@ -167,6 +189,7 @@ class Workspace:
     grad_v : (N, dim, dim)  <grad u>, ``grad_v[i, a, b] = du_a/dx_b`` [1/s]
     sigma : (N, dim, dim)   viscous stress [Pa]
     v_visc : (N, dim)  velocity seen by viscous terms (ghost velocity on walls)
+    dr : (N, dim)      particle shift of the last :meth:`Scheme.shift` [m]
     """
 
     def __init__(self, n: int, dim: int):
@@ -175,6 +198,7 @@ class Workspace:
         self.grad_v = np.zeros((n, dim, dim))
         self.sigma = np.zeros((n, dim, dim))
         self.v_visc = np.zeros((n, dim))
+        self.dr = np.zeros((n, dim))
 
     def rates(self) -> dict[str, np.ndarray]:
         """The rate arrays by the names used in :attr:`Scheme.evolved`."""

@@ -21,7 +21,7 @@ from typing import Callable
 
 import numpy as np
 
-from ._core.update import fluid_extremes, wrap_periodic
+from ._core.update import axpy, fluid_extremes, wrap_periodic
 from .domain import Domain
 from .integrators import INTEGRATORS
 from .neighbours import CellList
@@ -247,6 +247,12 @@ class Simulation:
         self.dt = clip_to(self.t, dt, t_next)
         self.dt_limit = limit
         self.integrator.step(self.particles, self.rhs, self.constrain, self.dt)
+        if self.scheme.shifting != "none":
+            pa = self.particles
+            self.neighbours.update(pa.x)
+            self.scheme.shift(pa, self.neighbours, self.period, self.work)
+            axpy(pa.x, 1.0, self.work.dr, pa.fluid)
+            self.constrain()
         # land exactly on scheduled times
         self.t = t_next if self.dt == t_next - self.t else self.t + self.dt
         self.step_count += 1

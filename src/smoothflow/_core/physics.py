@@ -303,3 +303,45 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, 
         acc = (a0, a1, a2)
         for d in range(dim):
             dv_dt[i, d] = acc[d] + g[d]
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FAST)
+def shifting(x, m, rho, kind, nbr_start, nbr_j, period, h, kid, sigma_k, w_dx, coef, max_shift, dr):
+    """Particle shifting of Sun et al. (2017), for fluid rows::
+
+        dr_i = -coef (2h)^2 sum_j [1 + R (W_ij / W(dx))^n] grad_i W_ij m_j / rho_j,   R = 0.2, n = 4
+
+    clipped to ``|dr_i| <= max_shift``; ``coef`` is CFL * Mach in the
+    reference. It moves particles from crowded to sparse places, which keeps
+    the distribution regular without changing the velocities. Wall rows get 0.
+
+    References
+    ----------
+    P. N. Sun, A. Colagrossi, S. Marrone, A. M. Zhang, "The delta-plus-SPH
+    model", Comput. Methods Appl. Mech. Engrg. 315 (2017) 25, eq. (22);
+    R (W/W(dx))^n is Monaghan's anti-clumping term (JCP 159, 2000).
+    """
+    n, dim = x.shape
+    scale = coef * 4.0 * h * h
+    for i in nb.prange(n):
+        s0 = s1 = s2 = 0.0
+        if kind[i] == FLUID:
+            for k in range(nbr_start[i], nbr_start[i + 1]):
+                j = nbr_j[k]
+                d0, d1, d2, r2 = separation(x, i, j, period)
+                w, f = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
+                q = w / w_dx
+                c = (1.0 + 0.2 * q * q * q * q) * f * m[j] / rho[j]
+                s0 += c * d0
+                s1 += c * d1
+                s2 += c * d2
+        s0 *= -scale
+        s1 *= -scale
+        s2 *= -scale
+        norm = np.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+        clip = max_shift / norm if norm > max_shift else 1.0
+        dr[i, 0] = s0 * clip
+        if dim > 1:
+            dr[i, 1] = s1 * clip
+        if dim > 2:
+            dr[i, 2] = s2 * clip

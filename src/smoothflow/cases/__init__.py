@@ -2,7 +2,7 @@
 ``build(params, out)`` returning a :class:`~smoothflow.simulation.Simulation`,
 and a one-line ``SUMMARY``."""
 
-from . import channel, dam_break, hydrostatic
+from . import channel, dam_break, hydrostatic, taylor_green
 
 #: case name -> (module, Params class)
 CASES = {
@@ -11,4 +11,5 @@ CASES = {
     "hydrostatic": (hydrostatic, hydrostatic.Params),
     "hydrostatic_3d": (hydrostatic, hydrostatic.Params3D),
     "channel": (channel, channel.Params),
+    "taylor_green": (taylor_green, taylor_green.Params),
 }

@@ -32,18 +32,22 @@ def scheme_for(params, dx: float, u_ref: float, g: tuple | None = None) -> Schem
         kernel=params.kernel, eos=params.eos, gamma=params.gamma, viscosity=params.viscosity,
         mu=params.mu, lam=params.lam, alpha=params.alpha, beta=params.beta,
         diffusion=params.diffusion, delta=params.delta, wall=params.wall,
-        no_slip=params.slip == "no_slip", g=gravity(params) if g is None else g,
+        no_slip=params.slip == "no_slip", g=gravity(params) if g is None else g, shifting=params.shifting,
+        dx=dx,
     )
 
 
-def hydrostatic_density(scheme: Scheme, y: np.ndarray, surface: float) -> np.ndarray:
-    """rho from p = rho0 g (surface - y) through the inverse EOS, so a
-    column starts near equilibrium."""
+def density_from_pressure(scheme: Scheme, p: np.ndarray) -> np.ndarray:
+    """rho such that the scheme's EOS gives pressure ``p``."""
     from .._core.physics import eos_rho
     from ..scheme import EOS
 
-    p = scheme.rho0 * -scheme.g[1] * np.clip(surface - y, 0.0, None)
     return np.array([eos_rho(pk, EOS[scheme.eos], scheme.rho0, scheme.c0, scheme.gamma) for pk in p])
+
+
+def hydrostatic_density(scheme: Scheme, y: np.ndarray, surface: float) -> np.ndarray:
+    """rho from p = rho0 g (surface - y), so a column starts near equilibrium."""
+    return density_from_pressure(scheme, scheme.rho0 * -scheme.g[1] * np.clip(surface - y, 0.0, None))
 
 
 def tank_run(params, fluid_x: np.ndarray, surface: float, tank: list, tank_height: float, dx: float,

@@ -147,6 +147,58 @@ def convergence(quick: bool, out: Path) -> list[Metric]:
     return rows
 
 
+# ------------------------------------------------------------ Taylor-Green
+def taylor_green(quick: bool, out: Path) -> list[Metric]:
+    """Taylor-Green vortex, Re = 100, unit periodic box, to t = 1, with the
+    particle shifting of Sun et al. (2017) (standard WCSPH without it loses
+    54 % of max|u| at 50 x 50 from particle disorder). Judged with the Morris
+    viscous term; the seed's stress form is reported beside it.
+    Targets (full, 100 x 100): max|u| within 1 % of U e^{bt}; L2 velocity
+    error below 5 %. Quick (50 x 50): max|u| within 2.5 %, L2 below 5 %:
+    the maximum over particles carries their velocity noise, about 1 %
+    (measured 0.5-1.2 % at 50 x 50 depending on where steps fall, 1.3 % at
+    100 x 100), which the L2 norm averages out."""
+    from ..cases.taylor_green import exact_velocity
+
+    res = 50 if quick else 100
+    rows = []
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5, 4), dpi=110)
+    for viscosity in ("morris", "stress"):
+        module, cls = RUN_CASES["taylor_green"]
+        params = make(cls, dict(resolution=res, viscosity=viscosity))
+        sim = module.build(params)
+        hist = []
+        sim.add_callback(0.02, lambda s: hist.append((s.t, np.linalg.norm(s.particles.v, axis=1).max())))
+        start = time.perf_counter()
+        sim.run()
+        wall = time.perf_counter() - start
+        pa = sim.particles
+        ue = exact_velocity(pa.x, sim.t, params.U, params.Re)
+        decay = params.U * np.exp(-8 * np.pi**2 / params.Re * sim.t)
+        e_max = abs(np.linalg.norm(pa.v, axis=1).max() / decay - 1)
+        e_l2 = float(np.sqrt(((pa.v - ue) ** 2).sum() / (ue**2).sum()))
+        judged = viscosity == "morris"
+        tol1, tol2 = ((0.025 if quick else 0.01), 0.05) if judged else (float("nan"), float("nan"))
+        label = f"{res}x{res}, {viscosity}, shifting sun2017"
+        rows += [Metric("taylor_green", f"|max|u| / U e^(bt) - 1| at t=1 ({viscosity})", e_max, tol1,
+                        e_max < tol1 if judged else True, label, wall),
+                 Metric("taylor_green", f"L2 velocity error at t=1 ({viscosity})", e_l2, tol2,
+                        e_l2 < tol2 if judged else True, label, wall)]
+        h = np.array(hist)
+        ax.semilogy(h[:, 0], h[:, 1], "-", label=f"smoothflow, {viscosity}")
+    tt = np.linspace(0, 1, 50)
+    ax.semilogy(tt, np.exp(-8 * np.pi**2 / 100 * tt), "k--", label="U exp(-8 pi^2 t / Re)")
+    ax.set_xlabel("t")
+    ax.set_ylabel("max |u|")
+    ax.set_title(f"Taylor-Green vortex, Re = 100, {res} x {res}")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "taylor_green.png")
+    plt.close(fig)
+    return rows
+
+
 # ------------------------------------------------------------- hydrostatic
 def hydrostatic(quick: bool, out: Path) -> list[Metric]:
     """Tank at rest, 5 s (quick: H/dx = 20, 2 s). Targets: bottom pressure
@@ -322,6 +374,7 @@ CASES = {
     "couette_stress": lambda q, o: _channel("couette", "stress", q, o),
     "couette_morris": lambda q, o: _channel("couette", "morris", q, o),
     "convergence_poiseuille": convergence,
+    "taylor_green": taylor_green,
     "hydrostatic": hydrostatic,
     "dam_break": dam_break,
     "buchner": buchner,

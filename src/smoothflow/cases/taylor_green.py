@@ -1,0 +1,62 @@
+"""2D Taylor-Green vortex in the unit periodic box.
+
+u = -U e^{bt} cos 2 pi x sin 2 pi y, v = U e^{bt} sin 2 pi x cos 2 pi y,
+p = -(rho U^2 / 4) e^{2bt} (cos 4 pi x + cos 4 pi y), b = -8 pi^2 / Re.
+The particles start on a lattice with the exact velocity and with the
+density of the exact pressure through the EOS. No walls, no body force.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..domain import Domain
+from ..geometry import lattice
+from ..params import NumericsParams, param
+from ..particles import FLUID, Particles
+from ..simulation import Simulation
+from ..timestep import TimeStepPolicy
+from .common import density_from_pressure, scheme_for
+
+SUMMARY = "2D Taylor-Green vortex, periodic unit box, decay against the exact solution"
+EXPECTED_RUNTIME = {"taylor_green": "about 1 min on 2 cores (100 x 100 to t = 1)"}
+
+
+@dataclass(frozen=True)
+class Params(NumericsParams):
+    Re: float = param(100.0, "Reynolds number U L / nu", lo=0.0, lo_open=True)
+    U: float = param(1.0, "velocity amplitude", "m/s", lo=0.0, lo_open=True)
+    resolution: int = param(100, "particles along each side of the unit box", lo=8, hi=4000)
+    alpha: float = param(0.0, "Monaghan artificial viscosity alpha (0: off)", lo=0.0, hi=2.0)
+    g: float = param(0.0, "gravity magnitude, along -y", "m/s^2", lo=0.0)
+    shifting: str = param("sun2017", "particle shifting after each step (Sun et al. 2017; no free surface)",
+                          choices=("none", "sun2017"))
+    end_time: float = param(1.0, "simulated time", "s", lo=0.0, lo_open=True)
+    output_interval: float = param(0.25, "interval between snapshots; 0 writes first and last only", "s", lo=0.0)
+
+
+def exact_velocity(x: np.ndarray, t: float, U: float, Re: float) -> np.ndarray:
+    """The Taylor-Green velocity field at positions x (N, 2)."""
+    b = -8.0 * np.pi**2 / Re
+    e = U * np.exp(b * t)
+    X, Y = 2 * np.pi * x[:, 0], 2 * np.pi * x[:, 1]
+    return np.column_stack([-e * np.cos(X) * np.sin(Y), e * np.sin(X) * np.cos(Y)])
+
+
+def build(p: Params, out=None):
+    if p.dim != 2:
+        raise ValueError(f"dim = {p.dim}: the Taylor-Green case is 2D")
+    dx = 1.0 / p.resolution
+    mu = p.rho0 * p.U / p.Re  # nu = U L / Re, L = 1
+    p = replace(p, mu=mu)
+    x = lattice([0.0, 0.0], [1.0, 1.0], dx)
+    scheme = scheme_for(p, dx, p.U, g=(0.0, 0.0))
+    pressure = -p.rho0 * p.U**2 / 4 * (np.cos(4 * np.pi * x[:, 0]) + np.cos(4 * np.pi * x[:, 1]))
+    rho = density_from_pressure(scheme, pressure)
+    pa = Particles(x=x, v=exact_velocity(x, 0.0, p.U, p.Re), m=p.rho0 * dx**2, rho=rho, kind=FLUID)
+    policy = TimeStepPolicy(h=scheme.h, c0=scheme.c0, nu=mu / p.rho0, cfl=p.cfl, dt_fixed=p.dt)
+    return Simulation(pa, Domain([0.0, 0.0], [1.0, 1.0], [True, True]), scheme, p.end_time, policy,
+                      integrator=p.integrator, out=out, output_interval=p.output_interval,
+                      reorder_every=p.reorder_every, skin=p.skin, name="Taylor-Green vortex")
