@@ -397,13 +397,20 @@ def run(names=None, quick: bool = False, out: Path | str = "validation") -> list
     return metrics
 
 
+def load_metrics(path: Path) -> list[Metric]:
+    """Metrics back from a ``metrics.json``."""
+    rows = json.loads(Path(path).read_text())
+    return [Metric(**{**r, "tolerance": float("nan") if r["tolerance"] is None else r["tolerance"]}) for r in rows]
+
+
 def write_report(metrics: list[Metric], out: Path, quick: bool) -> None:
     (out / "metrics.json").write_text(json.dumps([m.as_json() for m in metrics], indent=1))
     lines = [f"# smoothflow validation ({'quick' if quick else 'full'})", "",
              "| case | metric | value | tolerance | pass | resolution | wall s |", "|---|---|---|---|---|---|---|"]
     for m in metrics:
         tol = "-" if np.isnan(m.tolerance) else f"{m.tolerance:.4g}"
-        lines.append(f"| {m.case} | {m.metric} | {m.value:.4g} | {tol} | "
+        metric = m.metric.replace("|", "\\|")  # a literal bar inside a table cell
+        lines.append(f"| {m.case} | {metric} | {m.value:.4g} | {tol} | "
                      f"{'yes' if m.passed else '**no**'} | {m.resolution} | {m.wall_s:.1f} |")
     lines.append("")
     for png in sorted(out.glob("*.png")):
