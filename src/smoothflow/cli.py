@@ -139,7 +139,8 @@ def cmd_validate(args) -> int:
         return 130
     failed = [m for m in metrics if not m.passed]
     for m in metrics:
-        print(f"{'pass' if m.passed else 'FAIL'}  {m.case:<18} {m.metric:<48} {m.value:.4g} (tol {m.tolerance:.3g}, {m.resolution})")
+        verdict = "pass" if m.passed else "FAIL"
+        print(f"{verdict}  {m.case:<18} {m.metric:<48} {m.value:.4g} (tol {m.tolerance:.3g}, {m.resolution})")
     print(f"{len(metrics) - len(failed)}/{len(metrics)} metrics pass; report: {Path(args.out).resolve() / 'report.md'}")
     return 1 if failed else 0
 

@@ -54,6 +54,18 @@ def _plt():
     return plt
 
 
+def _save(fig, ax, path: Path, xlabel: str, ylabel: str, title: str = "") -> None:
+    """Label, save and close a validation figure."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    _plt().close(fig)
+
+
 def _run(case: str, **kw):
     module, cls = RUN_CASES[case]
     params = make(cls, kw)
@@ -99,13 +111,8 @@ def _channel(flow: str, viscosity: str, quick: bool, out: Path) -> list[Metric]:
     for t, (y, u) in rec.profiles.items():
         ax.plot(rec.exact(yy, t) / U, yy / p.L, "k-", lw=1)
         ax.plot(u / U, y / p.L, ".", ms=3, label=f"t = {t:g} s")
-    ax.set_xlabel("u / u_max")
-    ax.set_ylabel("y / L")
-    ax.set_title(f"{flow} ({viscosity} viscosity), L/dx = {res}; lines: Morris et al. 1997")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / f"{name}.png")
-    plt.close(fig)
+    _save(fig, ax, out / f"{name}.png", "u / u_max", "y / L",
+          f"{flow} ({viscosity} viscosity), L/dx = {res}; lines: Morris et al. 1997")
     return rows
 
 
@@ -137,13 +144,8 @@ def convergence(quick: bool, out: Path) -> list[Metric]:
         ax.loglog(resolutions, errs, "o-", label=f"{viscosity}: orders {np.round(orders, 2).tolist()}")
     ref = np.array(resolutions, float)
     ax.loglog(ref, errs[0] * (ref[0] / ref) ** 2, "k--", lw=1, label="slope 2")
-    ax.set_xlabel("L / dx")
-    ax.set_ylabel("max|u - u_exact| / u_max (steady)")
-    ax.set_title("Poiseuille flow: convergence")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "convergence_poiseuille.png")
-    plt.close(fig)
+    _save(fig, ax, out / "convergence_poiseuille.png", "L / dx", "max|u - u_exact| / u_max (steady)",
+          "Poiseuille flow: convergence")
     return rows
 
 
@@ -189,13 +191,7 @@ def taylor_green(quick: bool, out: Path) -> list[Metric]:
         ax.semilogy(h[:, 0], h[:, 1], "-", label=f"smoothflow, {viscosity}")
     tt = np.linspace(0, 1, 50)
     ax.semilogy(tt, np.exp(-8 * np.pi**2 / 100 * tt), "k--", label="U exp(-8 pi^2 t / Re)")
-    ax.set_xlabel("t")
-    ax.set_ylabel("max |u|")
-    ax.set_title(f"Taylor-Green vortex, Re = 100, {res} x {res}")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "taylor_green.png")
-    plt.close(fig)
+    _save(fig, ax, out / "taylor_green.png", "t", "max |u|", f"Taylor-Green vortex, Re = 100, {res} x {res}")
     return rows
 
 
@@ -223,12 +219,7 @@ def hydrostatic(quick: bool, out: Path) -> list[Metric]:
         fig, ax = plt.subplots(figsize=(4, 4.5), dpi=110)
         ax.plot(p.rho0 * p.g * (p.H - y) / scale, y / p.H, "k-", label="rho g (H - y)")
         ax.plot(pr / scale, y / p.H, "o", mfc="none", ms=3, label=f"smoothflow H/dx = {res}")
-        ax.set_xlabel("p / rho g H")
-        ax.set_ylabel("y / H")
-        ax.legend(fontsize=8)
-        fig.tight_layout()
-        fig.savefig(out / f"hydrostatic_{res}.png")
-        plt.close(fig)
+        _save(fig, ax, out / f"hydrostatic_{res}.png", "p / rho g H", "y / H")
     return rows
 
 
@@ -275,13 +266,7 @@ def dam_break(quick: bool, out: Path) -> list[Metric]:
         ax.plot(ref[:, 0], ref[:, 1], mk, mfc="none", label=f"Martin & Moyce ({which})")
     ax.set_xlim(0, 3.2)
     ax.set_ylim(1, 4.2)
-    ax.set_xlabel("T = t sqrt(2g/a)")
-    ax.set_ylabel("Z = x/a")
-    ax.set_title("Dam break surge front (unshifted)")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "dam_break.png")
-    plt.close(fig)
+    _save(fig, ax, out / "dam_break.png", "T = t sqrt(2g/a)", "Z = x/a", "Dam break surge front (unshifted)")
     return rows
 
 
@@ -358,13 +343,8 @@ def buchner(quick: bool, out: Path) -> list[Metric]:
     ax.plot(T, P, "-", label=f"smoothflow, +-{BUCHNER_WINDOW * 1e3:g} ms average")
     ax.set_xlim(0, 6)
     ax.set_ylim(-0.2, 1.5)
-    ax.set_xlabel("T = t sqrt(g/H)")
-    ax.set_ylabel("P = p / (rho g H)")
-    ax.set_title(f"Dam break impact pressure at y = {BUCHNER_PROBE} H, H/dx = {res}")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "buchner.png")
-    plt.close(fig)
+    _save(fig, ax, out / "buchner.png", "T = t sqrt(g/H)", "P = p / (rho g H)",
+          f"Dam break impact pressure at y = {BUCHNER_PROBE} H, H/dx = {res}")
     return rows
 
 
