@@ -377,6 +377,20 @@ def run(names=None, quick: bool = False, out: Path | str = "validation") -> list
     return metrics
 
 
+#: what each case chooses beyond the default scheme (listed in report.md)
+CHOICES = {
+    "poiseuille_stress": "seed stress form; alpha = 0 (viscous flow); Morris et al. 1997 parameters",
+    "poiseuille_morris": "Morris viscosity; alpha = 0; Morris et al. 1997 parameters",
+    "couette_stress": "seed stress form; alpha = 0; Morris et al. 1997 parameters",
+    "couette_morris": "Morris viscosity; alpha = 0; Morris et al. 1997 parameters",
+    "convergence_poiseuille": "as the Poiseuille cases, at three resolutions",
+    "taylor_green": "alpha = 0; particle shifting sun2017; Morris judged, stress reported; mu from Re",
+    "hydrostatic": "default scheme",
+    "dam_break": "default scheme; comparison delayed by the stated time shift 0.175 in T",
+    "buchner": f"default scheme; probe at {BUCHNER_PROBE} H on the impact wall, +-{BUCHNER_WINDOW * 1e3:g} ms average",
+}
+
+
 def load_metrics(path: Path) -> list[Metric]:
     """Metrics back from a ``metrics.json``."""
     rows = json.loads(Path(path).read_text())
@@ -392,6 +406,11 @@ def write_report(metrics: list[Metric], out: Path, quick: bool) -> None:
         metric = m.metric.replace("|", "\\|")  # a literal bar inside a table cell
         lines.append(f"| {m.case} | {metric} | {m.value:.4g} | {tol} | "
                      f"{'yes' if m.passed else '**no**'} | {m.resolution} | {m.wall_s:.1f} |")
+    lines += ["", "Default scheme: quintic kernel h = dx, Tait EOS (c0 = 10 x expected max speed), seed stress",
+              "viscosity, Monaghan alpha = 0.02, Fourtakas density diffusion delta = 0.1, Adami no-slip walls,",
+              "kick-drift-kick, C = 0.25. Case choices:", ""]
+    for case in dict.fromkeys(m.case for m in metrics):
+        lines.append(f"- {case}: {CHOICES.get(case, 'default scheme')}")
     lines.append("")
     for png in sorted(out.glob("*.png")):
         lines.append(f"![{png.stem}]({png.name})")
