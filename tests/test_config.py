@@ -76,3 +76,9 @@ def test_cli_list(capsys):
 def test_console_script_runs():
     r = subprocess.run([sys.executable, "-m", "smoothflow.cli", "list"], capture_output=True, text=True)
     assert r.returncode == 0 and "dam_break" in r.stdout
+
+
+def test_case_level_inconsistency_is_a_config_error(tmp_path, capsys):
+    """Values each valid alone but not together for the case: exit 2, named."""
+    assert main(["run", "channel", "--set", "dim=3", "--out", str(tmp_path / "r")]) == 2
+    assert "dim = 3: the channel case is 2D" in capsys.readouterr().err

@@ -97,7 +97,11 @@ def cmd_run(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.toml").write_text(tomli_w.dumps({"case": case, **as_dict(params)}))
     module = CASES[case][0]
-    sim = module.build(params, out=out)
+    try:
+        sim = module.build(params, out=out)
+    except ValueError as exc:  # a combination of values the case cannot build
+        print(f"smoothflow: bad configuration:\n  - {exc}", file=sys.stderr)
+        return EXIT_CONFIG
     n = sim.particles.n
     print(f"smoothflow: {case}, {int(sim.particles.fluid.sum())} fluid + {int((~sim.particles.fluid).sum())} "
           f"wall particles, to t = {params.end_time:g} s; writing to {out}")
