@@ -1,6 +1,31 @@
 """smoothflow: weakly compressible SPH (seed section 4) with a numba core."""
 
+import hashlib
 import os
+from pathlib import Path
+
+
+def _numba_cache_dir() -> str:
+    """A cache folder named after the numba sources of this package.
+
+    numba invalidates a cached function only when its own file changes, not
+    when an inlined helper in another file does; keying the whole cache on
+    the hash of every file with compiled code makes any edit recompile."""
+    here = Path(__file__).parent
+    sources = sorted(here.glob("_core/*.py")) + [here / "kernels.py"]
+    digest = hashlib.sha1(b"".join(f.read_bytes() for f in sources)).hexdigest()[:16]
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return str(base / "smoothflow" / f"numba-{digest}")
+
+
+def _writable(path: Path) -> bool:
+    while not path.exists():
+        path = path.parent
+    return os.access(path, os.W_OK)
+
+
+if "NUMBA_CACHE_DIR" not in os.environ and _writable(Path(_numba_cache_dir())):
+    os.environ["NUMBA_CACHE_DIR"] = _numba_cache_dir()
 
 # Threading layer: numba takes TBB (a dependency) first. Measured here, with
 # two 2-thread runs sharing the 2 cores, a small case took 18 s under the
