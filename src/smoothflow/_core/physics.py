@@ -152,9 +152,10 @@ def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, period, h, k
     ``rho0 g . x_ji / c0^2`` (first order in the Tait and linear EOS) from
     ``rho_j - rho_i`` so that a fluid at rest under gravity is not diffused.
 
-    Wall rows get a continuity rate only if ``wall_continuity`` (dynamic
-    boundary particles); otherwise it is zero. ``sigma`` is written only for
-    ``visc == VISC_STRESS``.
+    Wall rows are computed only if ``wall_continuity`` (dynamic boundary
+    particles); otherwise their rate is zero and their gradient and stress
+    are left untouched (the momentum pass reads no wall stress). ``sigma``
+    is written only for ``visc == VISC_STRESS``.
 
     References
     ----------
@@ -166,6 +167,9 @@ def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, period, h, k
     eta2 = 0.01 * h * h
     for i in nb.prange(n):
         is_fluid = kind[i] == FLUID
+        if not (is_fluid or wall_continuity):
+            drho_dt[i] = 0.0  # Adami walls: density from the wall model, no stress of their own
+            continue
         div = 0.0
         dd = 0.0
         # <grad u>_i as nine scalars (no allocation in the loop); unused ones stay 0
@@ -201,10 +205,7 @@ def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, period, h, k
                     drho -= rho0 * -(g[0] * d0 + g[1] * d1 + g[2] * d2) / (c0 * c0)  # rho0 g . x_ji / c0^2
                 # psi_ij . grad_i W = 2 drho (x_ji . x_ij) F / r^2 = -2 drho F r^2 / r^2
                 dd += -2.0 * drho * f * r2 / (r2 + eta2) * vj
-        if is_fluid or wall_continuity:
-            drho_dt[i] = -rho[i] * div + delta * h * c0 * dd
-        else:
-            drho_dt[i] = 0.0
+        drho_dt[i] = -rho[i] * div + delta * h * c0 * dd
         gu = ((g00, g01, g02), (g10, g11, g12), (g20, g21, g22))
         tr = g00 + g11 + g22
         for a in range(dim):

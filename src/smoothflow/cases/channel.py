@@ -24,10 +24,8 @@ from ..domain import Domain
 from ..geometry import lattice
 from ..params import NumericsParams, param
 from ..particles import FLUID, WALL, Particles
-from ..simulation import Simulation
-from ..timestep import TimeStepPolicy
 from ..walls import Planes
-from .common import scheme_for
+from .common import scheme_for, simulation_for
 
 SUMMARY = "Poiseuille or Couette flow between plates, periodic in x (Morris et al. 1997)"
 EXPECTED_RUNTIME = {"channel": "about 20 s on 2 cores (L/dx = 40 to t = 1 s)"}
@@ -84,11 +82,8 @@ def build(p: Params, out=None):
         Particles(x=above, v=v_top, m=mass, rho=p.rho0, kind=WALL),
     )
     domain = Domain([0.0, -pad - dx], [Lx, p.L + pad + dx], [True, False])
-    policy = TimeStepPolicy(h=scheme.h, c0=scheme.c0, nu=p.mu / p.rho0, cfl=p.cfl, dt_fixed=p.dt)
     walls = Planes([[0.0, 0.0], [0.0, p.L]], [[0.0, 1.0], [0.0, -1.0]], p.restitution)
-    sim = Simulation(pa, domain, scheme, p.end_time, policy, integrator=p.integrator, walls=walls, out=out,
-                     output_interval=p.output_interval, reorder_every=p.reorder_every, skin=p.skin,
-                     name=f"{p.flow} flow")
+    sim = simulation_for(p, pa, domain, scheme, out, f"{p.flow} flow", walls=walls)
     sim.recorder = ProfileRecorder(sim, p)
     sim.recorder.attach()
     return sim

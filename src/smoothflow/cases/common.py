@@ -65,12 +65,17 @@ def tank_run(params, fluid_x: np.ndarray, surface: float, tank: list, tank_heigh
     hi = [t + pad for t in tank]
     hi[1] = max(tank_height, surface) + 4.0 * surface  # room for splashes above the walls
     domain = Domain(lo, hi, [False] * params.dim)
-    nu = params.mu / params.rho0
-    policy = TimeStepPolicy(h=scheme.h, c0=scheme.c0, nu=nu if params.viscosity != "none" else 0.0,
-                            cfl=params.cfl, dt_fixed=params.dt)
-    return Simulation(
-        Particles.concat(fluid, walls), domain, scheme, params.end_time, policy,
-        integrator=params.integrator, walls=Planes.open_box(tank, params.restitution), out=out,
-        output_interval=params.output_interval, reorder_every=params.reorder_every, skin=params.skin,
-        name=name,
-    )
+    return simulation_for(params, Particles.concat(fluid, walls), domain, scheme, out, name,
+                          walls=Planes.open_box(tank, params.restitution))
+
+
+def simulation_for(params, particles: Particles, domain: Domain, scheme: Scheme, out, name: str,
+                   walls: Planes | None = None) -> Simulation:
+    """The run the numerical parameters describe: time-step policy (with the
+    viscous limit unless the viscous term is off), integrator, outputs and
+    neighbour-list settings."""
+    nu = params.mu / params.rho0 if params.viscosity != "none" else 0.0
+    policy = TimeStepPolicy(h=scheme.h, c0=scheme.c0, nu=nu, cfl=params.cfl, dt_fixed=params.dt)
+    return Simulation(particles, domain, scheme, params.end_time, policy, integrator=params.integrator,
+                      walls=walls, out=out, output_interval=params.output_interval,
+                      reorder_every=params.reorder_every, skin=params.skin, name=name)

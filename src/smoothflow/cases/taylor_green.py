@@ -16,9 +16,7 @@ from ..domain import Domain
 from ..geometry import lattice
 from ..params import NumericsParams, param
 from ..particles import FLUID, Particles
-from ..simulation import Simulation
-from ..timestep import TimeStepPolicy
-from .common import density_from_pressure, scheme_for
+from .common import density_from_pressure, scheme_for, simulation_for
 
 SUMMARY = "2D Taylor-Green vortex, periodic unit box, decay against the exact solution"
 EXPECTED_RUNTIME = {"taylor_green": "about 1 min on 2 cores (100 x 100 to t = 1)"}
@@ -56,7 +54,5 @@ def build(p: Params, out=None):
     pressure = -p.rho0 * p.U**2 / 4 * (np.cos(4 * np.pi * x[:, 0]) + np.cos(4 * np.pi * x[:, 1]))
     rho = density_from_pressure(scheme, pressure)
     pa = Particles(x=x, v=exact_velocity(x, 0.0, p.U, p.Re), m=p.rho0 * dx**2, rho=rho, kind=FLUID)
-    policy = TimeStepPolicy(h=scheme.h, c0=scheme.c0, nu=mu / p.rho0, cfl=p.cfl, dt_fixed=p.dt)
-    return Simulation(pa, Domain([0.0, 0.0], [1.0, 1.0], [True, True]), scheme, p.end_time, policy,
-                      integrator=p.integrator, out=out, output_interval=p.output_interval,
-                      reorder_every=p.reorder_every, skin=p.skin, name="Taylor-Green vortex")
+    domain = Domain([0.0, 0.0], [1.0, 1.0], [True, True])
+    return simulation_for(p, pa, domain, scheme, out, "Taylor-Green vortex")
