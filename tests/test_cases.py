@@ -24,6 +24,7 @@ SMOKE = {
     "hydrostatic_3d": dict(resolution=5, end_time=0.01, output_interval=0.005),
     "channel": dict(resolution=8, end_time=0.005, output_interval=0.0025, sample_times="0.005"),
     "taylor_green": dict(resolution=12, end_time=0.01, output_interval=0.005),
+    "cavity": dict(resolution=10, end_time=0.02, output_interval=0.01),
 }
 
 
@@ -54,6 +55,9 @@ def test_smoke_every_case_writes_readable_output(name, tmp_path):
     assert np.allclose(last.points[vtu_order, :dim], fields["x"][order])
     assert np.allclose(last.point_data["rho"].ravel()[vtu_order], fields["rho"][order])
     assert set(fields) >= {"x", "v", "rho", "p", "m", "kind", "id"}
+    if name == "cavity":  # centre-line velocities beside Ghia et al. at their 2 x 15 interior points
+        rows = (out / "centrelines.csv").read_text().splitlines()
+        assert rows[0] == "component,s,sph_over_U,ghia_over_U" and len(rows) == 31
 
 
 def test_kernels_run_without_jit(tmp_path):

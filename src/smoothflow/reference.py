@@ -34,3 +34,23 @@ def martin_moyce(which: str = "pysph") -> np.ndarray:
     """Martin & Moyce (1952) surge front, column height 2a: rows (T, Z) with
     T = t sqrt(2 g / a), Z = z / a."""
     return load(MARTIN_MOYCE[which])[1]
+
+
+GHIA = {"u": "cavity_Ghia1982_TableI_u_vertical_centerline.csv",
+        "v": "cavity_Ghia1982_TableII_v_horizontal_centerline.csv"}
+
+
+def ghia(component: str, Re: float) -> tuple[np.ndarray, np.ndarray]:
+    """Ghia, Ghia & Shin (1982) lid-driven cavity centre lines, U = L = 1:
+    ``"u"`` gives (y, u) along x = 1/2 (Table I), ``"v"`` gives (x, v) along
+    y = 1/2 (Table II), sorted by position, without the wall end points
+    (where the values are the boundary condition)."""
+    header, data = load(GHIA[component])
+    column = f"Re{Re:g}"
+    if column not in header:
+        tabulated = [c[2:] for c in header[2:]]
+        raise ValueError(f"Re = {Re:g}: Ghia et al. tabulate Re = {', '.join(tabulated)} only")
+    s, value = data[:, 1], data[:, header.index(column)]
+    order = np.argsort(s)
+    interior = (s[order] > 0.0) & (s[order] < 1.0)
+    return s[order][interior], value[order][interior]

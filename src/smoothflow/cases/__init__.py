@@ -2,7 +2,7 @@
 ``build(params, out)`` returning a :class:`~smoothflow.simulation.Simulation`,
 and a one-line ``SUMMARY``."""
 
-from . import channel, dam_break, hydrostatic, taylor_green
+from . import cavity, channel, dam_break, hydrostatic, taylor_green
 
 #: case name -> (module, Params class)
 CASES = {
@@ -12,4 +12,5 @@ CASES = {
     "hydrostatic_3d": (hydrostatic, hydrostatic.Params3D),
     "channel": (channel, channel.Params),
     "taylor_green": (taylor_green, taylor_green.Params),
+    "cavity": (cavity, cavity.Params),
 }

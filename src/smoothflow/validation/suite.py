@@ -116,7 +116,27 @@ def _channel(flow: str, viscosity: str, quick: bool, out: Path) -> list[Metric]:
     return rows
 
 
-def convergence(quick: bool, out: Path) -> list[Metric]:
+def _orders(case: str, what: str, resolutions, errors: dict, walls: dict, ax, xlabel: str) -> list[Metric]:
+    """Metrics and log-log plot of a convergence study: the error at each
+    resolution (reported) and the observed order between the two finest,
+    which must be positive (the error decreases)."""
+    rows = []
+    for variant, errs in errors.items():
+        orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:])) / np.log2(resolutions[1] / resolutions[0])
+        label = ",".join(map(str, resolutions))
+        for res, e in zip(resolutions, errs):
+            rows.append(Metric(case, f"{what}, {variant}", e, float("nan"), True, f"{xlabel}={res}", walls[variant]))
+        rows.append(Metric(case, f"observed order (two finest), {variant}, must be > 0", orders[-1], 0.0,
+                           orders[-1] > 0.0, label, walls[variant]))
+        ax.loglog(resolutions, errs, "o-", label=f"{variant}: orders {np.round(orders, 2).tolist()}")
+    ref = np.array(resolutions, float)
+    first = next(iter(errors.values()))[0]
+    ax.loglog(ref, first * (ref[0] / ref), "k:", lw=1, label="slope 1")
+    ax.loglog(ref, first * (ref[0] / ref) ** 2, "k--", lw=1, label="slope 2")
+    return rows
+
+
+def convergence_poiseuille(quick: bool, out: Path) -> list[Metric]:
     """Observed order of the steady Poiseuille error, both viscous forms.
 
     L/dx = 10, 20, 40 (quick: 8, 16, 32), error max|u - u_exact|/u_max at
@@ -124,32 +144,63 @@ def convergence(quick: bool, out: Path) -> list[Metric]:
     check is that the error decreases (order > 0) between the two finest
     resolutions."""
     resolutions = (8, 16, 32) if quick else (10, 20, 40)
-    rows = []
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(5, 4), dpi=110)
+    errors, walls = {}, {}
     for viscosity in ("stress", "morris"):
-        errs, wall_total = [], 0.0
+        errors[viscosity], walls[viscosity] = [], 0.0
         for res in resolutions:
             sim, p, wall = _run("channel", flow="poiseuille", viscosity=viscosity, resolution=res,
                                 sample_times="1.0", end_time=1.0)
-            errs.append(sim.recorder.errors()[1.0])
-            wall_total += wall
-        orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
-        label = ",".join(map(str, resolutions))
-        for res, e in zip(resolutions, errs):
-            rows.append(Metric("convergence_poiseuille", f"steady error, {viscosity} viscosity", e, float("nan"),
-                               True, f"L/dx={res}", wall_total))
-        rows.append(Metric("convergence_poiseuille", f"observed order (two finest), {viscosity}, must be > 0",
-                           orders[-1], 0.0, orders[-1] > 0.0, label, wall_total))
-        ax.loglog(resolutions, errs, "o-", label=f"{viscosity}: orders {np.round(orders, 2).tolist()}")
-    ref = np.array(resolutions, float)
-    ax.loglog(ref, errs[0] * (ref[0] / ref) ** 2, "k--", lw=1, label="slope 2")
+            errors[viscosity].append(sim.recorder.errors()[1.0])
+            walls[viscosity] += wall
+    fig, ax = _plt().subplots(figsize=(5, 4), dpi=110)
+    rows = _orders("convergence_poiseuille", "steady error", resolutions, errors, walls, ax, "L/dx")
     _save(fig, ax, out / "convergence_poiseuille.png", "L / dx", "max|u - u_exact| / u_max (steady)",
           "Poiseuille flow: convergence")
     return rows
 
 
+def convergence_taylor_green(quick: bool, out: Path) -> list[Metric]:
+    """Observed order of the Taylor-Green L2 velocity error at t = 1,
+    25 x 25, 50 x 50, 100 x 100 (quick: 16, 32, 64), both viscous forms,
+    with the same scheme as :func:`taylor_green`. Check: the error
+    decreases between the two finest resolutions."""
+    resolutions = (16, 32, 64) if quick else (25, 50, 100)
+    errors, walls = {}, {}
+    for viscosity in ("morris", "stress"):
+        errors[viscosity], walls[viscosity] = [], 0.0
+        for res in resolutions:
+            e_max, e_l2, wall, _ = _taylor_green_run(res, viscosity)
+            errors[viscosity].append(e_l2)
+            walls[viscosity] += wall
+    fig, ax = _plt().subplots(figsize=(5, 4), dpi=110)
+    rows = _orders("convergence_taylor_green", "L2 velocity error at t=1", resolutions, errors, walls, ax, "N")
+    _save(fig, ax, out / "convergence_taylor_green.png", "particles per side N",
+          "L2 velocity error at t = 1", "Taylor-Green vortex, Re = 100: convergence")
+    return rows
+
+
 # ------------------------------------------------------------ Taylor-Green
+def _taylor_green_run(res: int, viscosity: str):
+    """One Taylor-Green run to t = 1: (|max|u| / U e^{bt} - 1|, L2 velocity
+    error, wall seconds, (t, max|u|) history every 0.02)."""
+    from ..cases.taylor_green import exact_velocity
+
+    module, cls = RUN_CASES["taylor_green"]
+    params = make(cls, dict(resolution=res, viscosity=viscosity))
+    sim = module.build(params)
+    hist = []
+    sim.add_callback(0.02, lambda s: hist.append((s.t, np.linalg.norm(s.particles.v, axis=1).max())))
+    start = time.perf_counter()
+    sim.run()
+    wall = time.perf_counter() - start
+    pa = sim.particles
+    ue = exact_velocity(pa.x, sim.t, params.U, params.Re)
+    decay = params.U * np.exp(-8 * np.pi**2 / params.Re * sim.t)
+    e_max = abs(np.linalg.norm(pa.v, axis=1).max() / decay - 1)
+    e_l2 = float(np.sqrt(((pa.v - ue) ** 2).sum() / (ue**2).sum()))
+    return e_max, e_l2, wall, np.array(hist)
+
+
 def taylor_green(quick: bool, out: Path) -> list[Metric]:
     """Taylor-Green vortex, Re = 100, unit periodic box, to t = 1, with the
     particle shifting of Sun et al. (2017) (standard WCSPH without it loses
@@ -160,26 +211,12 @@ def taylor_green(quick: bool, out: Path) -> list[Metric]:
     the maximum over particles carries their velocity noise, about 1 %
     (measured 0.5-1.2 % at 50 x 50 depending on where steps fall, 1.3 % at
     100 x 100), which the L2 norm averages out."""
-    from ..cases.taylor_green import exact_velocity
-
     res = 50 if quick else 100
     rows = []
     plt = _plt()
     fig, ax = plt.subplots(figsize=(5, 4), dpi=110)
     for viscosity in ("morris", "stress"):
-        module, cls = RUN_CASES["taylor_green"]
-        params = make(cls, dict(resolution=res, viscosity=viscosity))
-        sim = module.build(params)
-        hist = []
-        sim.add_callback(0.02, lambda s: hist.append((s.t, np.linalg.norm(s.particles.v, axis=1).max())))
-        start = time.perf_counter()
-        sim.run()
-        wall = time.perf_counter() - start
-        pa = sim.particles
-        ue = exact_velocity(pa.x, sim.t, params.U, params.Re)
-        decay = params.U * np.exp(-8 * np.pi**2 / params.Re * sim.t)
-        e_max = abs(np.linalg.norm(pa.v, axis=1).max() / decay - 1)
-        e_l2 = float(np.sqrt(((pa.v - ue) ** 2).sum() / (ue**2).sum()))
+        e_max, e_l2, wall, hist = _taylor_green_run(res, viscosity)
         judged = viscosity == "morris"
         tol1, tol2 = ((0.025 if quick else 0.01), 0.05) if judged else (float("nan"), float("nan"))
         label = f"{res}x{res}, {viscosity}, shifting sun2017"
@@ -187,8 +224,7 @@ def taylor_green(quick: bool, out: Path) -> list[Metric]:
                         e_max < tol1 if judged else True, label, wall),
                  Metric("taylor_green", f"L2 velocity error at t=1 ({viscosity})", e_l2, tol2,
                         e_l2 < tol2 if judged else True, label, wall)]
-        h = np.array(hist)
-        ax.semilogy(h[:, 0], h[:, 1], "-", label=f"smoothflow, {viscosity}")
+        ax.semilogy(hist[:, 0], hist[:, 1], "-", label=f"smoothflow, {viscosity}")
     tt = np.linspace(0, 1, 50)
     ax.semilogy(tt, np.exp(-8 * np.pi**2 / 100 * tt), "k--", label="U exp(-8 pi^2 t / Re)")
     _save(fig, ax, out / "taylor_green.png", "t", "max |u|", f"Taylor-Green vortex, Re = 100, {res} x {res}")
@@ -198,23 +234,40 @@ def taylor_green(quick: bool, out: Path) -> list[Metric]:
 # ------------------------------------------------------------- hydrostatic
 def hydrostatic(quick: bool, out: Path) -> list[Metric]:
     """Tank at rest, 5 s (quick: H/dx = 20, 2 s). Targets: bottom pressure
-    within 0.5 % of rho g H; max speed below 1e-3 sqrt(g H) at the end.
-    Quick tolerances: 2 % and 2e-2 sqrt(gH), those of the core-solver issue's
-    hydrostatic check, as the coarse column has not settled after 2 s."""
+    within 0.5 % of rho g H; max speed below 1e-3 sqrt(g H) at the end; no
+    fluid particle moves more than 0.1 dx over the last 2 s (quick: the
+    last 1 s). Quick tolerances: 2 % and 2e-2 sqrt(gH), those of the
+    core-solver issue's hydrostatic check, as the coarse column has not
+    settled after 2 s; the displacement bound stays 0.1 dx."""
     from ..cases.hydrostatic import profile
 
     rows = []
     for res in ((20,) if quick else (40, 80)):
-        end = 2.0 if quick else 5.0
-        sim, p, wall = _run("hydrostatic", resolution=res, end_time=end)
+        end, window = (2.0, 1.0) if quick else (5.0, 2.0)
+        module, cls = RUN_CASES["hydrostatic"]
+        p = make(cls, dict(resolution=res, end_time=end))
+        sim = module.build(p)
+        before = {}
+        sim.add_callback(np.inf, lambda s: before.update(x=s.particles.x.copy(), id=s.particles.id.copy()),
+                         start=end - window)
+        start = time.perf_counter()
+        sim.run()
+        wall = time.perf_counter() - start
         y, pr = profile(sim, p)
         scale = p.rho0 * p.g * p.H
         e_p = abs(pr[0] - scale) / scale
-        fluid = sim.particles.fluid
-        speed = np.linalg.norm(sim.particles.v[fluid], axis=1).max() / np.sqrt(p.g * p.H)
+        pa = sim.particles
+        fluid = pa.fluid
+        speed = np.linalg.norm(pa.v[fluid], axis=1).max() / np.sqrt(p.g * p.H)
+        x0 = np.empty_like(before["x"])
+        x0[before["id"]] = before["x"]
+        moved = np.linalg.norm(pa.x[fluid] - x0[pa.id[fluid]], axis=1).max() / (p.H / res)
         tol_p, tol_u = (0.02, 0.02) if quick else (0.005, 1e-3)
-        rows += [Metric("hydrostatic", "|p_bottom - rho g H| / rho g H", e_p, tol_p, e_p < tol_p, f"H/dx={res}", wall),
-                 Metric("hydrostatic", "max|u| / sqrt(g H) at end", speed, tol_u, speed < tol_u, f"H/dx={res}", wall)]
+        resl = f"H/dx={res}"
+        rows += [Metric("hydrostatic", "|p_bottom - rho g H| / rho g H", e_p, tol_p, e_p < tol_p, resl, wall),
+                 Metric("hydrostatic", "max|u| / sqrt(g H) at end", speed, tol_u, speed < tol_u, resl, wall),
+                 Metric("hydrostatic", f"max displacement / dx over the last {window:g} s", moved, 0.1,
+                        moved < 0.1, resl, wall)]
         plt = _plt()
         fig, ax = plt.subplots(figsize=(4, 4.5), dpi=110)
         ax.plot(p.rho0 * p.g * (p.H - y) / scale, y / p.H, "k-", label="rho g (H - y)")
@@ -348,16 +401,83 @@ def buchner(quick: bool, out: Path) -> list[Metric]:
     return rows
 
 
+# ------------------------------------------------------ lid-driven cavity
+#: cavity targets of the validation issue: L-infinity of (u - u_Ghia)/U
+CAVITY_TOL = {100.0: 0.03, 1000.0: 0.08}
+#: simulated time per Re (U = L = 1) and the averaged tail fraction
+CAVITY_END = {100.0: 10.0, 1000.0: 30.0}
+CAVITY_AVERAGE = 0.2
+
+
+def cavity(quick: bool, out: Path) -> list[Metric]:
+    """Lid-driven cavity against Ghia, Ghia & Shin (1982), Re = 100 and
+    1000, 100 x 100 particles (quick: Re = 100 only, 40 x 40), default
+    scheme with particle shifting (sun2017). Velocities along both centre
+    lines are Shepard-interpolated every 0.1 s and averaged over the last
+    CAVITY_AVERAGE of the run (a weakly compressible flow keeps acoustic
+    noise of a few per cent of U at Mach 0.1; the steady solution is the
+    mean). Targets: L-infinity of (u - u_Ghia)/U < 0.03 at Re = 100 and
+    < 0.08 at Re = 1000 on each line. Quick: 0.05 at 40 x 40; first-order
+    convergence (that of the viscous wall terms in the Poiseuille study)
+    would scale the 0.03 target to 0.075 over the 2.5x coarser spacing,
+    and the check is kept tighter than that. The unsteadiness (largest
+    change of the averaged profile between the two
+    halves of the averaging window) is reported."""
+    from ..cases.cavity import centrelines
+    from ..reference import ghia
+
+    res = 40 if quick else 100
+    rows = []
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(9, 4), dpi=110)
+    for Re in ((100.0,) if quick else (100.0, 1000.0)):
+        end = CAVITY_END[Re]
+        module, cls = RUN_CASES["cavity"]
+        params = make(cls, dict(Re=Re, resolution=res, end_time=end, output_interval=0.0))
+        sim = module.build(params)
+        (su, ru), (sv, rv) = ghia("u", Re), ghia("v", Re)
+        samples = []
+
+        def sample(s):
+            samples.append((centrelines(s, params, su)[0], centrelines(s, params, sv)[1]))
+
+        sim.add_callback(0.1, sample, start=(1 - CAVITY_AVERAGE) * end)
+        start = time.perf_counter()
+        sim.run()
+        wall = time.perf_counter() - start
+        u, v = (np.mean(c, axis=0) for c in zip(*samples))
+        half = len(samples) // 2
+        drift = max(np.abs(np.mean([a[k] for a in samples[:half]], axis=0)
+                           - np.mean([a[k] for a in samples[half:]], axis=0)).max() for k in (0, 1))
+        tol = 0.05 if quick else CAVITY_TOL[Re]
+        label = f"{res}x{res}, Re={Re:g}, t={end:g}"
+        for name, e in (("u(x=1/2)", np.abs(u - ru).max()), ("v(y=1/2)", np.abs(v - rv).max())):
+            rows.append(Metric("cavity", f"Linf (sph - Ghia)/U, {name}, Re={Re:g}", e, tol, e < tol, label, wall))
+        rows.append(Metric("cavity", f"unsteadiness of the mean profiles, Re={Re:g}", drift, float("nan"), True,
+                           label, wall))
+        line = axes[0].plot(u, su, "-", label=f"smoothflow Re = {Re:g}")[0]
+        axes[0].plot(ru, su, "o", mfc="none", color=line.get_color(), label=f"Ghia et al. Re = {Re:g}")
+        axes[1].plot(sv, v, "-", color=line.get_color(), label=f"smoothflow Re = {Re:g}")
+        axes[1].plot(sv, rv, "o", mfc="none", color=line.get_color(), label=f"Ghia et al. Re = {Re:g}")
+    axes[0].set_xlabel("u / U on x = 1/2")
+    axes[0].set_ylabel("y / L")
+    axes[0].legend(fontsize=8)
+    _save(fig, axes[1], out / "cavity.png", "x / L", "v / U on y = 1/2", f"Lid-driven cavity, {res} x {res}")
+    return rows
+
+
 CASES = {
     "poiseuille_stress": lambda q, o: _channel("poiseuille", "stress", q, o),
     "poiseuille_morris": lambda q, o: _channel("poiseuille", "morris", q, o),
     "couette_stress": lambda q, o: _channel("couette", "stress", q, o),
     "couette_morris": lambda q, o: _channel("couette", "morris", q, o),
-    "convergence_poiseuille": convergence,
+    "convergence_poiseuille": convergence_poiseuille,
+    "convergence_taylor_green": convergence_taylor_green,
     "taylor_green": taylor_green,
     "hydrostatic": hydrostatic,
     "dam_break": dam_break,
     "buchner": buchner,
+    "cavity": cavity,
 }
 
 
@@ -384,9 +504,11 @@ CHOICES = {
     "couette_stress": "seed stress form; alpha = 0; Morris et al. 1997 parameters",
     "couette_morris": "Morris viscosity; alpha = 0; Morris et al. 1997 parameters",
     "convergence_poiseuille": "as the Poiseuille cases, at three resolutions",
+    "convergence_taylor_green": "as the Taylor-Green case, at three resolutions",
     "taylor_green": "alpha = 0; particle shifting sun2017; Morris judged, stress reported; mu from Re",
     "hydrostatic": "default scheme",
     "dam_break": "default scheme; comparison delayed by the stated time shift 0.175 in T",
+    "cavity": "default scheme with particle shifting sun2017; mu from Re; mean of the last 20 % of the run",
     "buchner": f"default scheme; probe at {BUCHNER_PROBE} H on the impact wall, +-{BUCHNER_WINDOW * 1e3:g} ms average",
 }
 
