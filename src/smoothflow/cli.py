@@ -172,6 +172,20 @@ def cmd_info(args) -> int:
     return 0
 
 
+def cmd_bench(args) -> int:
+    from .bench import run
+
+    if args.threads is not None and args.threads < 1:
+        print(f"error: --threads {args.threads}: must be at least 1", file=sys.stderr)
+        return 2
+    if args.steps is not None and args.steps < 1:
+        print(f"error: --steps {args.steps}: must be at least 1", file=sys.stderr)
+        return 2
+    run(sizes=args.size or ("S", "M"), dims=args.dim or (2, 3), threads=args.threads, steps=args.steps,
+        json_path=args.json)
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="smoothflow", description="SPH fluid simulator")
     sub = parser.add_subparsers(dest="command")
@@ -189,6 +203,14 @@ def main(argv=None) -> int:
     val.add_argument("--quick", action="store_true", help="coarse resolutions, a few minutes in total")
     val.add_argument("--out", default="validation", metavar="DIR", help="report folder (default ./validation)")
     val.add_argument("--threads", type=int, help="number of threads")
+    bench = sub.add_parser("bench", help="time the standard dam-break workloads stage by stage")
+    bench.add_argument("--size", action="append", choices=("S", "M", "L"),
+                       help="S ~12k, M ~100k, L ~1M particles; repeat for several (default S and M)")
+    bench.add_argument("--dim", action="append", type=int, choices=(2, 3), help="2 or 3; repeat for both "
+                       "(default both)")
+    bench.add_argument("--threads", type=int, help="number of threads (default: all cores)")
+    bench.add_argument("--steps", type=int, help="timed steps per workload (default: 2e7 particle-steps)")
+    bench.add_argument("--json", metavar="FILE", help="also write the results as a JSON list")
     sub.add_parser("list", help="list the cases")
     sub.add_parser("info", help="versions and threading")
     args = parser.parse_args(argv)
@@ -201,6 +223,8 @@ def main(argv=None) -> int:
         return cmd_validate(args)
     if args.command == "info":
         return cmd_info(args)
+    if args.command == "bench":
+        return cmd_bench(args)
     parser.print_help()
     return 0
 

@@ -15,6 +15,10 @@ import numpy as np
 from ._core import physics as core
 from .kernels import Kernel
 from .particles import Particles
+from .timing import Stopwatch
+
+#: the default clock of the stage methods: times into a dict nobody reads
+NO_CLOCK = Stopwatch()
 
 EOS = {"tait": core.TAIT, "linear": core.LINEAR}
 VISCOSITY = {"stress": core.VISC_STRESS, "morris": core.VISC_MORRIS, "none": core.VISC_NONE}
@@ -145,28 +149,33 @@ class Scheme:
         else:
             work.v_visc[:] = pa.v
 
-    def density_rate(self, pa: Particles, nbrs, period: np.ndarray, work: "Workspace") -> None:
+    def density_rate(self, pa: Particles, nbrs, period: np.ndarray, work: "Workspace", clock=NO_CLOCK) -> None:
         """Stages EOS, wall model, velocity gradient: writes ``drho_dt``,
-        ``grad_v`` and ``sigma`` (seed eqs. 12, 13, 15)."""
-        self._pressure_and_walls(pa, nbrs, period, work)
+        ``grad_v`` and ``sigma`` (seed eqs. 12, 13, 15). ``clock`` (a
+        :class:`~smoothflow.timing.Stopwatch`) times each stage."""
+        with clock("eos_walls"):
+            self._pressure_and_walls(pa, nbrs, period, work)
         W = self.W
-        core.velocity_gradient(
-            pa.x, pa.v, work.v_visc, pa.m, pa.rho, pa.kind, nbrs.nbr_start, nbrs.nbr_j, period, self.h,
-            W.id, W.sigma, VISCOSITY[self.viscosity], self.mu, self.lam_value, DIFFUSION[self.diffusion],
-            self.delta, self.c0, self.rho0, self.g3, self.wall == "dynamic", work.grad_v, work.sigma,
-            work.drho_dt,
-        )
+        with clock("velocity_gradient"):
+            core.velocity_gradient(
+                pa.x, pa.v, work.v_visc, pa.m, pa.rho, pa.kind, nbrs.nbr_start, nbrs.nbr_j, period, self.h,
+                W.id, W.sigma, VISCOSITY[self.viscosity], self.mu, self.lam_value, DIFFUSION[self.diffusion],
+                self.delta, self.c0, self.rho0, self.g3, self.wall == "dynamic", work.grad_v, work.sigma,
+                work.drho_dt,
+            )
 
-    def acceleration(self, pa: Particles, nbrs, period: np.ndarray, work: "Workspace") -> None:
+    def acceleration(self, pa: Particles, nbrs, period: np.ndarray, work: "Workspace", clock=NO_CLOCK) -> None:
         """Stages EOS, wall model, momentum: writes ``dv_dt`` (seed eq. 16),
         using the ``sigma`` of the last :meth:`density_rate`."""
-        self._pressure_and_walls(pa, nbrs, period, work)
+        with clock("eos_walls"):
+            self._pressure_and_walls(pa, nbrs, period, work)
         W = self.W
-        core.momentum(
-            pa.x, pa.v, work.v_visc, pa.m, pa.rho, pa.p, work.sigma, pa.kind, nbrs.nbr_start, nbrs.nbr_j,
-            period, self.h, W.id, W.sigma, VISCOSITY[self.viscosity], self.mu, self.alpha, self.beta,
-            self.c0, self.g3, work.dv_dt,
-        )
+        with clock("momentum"):
+            core.momentum(
+                pa.x, pa.v, work.v_visc, pa.m, pa.rho, pa.p, work.sigma, pa.kind, nbrs.nbr_start, nbrs.nbr_j,
+                period, self.h, W.id, W.sigma, VISCOSITY[self.viscosity], self.mu, self.alpha, self.beta,
+                self.c0, self.g3, work.dv_dt,
+            )
 
 
     def shift(self, pa: Particles, nbrs, period: np.ndarray, work: "Workspace") -> None:

@@ -29,6 +29,7 @@ from .output import VTUSeries, plot_state, write_h5
 from .particles import Particles
 from .scheme import Scheme, Workspace
 from .timestep import TimeStepPolicy, clip_to
+from .timing import Stopwatch
 from .walls import Planes
 
 log = logging.getLogger(__name__)
@@ -120,6 +121,8 @@ class Simulation:
         self.dt = 0.0
         self.dt_limit = ""
         self.stats = Stats()
+        #: wall seconds per stage of the step (see :meth:`step`)
+        self.clock = Stopwatch()
         self.callbacks: list[Callback] = []
         #: ``fn(sim)`` called once when the run has finished (plots, tables)
         self.finals: list[Callable] = []
@@ -148,24 +151,26 @@ class Simulation:
             if not np.isfinite(pa.x).all():
                 self._blow_up("non-finite positions", ~np.isfinite(pa.x).all(1))
             try:
-                self.neighbours.update(pa.x)
+                with self.clock("neighbours"):
+                    self.neighbours.update(pa.x)
             except ValueError:  # the search grid would be huge: particles have flown off
                 dim = self.domain.dim
                 away = ((pa.x < self._lo_box[:dim]) | (pa.x > self._hi_box[:dim])).any(1) & pa.fluid
                 self._blow_up("particles left the domain during the step", away)
-            self.scheme.density_rate(pa, self.neighbours, self.period, self.work)
+            self.scheme.density_rate(pa, self.neighbours, self.period, self.work, self.clock)
         if "dv_dt" in names:
-            self.scheme.acceleration(pa, self.neighbours, self.period, self.work)
+            self.scheme.acceleration(pa, self.neighbours, self.period, self.work, self.clock)
             self.stats.rhs_evaluations += 1
         return self.work.rates()
 
     def constrain(self) -> None:
         """Periodic wrap and collision handling against the wall geometry."""
         pa = self.particles
-        if np.any(self.period > 0):
-            wrap_periodic(pa.x, self._lo_box, self.period)
-        if self.walls is not None:
-            self.stats.collisions += self.walls.collide(pa.x, pa.v, pa.fluid, self.hits)
+        with self.clock("boundaries"):
+            if np.any(self.period > 0):
+                wrap_periodic(pa.x, self._lo_box, self.period)
+            if self.walls is not None:
+                self.stats.collisions += self.walls.collide(pa.x, pa.v, pa.fluid, self.hits)
 
     def reorder(self) -> None:
         """Put particles in cell order (from the last neighbour build)."""
@@ -241,28 +246,39 @@ class Simulation:
         )
 
     def step(self) -> None:
-        u, a = self.diagnose()
-        dt, limit = self.policy(u, a)
-        t_next = self._next_event()
-        self.dt = clip_to(self.t, dt, t_next)
-        self.dt_limit = limit
-        self.integrator.step(self.particles, self.rhs, self.constrain, self.dt)
-        if self.scheme.shifting != "none":
-            pa = self.particles
-            self.neighbours.update(pa.x)
-            self.scheme.shift(pa, self.neighbours, self.period, self.work)
-            axpy(pa.x, 1.0, self.work.dr, pa.fluid)
-            self.constrain()
-        # land exactly on scheduled times
-        self.t = t_next if self.dt == t_next - self.t else self.t + self.dt
-        self.step_count += 1
-        st = self.stats
-        st.steps += 1
-        st.dt_min = min(st.dt_min, self.dt)
-        st.dt_max = max(st.dt_max, self.dt)
-        st.limit_counts[limit] = st.limit_counts.get(limit, 0) + 1
-        if self.reorder_every and self.step_count % self.reorder_every == 0:
-            self.reorder()
+        """One time step. :attr:`clock` accumulates the wall time of its
+        stages: ``neighbours``, ``eos_walls``, ``velocity_gradient``,
+        ``momentum``, ``boundaries`` (periodic wrap, collisions),
+        ``shifting``, ``diagnose`` (extremes and dt), ``reorder`` and
+        ``step`` (the whole step; the remainder is the integrator's
+        updates and Python)."""
+        clock = self.clock
+        with clock("step"):
+            with clock("diagnose"):
+                u, a = self.diagnose()
+                dt, limit = self.policy(u, a)
+            t_next = self._next_event()
+            self.dt = clip_to(self.t, dt, t_next)
+            self.dt_limit = limit
+            self.integrator.step(self.particles, self.rhs, self.constrain, self.dt)
+            if self.scheme.shifting != "none":
+                with clock("shifting"):
+                    pa = self.particles
+                    self.neighbours.update(pa.x)
+                    self.scheme.shift(pa, self.neighbours, self.period, self.work)
+                    axpy(pa.x, 1.0, self.work.dr, pa.fluid)
+                self.constrain()
+            # land exactly on scheduled times
+            self.t = t_next if self.dt == t_next - self.t else self.t + self.dt
+            self.step_count += 1
+            st = self.stats
+            st.steps += 1
+            st.dt_min = min(st.dt_min, self.dt)
+            st.dt_max = max(st.dt_max, self.dt)
+            st.limit_counts[limit] = st.limit_counts.get(limit, 0) + 1
+            if self.reorder_every and self.step_count % self.reorder_every == 0:
+                with clock("reorder"):
+                    self.reorder()
 
     def run(self, progress: bool = False) -> Stats:
         """Advance to ``t_end``; writers and callbacks run on their schedules.

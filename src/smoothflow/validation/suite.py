@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -180,13 +180,20 @@ def convergence_taylor_green(quick: bool, out: Path) -> list[Metric]:
 
 
 # ------------------------------------------------------------ Taylor-Green
+#: sound speed of the Taylor-Green runs, 20 U (Mach 0.05): at Mach 0.1 the
+#: acoustic oscillation of max|u| reaches 1.2 % (measured at 50 x 50: max|u|
+#: swings between -0.01 % and +1.16 % of the exact decay over t in [0.5, 1]);
+#: it scales with the Mach number (-0.04 % .. +0.67 % at Mach 0.05)
+TAYLOR_GREEN_C0 = 20.0
+
+
 def _taylor_green_run(res: int, viscosity: str):
     """One Taylor-Green run to t = 1: (|max|u| / U e^{bt} - 1|, L2 velocity
     error, wall seconds, (t, max|u|) history every 0.02)."""
     from ..cases.taylor_green import exact_velocity
 
     module, cls = RUN_CASES["taylor_green"]
-    params = make(cls, dict(resolution=res, viscosity=viscosity))
+    params = make(cls, dict(resolution=res, viscosity=viscosity, c0=TAYLOR_GREEN_C0))
     sim = module.build(params)
     hist = []
     sim.add_callback(0.02, lambda s: hist.append((s.t, np.linalg.norm(s.particles.v, axis=1).max())))
@@ -204,13 +211,13 @@ def _taylor_green_run(res: int, viscosity: str):
 def taylor_green(quick: bool, out: Path) -> list[Metric]:
     """Taylor-Green vortex, Re = 100, unit periodic box, to t = 1, with the
     particle shifting of Sun et al. (2017) (standard WCSPH without it loses
-    54 % of max|u| at 50 x 50 from particle disorder). Judged with the Morris
-    viscous term; the seed's stress form is reported beside it.
+    54 % of max|u| at 50 x 50 from particle disorder) and c0 = 20 U
+    (:data:`TAYLOR_GREEN_C0`). Judged with the Morris viscous term; the
+    seed's stress form is reported beside it.
     Targets (full, 100 x 100): max|u| within 1 % of U e^{bt}; L2 velocity
-    error below 5 %. Quick (50 x 50): max|u| within 2.5 %, L2 below 5 %:
-    the maximum over particles carries their velocity noise, about 1 %
-    (measured 0.5-1.2 % at 50 x 50 depending on where steps fall, 1.3 % at
-    100 x 100), which the L2 norm averages out."""
+    error below 5 %. Quick (50 x 50): max|u| within 1.5 %, L2 below 5 %;
+    the 50 x 50 discretisation error is about twice the 100 x 100 one
+    (L2 1.0 % against 0.75 % measured, max|u| +0.5 % to +0.7 %)."""
     res = 50 if quick else 100
     rows = []
     plt = _plt()
@@ -218,7 +225,7 @@ def taylor_green(quick: bool, out: Path) -> list[Metric]:
     for viscosity in ("morris", "stress"):
         e_max, e_l2, wall, hist = _taylor_green_run(res, viscosity)
         judged = viscosity == "morris"
-        tol1, tol2 = ((0.025 if quick else 0.01), 0.05) if judged else (float("nan"), float("nan"))
+        tol1, tol2 = ((0.015 if quick else 0.01), 0.05) if judged else (float("nan"), float("nan"))
         label = f"{res}x{res}, {viscosity}, shifting sun2017"
         rows += [Metric("taylor_green", f"|max|u| / U e^(bt) - 1| at t=1 ({viscosity})", e_max, tol1,
                         e_max < tol1 if judged else True, label, wall),
@@ -232,13 +239,22 @@ def taylor_green(quick: bool, out: Path) -> list[Metric]:
 
 
 # ------------------------------------------------------------- hydrostatic
+#: sound speed of the hydrostatic runs / sqrt(2 g H) (Mach 0.05 on the
+#: free-fall speed; the defaults' Mach 0.1 leaves a density variation
+#: gH/c0^2 = 0.5 % in the column and a bottom-pressure bias of 1.2 %,
+#: measured at H/dx = 40; at Mach 0.05 the bias is 0.2-0.4 %)
+HYDROSTATIC_MACH_FACTOR = 20.0
+
+
 def hydrostatic(quick: bool, out: Path) -> list[Metric]:
-    """Tank at rest, 5 s (quick: H/dx = 20, 2 s). Targets: bottom pressure
-    within 0.5 % of rho g H; max speed below 1e-3 sqrt(g H) at the end; no
-    fluid particle moves more than 0.1 dx over the last 2 s (quick: the
-    last 1 s). Quick tolerances: 2 % and 2e-2 sqrt(gH), those of the
-    core-solver issue's hydrostatic check, as the coarse column has not
-    settled after 2 s; the displacement bound stays 0.1 dx."""
+    """Tank at rest, 5 s (quick: H/dx = 20, 2 s), c0 = 20 sqrt(2 g H).
+    Targets: bottom pressure within 0.5 % of rho g H after settling (the
+    mean over the last 1 s, sampled every 0.05 s); max speed below 1e-3
+    sqrt(g H) at the end; no fluid particle moves more than 0.1 dx over the
+    last 2 s (quick: the last 1 s). Quick tolerances: 2 % and 2e-2
+    sqrt(gH), those of the core-solver issue's hydrostatic check, as the
+    coarse column has not settled after 2 s; the displacement bound stays
+    0.1 dx."""
     from ..cases.hydrostatic import profile
 
     rows = []
@@ -246,16 +262,18 @@ def hydrostatic(quick: bool, out: Path) -> list[Metric]:
         end, window = (2.0, 1.0) if quick else (5.0, 2.0)
         module, cls = RUN_CASES["hydrostatic"]
         p = make(cls, dict(resolution=res, end_time=end))
+        p = replace(p, c0=HYDROSTATIC_MACH_FACTOR * np.sqrt(2 * p.g * p.H))
         sim = module.build(p)
-        before = {}
+        before, bottom = {}, []
         sim.add_callback(np.inf, lambda s: before.update(x=s.particles.x.copy(), id=s.particles.id.copy()),
                          start=end - window)
+        sim.add_callback(0.05, lambda s: bottom.append(profile(s, p, n=2)[1][0]), start=end - 1.0)
         start = time.perf_counter()
         sim.run()
         wall = time.perf_counter() - start
         y, pr = profile(sim, p)
         scale = p.rho0 * p.g * p.H
-        e_p = abs(pr[0] - scale) / scale
+        e_p = abs(np.mean(bottom) - scale) / scale
         pa = sim.particles
         fluid = pa.fluid
         speed = np.linalg.norm(pa.v[fluid], axis=1).max() / np.sqrt(p.g * p.H)
@@ -264,7 +282,7 @@ def hydrostatic(quick: bool, out: Path) -> list[Metric]:
         moved = np.linalg.norm(pa.x[fluid] - x0[pa.id[fluid]], axis=1).max() / (p.H / res)
         tol_p, tol_u = (0.02, 0.02) if quick else (0.005, 1e-3)
         resl = f"H/dx={res}"
-        rows += [Metric("hydrostatic", "|p_bottom - rho g H| / rho g H", e_p, tol_p, e_p < tol_p, resl, wall),
+        rows += [Metric("hydrostatic", "|mean p_bottom (last 1 s) - rho g H| / rho g H", e_p, tol_p, e_p < tol_p, resl, wall),
                  Metric("hydrostatic", "max|u| / sqrt(g H) at end", speed, tol_u, speed < tol_u, resl, wall),
                  Metric("hydrostatic", f"max displacement / dx over the last {window:g} s", moved, 0.1,
                         moved < 0.1, resl, wall)]
@@ -504,9 +522,9 @@ CHOICES = {
     "couette_stress": "seed stress form; alpha = 0; Morris et al. 1997 parameters",
     "couette_morris": "Morris viscosity; alpha = 0; Morris et al. 1997 parameters",
     "convergence_poiseuille": "as the Poiseuille cases, at three resolutions",
-    "convergence_taylor_green": "as the Taylor-Green case, at three resolutions",
-    "taylor_green": "alpha = 0; particle shifting sun2017; Morris judged, stress reported; mu from Re",
-    "hydrostatic": "default scheme",
+    "convergence_taylor_green": "as the Taylor-Green case (c0 = 20 U), at three resolutions",
+    "taylor_green": "alpha = 0; particle shifting sun2017; c0 = 20 U (Mach 0.05); Morris judged, stress reported; mu from Re",
+    "hydrostatic": "default scheme with c0 = 20 sqrt(2 g H) (Mach 0.05)",
     "dam_break": "default scheme; comparison delayed by the stated time shift 0.175 in T",
     "cavity": "default scheme with particle shifting sun2017; mu from Re; mean of the last 20 % of the run",
     "buchner": f"default scheme; probe at {BUCHNER_PROBE} H on the impact wall, +-{BUCHNER_WINDOW * 1e3:g} ms average",

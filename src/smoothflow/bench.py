@@ -1,0 +1,146 @@
+"""``smoothflow bench``: standard workloads, timed stage by stage.
+
+Each workload is the dam break (2D or 3D) at a size class, run for a fixed
+number of steps from rest with output off, in its own process, so that its
+peak memory and its start-up time are its own. Reported per workload:
+particles, steps, wall time, particle-steps per second, neighbour pairs
+per second (directed pairs of the neighbour list, counted once per step),
+milliseconds per step by stage, neighbour-list builds per step, peak
+resident memory and bytes per particle, threads and the numba threading
+layer. Once per run: the cold start (empty compilation cache) and the warm
+start (cached), both from process start to the end of the first step.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+
+#: (dim, size) -> (case, resolution a/dx, approximate particle count)
+WORKLOADS = {
+    (2, "S"): ("dam_break", 70, "12k"),
+    (2, "M"): ("dam_break", 220, "103k"),
+    (2, "L"): ("dam_break", 700, "1.0M"),
+    (3, "S"): ("dam_break_3d", 12, "16k"),
+    (3, "M"): ("dam_break_3d", 28, "105k"),
+    (3, "L"): ("dam_break_3d", 68, "0.98M"),
+}
+#: particle-steps per timed workload (steps = this / particles, at least 10)
+WORK = 2.0e7
+#: untimed steps first (first calls, first neighbour build)
+WARMUP = 3
+STAGES = ("neighbours", "eos_walls", "velocity_gradient", "momentum", "boundaries", "shifting", "diagnose",
+          "reorder")
+
+
+def _rss_bytes() -> int:
+    """Peak resident set size of this process so far (Linux: KiB units)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+
+
+def measure(case: str, resolution: int, steps: int | None, threads: int | None, t_spawn: float) -> dict:
+    """Build the workload, time ``steps`` steps after :data:`WARMUP`; the
+    dict described in the module docstring."""
+    import numba
+
+    from .cases import CASES
+    from .params import make
+
+    if threads:
+        numba.set_num_threads(threads)
+    module, cls = CASES[case]
+    tiny = module.build(make(cls, dict(resolution=6, output_interval=0.0, end_time=1e9)))
+    tiny.step()  # loads the compiled code, so the memory baseline holds it
+    base_rss = _rss_bytes()
+    sim = module.build(make(cls, dict(resolution=resolution, output_interval=0.0, end_time=1e9)))
+    pa = sim.particles
+    n = pa.n
+    sim.step()
+    first_step_s = time.time() - t_spawn
+    for _ in range(WARMUP - 1):
+        sim.step()
+    steps = steps or max(10, int(WORK / n))
+    sim.clock.reset()
+    builds0, pairs = sim.neighbours.builds, 0
+    start = time.perf_counter()
+    for _ in range(steps):
+        sim.step()
+        pairs += sim.neighbours.nbr_j.size
+    wall = time.perf_counter() - start
+    ms = {k: 1e3 * v / steps for k, v in sim.clock.seconds.items()}
+    per_step = ms.pop("step")
+    stages = {k: round(ms.get(k, 0.0), 4) for k in STAGES}
+    stages["integration_and_python"] = round(per_step - sum(stages.values()), 4)
+    peak = _rss_bytes()
+    return dict(
+        case=case, dim=pa.dim, resolution=resolution, particles=n, fluid=int(pa.fluid.sum()), steps=steps,
+        wall_s=wall, particle_steps_per_s=n * steps / wall, pairs_per_s=pairs / wall,
+        pairs_per_particle=pairs / steps / n, ms_per_step=round(per_step, 4), stages_ms=stages,
+        builds_per_step=(sim.neighbours.builds - builds0) / steps, simulated_s=sim.t,
+        peak_rss_mb=round(peak / 2**20, 1), bytes_per_particle=round((peak - base_rss) / n),
+        threads=numba.get_num_threads(), threading_layer=numba.threading_layer(),
+        first_step_after_spawn_s=round(first_step_s, 2),
+    )
+
+
+def _spawn(case: str, resolution: int, steps, threads, env=None) -> dict:
+    """:func:`measure` in a fresh interpreter; its JSON line back."""
+    args = [sys.executable, "-m", "smoothflow.bench", case, str(resolution), str(steps or 0),
+            str(threads or 0), repr(time.time())]
+    done = subprocess.run(args, capture_output=True, text=True, env=env)
+    if done.returncode != 0:
+        raise RuntimeError(f"benchmark worker {case} a/dx={resolution} failed:\n{done.stderr[-2000:]}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def start_times(threads=None) -> dict:
+    """Cold start (empty numba cache) and warm start (cached), seconds from
+    process start to the end of the first step of the small 2D workload."""
+    case, res, _ = WORKLOADS[(2, "S")]
+    _spawn(case, res, 1, threads)  # make sure the real cache is filled
+    warm = _spawn(case, res, 1, threads)["first_step_after_spawn_s"]
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        cold = _spawn(case, res, 1, threads, env=env)["first_step_after_spawn_s"]
+    return dict(cold_start_s=cold, warm_start_s=warm)
+
+
+def run(sizes=("S", "M"), dims=(2, 3), threads=None, steps=None, json_path=None, echo=print) -> list[dict]:
+    """Every requested workload (and the start-up times); prints a table."""
+    rows = []
+    starts = start_times(threads)
+    echo(f"start-up: cold {starts['cold_start_s']:.1f} s (empty compilation cache), "
+         f"warm {starts['warm_start_s']:.1f} s, process start to end of first step")
+    echo(f"machine load (1, 5, 15 min): {' '.join(f'{x:.2f}' for x in os.getloadavg())}, cores {os.cpu_count()}")
+    header = (f"{'workload':<14}{'particles':>10}{'steps':>7}{'wall s':>8}{'M p-steps/s':>12}"
+              f"{'M pairs/s':>10}{'ms/step':>9}{'builds/step':>12}{'MB peak':>9}{'B/particle':>11}{'threads':>8}")
+    echo(header)
+    for dim in dims:
+        for size in sizes:
+            case, res, _ = WORKLOADS[(dim, size)]
+            r = _spawn(case, res, steps, threads)
+            r.update(starts, workload=f"{dim}D {size}", load_avg=os.getloadavg()[0])
+            rows.append(r)
+            echo(f"{r['workload']:<14}{r['particles']:>10}{r['steps']:>7}{r['wall_s']:>8.1f}"
+                 f"{r['particle_steps_per_s'] / 1e6:>12.2f}{r['pairs_per_s'] / 1e6:>10.0f}{r['ms_per_step']:>9.2f}"
+                 f"{r['builds_per_step']:>12.2f}{r['peak_rss_mb']:>9.0f}{r['bytes_per_particle']:>11}"
+                 f"{r['threads']:>4} {r['threading_layer']}")
+            echo("    ms/step by stage: " + ", ".join(f"{k} {v:.2f}" for k, v in r["stages_ms"].items()))
+    if any(r["dim"] == 3 for r in rows):
+        per = max(r["bytes_per_particle"] for r in rows if r["dim"] == 3)
+        echo(f"memory estimate, 10M particles in 3D: {per * 1e7 / 2**30:.1f} GiB ({per} B/particle)")
+    if json_path:
+        with open(json_path, "w") as f:
+            json.dump(rows, f, indent=1)
+    return rows
+
+
+if __name__ == "__main__":  # the worker: case resolution steps threads t_spawn
+    case, res, steps, threads, t_spawn = sys.argv[1:6]
+    out = measure(case, int(res), int(steps) or None, int(threads) or None, float(t_spawn))
+    print(json.dumps(out))
