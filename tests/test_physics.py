@@ -179,3 +179,33 @@ def test_velocity_gradient_exact_for_linear_field(dim):
     assert np.abs(work.grad_v[interior] - A).max() < 1e-3 * np.abs(A).max()
     spread = work.grad_v[interior] - work.grad_v[interior][0]
     assert np.abs(spread).max() < 1e-12 * np.abs(A).max()
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("visc", ["stress", "morris"])
+def test_written_out_passes_equal_the_generic_ones(dim, visc):
+    """The per-dimension passes (physics2d, physics3d) against the generic
+    physics passes, with Adami walls, periodic x, diffusion and viscosity."""
+    from smoothflow._core import physics as generic
+    from smoothflow.scheme import DIFFUSION, PASSES, VISCOSITY
+
+    pa, dx, L = _random_set(dim, n=200, seed=13, walls=40)
+    domain = Domain([0.0] * dim, [L] * dim, [True] + [False] * (dim - 1))
+    g = (0.0, -9.81) + (0.0,) * (dim - 2)
+    s = Scheme(dim=dim, h=1.3 * dx, c0=20.0, viscosity=visc, mu=0.4, alpha=0.1, beta=0.1,
+               diffusion="fourtakas", wall="adami", g=g)
+    work = _rates(pa, s, domain)
+    assert PASSES[dim] is not generic
+    nb = CellList(domain, s.support)
+    nb.update(pa.x)
+    W = s.W
+    grad_v, sigma, drho, dv = (np.zeros_like(a) for a in (work.grad_v, work.sigma, work.drho_dt, work.dv_dt))
+    generic.velocity_gradient(pa.x, pa.v, work.v_visc, pa.m, pa.rho, pa.kind, nb.nbr_start, nb.nbr_j, domain.period,
+                              s.h, W.id, W.sigma, VISCOSITY[visc], s.mu, s.lam_value, DIFFUSION["fourtakas"], s.delta,
+                              s.c0, s.rho0, s.g3, False, grad_v, sigma, drho)
+    generic.momentum(pa.x, pa.v, work.v_visc, pa.m, pa.rho, pa.p, work.sigma, pa.kind, nb.nbr_start, nb.nbr_j,
+                     domain.period, s.h, W.id, W.sigma, VISCOSITY[visc], s.mu, s.alpha, s.beta, s.c0, s.g3, dv)
+    fluid = pa.kind == FLUID
+    _close(work.drho_dt, drho)
+    _close(work.grad_v[fluid], grad_v[fluid])
+    _close(work.dv_dt, dv)

@@ -132,8 +132,10 @@ def run(sizes=("S", "M"), dims=(2, 3), threads=None, steps=None, json_path=None,
                  f"{r['threads']:>4} {r['threading_layer']}")
             echo("    ms/step by stage: " + ", ".join(f"{k} {v:.2f}" for k, v in r["stages_ms"].items()))
     if any(r["dim"] == 3 for r in rows):
-        per = max(r["bytes_per_particle"] for r in rows if r["dim"] == 3)
-        echo(f"memory estimate, 10M particles in 3D: {per * 1e7 / 2**30:.1f} GiB ({per} B/particle)")
+        big = max((r for r in rows if r["dim"] == 3), key=lambda r: r["particles"])
+        per = big["bytes_per_particle"]
+        echo(f"memory estimate, 10M particles in 3D: {per * 1e7 / 2**30:.1f} GiB ({per} B/particle, "
+             f"measured at {big['particles']} particles)")
     if json_path:
         with open(json_path, "w") as f:
             json.dump(rows, f, indent=1)

@@ -13,7 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._core import physics as core
-from ._core import physics2d
+from ._core import physics2d, physics3d
+
+#: the pair passes written out per dimension (the generic ones serve 1D)
+PASSES = {2: physics2d, 3: physics3d}
 from .kernels import Kernel
 from .particles import Particles
 from .timing import Stopwatch
@@ -158,7 +161,7 @@ class Scheme:
             self._pressure_and_walls(pa, nbrs, period, work)
         W = self.W
         with clock("velocity_gradient"):
-            (physics2d if self.dim == 2 else core).velocity_gradient(
+            PASSES.get(self.dim, core).velocity_gradient(
                 pa.x, pa.v, work.v_visc, pa.m, pa.rho, pa.kind, nbrs.nbr_start, nbrs.nbr_j, period, self.h,
                 W.id, W.sigma, VISCOSITY[self.viscosity], self.mu, self.lam_value, DIFFUSION[self.diffusion],
                 self.delta, self.c0, self.rho0, self.g3, self.wall == "dynamic", work.grad_v, work.sigma,
@@ -172,7 +175,7 @@ class Scheme:
             self._pressure_and_walls(pa, nbrs, period, work)
         W = self.W
         with clock("momentum"):
-            (physics2d if self.dim == 2 else core).momentum(
+            PASSES.get(self.dim, core).momentum(
                 pa.x, pa.v, work.v_visc, pa.m, pa.rho, pa.p, work.sigma, pa.kind, nbrs.nbr_start, nbrs.nbr_j,
                 period, self.h, W.id, W.sigma, VISCOSITY[self.viscosity], self.mu, self.alpha, self.beta,
                 self.c0, self.g3, work.dv_dt,

@@ -276,7 +276,8 @@ class Simulation:
             st.dt_min = min(st.dt_min, self.dt)
             st.dt_max = max(st.dt_max, self.dt)
             st.limit_counts[limit] = st.limit_counts.get(limit, 0) + 1
-            if self.reorder_every and self.step_count % self.reorder_every == 0:
+            # cell order from the first step on (a lattice's own order is far from it in 3D)
+            if self.reorder_every and (self.step_count % self.reorder_every == 0 or self.step_count == 1):
                 with clock("reorder"):
                     self.reorder()
 

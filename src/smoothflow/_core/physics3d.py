@@ -1,0 +1,154 @@
+"""The two pair passes of :mod:`.physics`, written out for 3D.
+
+As :mod:`.physics2d` (branch-free minimum image, per-pair weights instead
+of branches, every component named), with three components.
+"""
+
+import numba as nb
+import numpy as np
+
+from ._fast import FAST
+from .kernels import kernel
+from .physics2d import DIFF_FOURTAKAS, DIFF_NONE, FLUID, VISC_MORRIS, VISC_NONE, VISC_STRESS
+
+
+@nb.njit(cache=True, inline="always", fastmath=FAST)
+def _inverse_period(period):
+    """1/L on periodic axes, 0 elsewhere (``d - L rint(d / L)`` is then d)."""
+    q0 = 1.0 / period[0] if period[0] > 0.0 else 0.0
+    q1 = 1.0 / period[1] if period[1] > 0.0 else 0.0
+    q2 = 1.0 / period[2] if period[2] > 0.0 else 0.0
+    return q0, q1, q2
+
+
+@nb.njit(cache=True, inline="always", fastmath=FAST)
+def _separation(x, i, j, xi0, xi1, xi2, period, q0, q1, q2):
+    d0 = xi0 - x[j, 0]
+    d0 -= period[0] * np.rint(d0 * q0)
+    d1 = xi1 - x[j, 1]
+    d1 -= period[1] * np.rint(d1 * q1)
+    d2 = xi2 - x[j, 2]
+    d2 -= period[2] * np.rint(d2 * q2)
+    return d0, d1, d2, d0 * d0 + d1 * d1 + d2 * d2
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FAST)
+def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, period, h, kid, sigma_k,
+                      visc, mu, lam, diff, delta, c0, rho0, g, wall_continuity,
+                      grad_v, sigma, drho_dt):
+    """:func:`.physics.velocity_gradient` for ``dim = 3``."""
+    n = x.shape[0]
+    eta2 = 0.01 * h * h
+    q0, q1, q2 = _inverse_period(period)
+    hydro = rho0 / (c0 * c0) if diff == DIFF_FOURTAKAS else 0.0
+    diffusion = delta * h * c0 if diff != DIFF_NONE else 0.0
+    stress = visc == VISC_STRESS
+    for i in nb.prange(n):
+        is_fluid = kind[i] == FLUID
+        if not (is_fluid or wall_continuity):
+            drho_dt[i] = 0.0
+            continue
+        fluid_i = 1.0 if is_fluid else 0.0
+        xi0, xi1, xi2 = x[i, 0], x[i, 1], x[i, 2]
+        vi0, vi1, vi2 = v[i, 0], v[i, 1], v[i, 2]
+        ui0, ui1, ui2 = v_visc[i, 0], v_visc[i, 1], v_visc[i, 2]
+        rhoi = rho[i]
+        div = dd = 0.0
+        g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
+        for k in range(nbr_start[i], nbr_start[i + 1]):
+            j = nbr_j[k]
+            d0, d1, d2, r2 = _separation(x, i, j, xi0, xi1, xi2, period, q0, q1, q2)
+            _, f = kernel(np.sqrt(r2), h, kid, 3, sigma_k)
+            vj = m[j] / rho[j]
+            w0 = d0 * f
+            w1 = d1 * f
+            w2 = d2 * f
+            div += vj * ((v[j, 0] - vi0) * w0 + (v[j, 1] - vi1) * w1 + (v[j, 2] - vi2) * w2)
+            u0 = vj * (v_visc[j, 0] - ui0)
+            u1 = vj * (v_visc[j, 1] - ui1)
+            u2 = vj * (v_visc[j, 2] - ui2)
+            g00 += u0 * w0
+            g01 += u0 * w1
+            g02 += u0 * w2
+            g10 += u1 * w0
+            g11 += u1 * w1
+            g12 += u1 * w2
+            g20 += u2 * w0
+            g21 += u2 * w1
+            g22 += u2 * w2
+            pair = fluid_i if kind[j] == FLUID else 0.0
+            drho = rho[j] - rhoi + hydro * (g[0] * d0 + g[1] * d1 + g[2] * d2)
+            dd -= pair * 2.0 * drho * f * r2 / (r2 + eta2) * vj
+        drho_dt[i] = -rhoi * div + diffusion * dd
+        grad_v[i, 0, 0] = g00
+        grad_v[i, 0, 1] = g01
+        grad_v[i, 0, 2] = g02
+        grad_v[i, 1, 0] = g10
+        grad_v[i, 1, 1] = g11
+        grad_v[i, 1, 2] = g12
+        grad_v[i, 2, 0] = g20
+        grad_v[i, 2, 1] = g21
+        grad_v[i, 2, 2] = g22
+        if stress:
+            tr = lam * (g00 + g11 + g22)
+            sigma[i, 0, 0] = 2.0 * mu * g00 + tr
+            sigma[i, 1, 1] = 2.0 * mu * g11 + tr
+            sigma[i, 2, 2] = 2.0 * mu * g22 + tr
+            sigma[i, 0, 1] = sigma[i, 1, 0] = mu * (g01 + g10)
+            sigma[i, 0, 2] = sigma[i, 2, 0] = mu * (g02 + g20)
+            sigma[i, 1, 2] = sigma[i, 2, 1] = mu * (g12 + g21)
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FAST)
+def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, kid, sigma_k,
+             visc, mu, alpha, beta, c0, g, dv_dt):
+    """:func:`.physics.momentum` for ``dim = 3`` (term choices as in
+    :func:`.physics2d.momentum`)."""
+    n = x.shape[0]
+    eta2 = 0.01 * h * h
+    q0, q1, q2 = _inverse_period(period)
+    on_fluid = 1.0 if visc == VISC_STRESS else 0.0
+    morris_fluid = 1.0 if visc == VISC_MORRIS else 0.0
+    morris_wall = 1.0 if visc != VISC_NONE else 0.0
+    for i in nb.prange(n):
+        if kind[i] != FLUID:
+            dv_dt[i, 0] = 0.0
+            dv_dt[i, 1] = 0.0
+            dv_dt[i, 2] = 0.0
+            continue
+        xi0, xi1, xi2 = x[i, 0], x[i, 1], x[i, 2]
+        vi0, vi1, vi2 = v[i, 0], v[i, 1], v[i, 2]
+        ui0, ui1, ui2 = v_visc[i, 0], v_visc[i, 1], v_visc[i, 2]
+        rhoi = rho[i]
+        ri2 = rhoi * rhoi
+        pi_ = p[i] / ri2
+        s00, s01, s02 = sigma[i, 0, 0] / ri2, sigma[i, 0, 1] / ri2, sigma[i, 0, 2] / ri2
+        s10, s11, s12 = sigma[i, 1, 0] / ri2, sigma[i, 1, 1] / ri2, sigma[i, 1, 2] / ri2
+        s20, s21, s22 = sigma[i, 2, 0] / ri2, sigma[i, 2, 1] / ri2, sigma[i, 2, 2] / ri2
+        a0 = a1 = a2 = 0.0
+        for k in range(nbr_start[i], nbr_start[i + 1]):
+            j = nbr_j[k]
+            d0, d1, d2, r2 = _separation(x, i, j, xi0, xi1, xi2, period, q0, q1, q2)
+            _, f = kernel(np.sqrt(r2), h, kid, 3, sigma_k)
+            rhoj = rho[j]
+            rj2 = rhoj * rhoj
+            mf = m[j] * f
+            vx = (vi0 - v[j, 0]) * d0 + (vi1 - v[j, 1]) * d1 + (vi2 - v[j, 2]) * d2
+            mu_ij = h * min(vx, 0.0) / (r2 + eta2)
+            s = -(pi_ + p[j] / rj2) - (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (0.5 * (rhoi + rhoj))
+            a0 += mf * s * d0
+            a1 += mf * s * d1
+            a2 += mf * s * d2
+            fluid_j = kind[j] == FLUID
+            ws = on_fluid if fluid_j else 0.0
+            wm = morris_fluid if fluid_j else morris_wall
+            t0 = (s00 + sigma[j, 0, 0] / rj2) * d0 + (s01 + sigma[j, 0, 1] / rj2) * d1 + (s02 + sigma[j, 0, 2] / rj2) * d2
+            t1 = (s10 + sigma[j, 1, 0] / rj2) * d0 + (s11 + sigma[j, 1, 1] / rj2) * d1 + (s12 + sigma[j, 1, 2] / rj2) * d2
+            t2 = (s20 + sigma[j, 2, 0] / rj2) * d0 + (s21 + sigma[j, 2, 1] / rj2) * d1 + (s22 + sigma[j, 2, 2] / rj2) * d2
+            cm = wm * 2.0 * mu * r2 / (rhoi * rhoj * (r2 + eta2))
+            a0 += mf * (ws * t0 + cm * (ui0 - v_visc[j, 0]))
+            a1 += mf * (ws * t1 + cm * (ui1 - v_visc[j, 1]))
+            a2 += mf * (ws * t2 + cm * (ui2 - v_visc[j, 2]))
+        dv_dt[i, 0] = a0 + g[0]
+        dv_dt[i, 1] = a1 + g[1]
+        dv_dt[i, 2] = a2 + g[2]
