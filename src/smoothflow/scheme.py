@@ -14,12 +14,12 @@ import numpy as np
 
 from ._core import physics as core
 from ._core import physics2d, physics3d
-
-#: the pair passes written out per dimension (the generic ones serve 1D)
-PASSES = {2: physics2d, 3: physics3d}
 from .kernels import Kernel
 from .particles import Particles
 from .timing import Stopwatch
+
+#: the pair passes written out per dimension (the generic ones serve 1D)
+PASSES = {2: physics2d, 3: physics3d}
 
 #: the default clock of the stage methods: times into a dict nobody reads
 NO_CLOCK = Stopwatch()
@@ -180,7 +180,6 @@ class Scheme:
                 period, self.h, W.id, W.sigma, VISCOSITY[self.viscosity], self.mu, self.alpha, self.beta,
                 self.c0, self.g3, work.dv_dt,
             )
-
 
     def shift(self, pa: Particles, nbrs, period: np.ndarray, work: "Workspace") -> None:
         """Particle shifting (``shifting = sun2017``): writes ``work.dr``;

@@ -23,6 +23,16 @@ def min_image(d, period):
     return d
 
 
+@nb.njit(cache=True, inline="always", fastmath=FAST)
+def inverse_period(period):
+    """1/L on periodic axes and 0 elsewhere, for the branch-free minimum
+    image ``d - L rint(d / L)`` (which is then d on open axes)."""
+    q0 = 1.0 / period[0] if period[0] > 0.0 else 0.0
+    q1 = 1.0 / period[1] if period.size > 1 and period[1] > 0.0 else 0.0
+    q2 = 1.0 / period[2] if period.size > 2 and period[2] > 0.0 else 0.0
+    return q0, q1, q2
+
+
 @nb.njit(cache=True)
 def sort_by_cell(x, lo, cell, ncell, periodic, cell_of, cell_start, cell_particles):
     """Counting sort of particles into cells.

@@ -8,8 +8,8 @@ and NaN must still reach the blow-up checks); here every sum has exactly
 the 2D terms, the minimum image is branch-free (``period = 0`` on an open
 axis makes the correction vanish) and the per-pair choices (fluid or wall
 neighbour, which viscous term) are weights instead of branches. Measured on
-the 100k-particle dam break: 2.5-3x faster than the generic pass on one
-thread.
+the 103k-particle dam break, one thread, idle machine: gradient pass 47 ms
+-> 23 ms, momentum pass 48 ms -> 25 ms.
 """
 
 import numba as nb
@@ -17,18 +17,18 @@ import numpy as np
 
 from ._fast import FAST
 from .kernels import kernel
-
-FLUID = 0
-VISC_NONE, VISC_STRESS, VISC_MORRIS = 0, 1, 2
-DIFF_NONE, DIFF_MOLTENI, DIFF_FOURTAKAS = 0, 1, 2
+from .neighbours import inverse_period
+from .physics import DIFF_FOURTAKAS, DIFF_NONE, FLUID, VISC_MORRIS, VISC_NONE, VISC_STRESS
 
 
 @nb.njit(cache=True, inline="always", fastmath=FAST)
-def _inverse_period(period):
-    """1/L on periodic axes, 0 elsewhere (``d - L rint(d / L)`` is then d)."""
-    q0 = 1.0 / period[0] if period[0] > 0.0 else 0.0
-    q1 = 1.0 / period[1] if period[1] > 0.0 else 0.0
-    return q0, q1
+def _separation(x, j, xi0, xi1, period, q0, q1):
+    """x_i - x_j (minimum image, branch-free) and r^2."""
+    d0 = xi0 - x[j, 0]
+    d0 -= period[0] * np.rint(d0 * q0)
+    d1 = xi1 - x[j, 1]
+    d1 -= period[1] * np.rint(d1 * q1)
+    return d0, d1, d0 * d0 + d1 * d1
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
@@ -38,8 +38,7 @@ def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, period, h, k
     """:func:`.physics.velocity_gradient` for ``dim = 2``."""
     n = x.shape[0]
     eta2 = 0.01 * h * h
-    L0, L1 = period[0], period[1]
-    q0, q1 = _inverse_period(period)
+    q0, q1, _ = inverse_period(period)
     hydro = rho0 / (c0 * c0) if diff == DIFF_FOURTAKAS else 0.0
     diffusion = delta * h * c0 if diff != DIFF_NONE else 0.0
     stress = visc == VISC_STRESS
@@ -57,11 +56,7 @@ def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, period, h, k
         g00 = g01 = g10 = g11 = 0.0
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
-            d0 = xi0 - x[j, 0]
-            d0 -= L0 * np.rint(d0 * q0)
-            d1 = xi1 - x[j, 1]
-            d1 -= L1 * np.rint(d1 * q1)
-            r2 = d0 * d0 + d1 * d1
+            d0, d1, r2 = _separation(x, j, xi0, xi1, period, q0, q1)
             _, f = kernel(np.sqrt(r2), h, kid, 2, sigma_k)
             vj = m[j] / rho[j]
             w0 = d0 * f
@@ -98,8 +93,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, 
     over all."""
     n = x.shape[0]
     eta2 = 0.01 * h * h
-    L0, L1 = period[0], period[1]
-    q0, q1 = _inverse_period(period)
+    q0, q1, _ = inverse_period(period)
     on_fluid = 1.0 if visc == VISC_STRESS else 0.0  # stress term weight, fluid neighbour
     morris_fluid = 1.0 if visc == VISC_MORRIS else 0.0  # Morris term weight, fluid neighbour
     morris_wall = 1.0 if visc != VISC_NONE else 0.0  # Morris term weight, wall neighbour
@@ -118,11 +112,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, 
         a0 = a1 = 0.0
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
-            d0 = xi0 - x[j, 0]
-            d0 -= L0 * np.rint(d0 * q0)
-            d1 = xi1 - x[j, 1]
-            d1 -= L1 * np.rint(d1 * q1)
-            r2 = d0 * d0 + d1 * d1
+            d0, d1, r2 = _separation(x, j, xi0, xi1, period, q0, q1)
             _, f = kernel(np.sqrt(r2), h, kid, 2, sigma_k)
             rhoj = rho[j]
             rj2 = rhoj * rhoj

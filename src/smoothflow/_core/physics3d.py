@@ -9,20 +9,13 @@ import numpy as np
 
 from ._fast import FAST
 from .kernels import kernel
-from .physics2d import DIFF_FOURTAKAS, DIFF_NONE, FLUID, VISC_MORRIS, VISC_NONE, VISC_STRESS
+from .neighbours import inverse_period
+from .physics import DIFF_FOURTAKAS, DIFF_NONE, FLUID, VISC_MORRIS, VISC_NONE, VISC_STRESS
 
 
 @nb.njit(cache=True, inline="always", fastmath=FAST)
-def _inverse_period(period):
-    """1/L on periodic axes, 0 elsewhere (``d - L rint(d / L)`` is then d)."""
-    q0 = 1.0 / period[0] if period[0] > 0.0 else 0.0
-    q1 = 1.0 / period[1] if period[1] > 0.0 else 0.0
-    q2 = 1.0 / period[2] if period[2] > 0.0 else 0.0
-    return q0, q1, q2
-
-
-@nb.njit(cache=True, inline="always", fastmath=FAST)
-def _separation(x, i, j, xi0, xi1, xi2, period, q0, q1, q2):
+def _separation(x, j, xi0, xi1, xi2, period, q0, q1, q2):
+    """x_i - x_j (minimum image, branch-free) and r^2."""
     d0 = xi0 - x[j, 0]
     d0 -= period[0] * np.rint(d0 * q0)
     d1 = xi1 - x[j, 1]
@@ -39,7 +32,7 @@ def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, period, h, k
     """:func:`.physics.velocity_gradient` for ``dim = 3``."""
     n = x.shape[0]
     eta2 = 0.01 * h * h
-    q0, q1, q2 = _inverse_period(period)
+    q0, q1, q2 = inverse_period(period)
     hydro = rho0 / (c0 * c0) if diff == DIFF_FOURTAKAS else 0.0
     diffusion = delta * h * c0 if diff != DIFF_NONE else 0.0
     stress = visc == VISC_STRESS
@@ -57,7 +50,7 @@ def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, period, h, k
         g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
-            d0, d1, d2, r2 = _separation(x, i, j, xi0, xi1, xi2, period, q0, q1, q2)
+            d0, d1, d2, r2 = _separation(x, j, xi0, xi1, xi2, period, q0, q1, q2)
             _, f = kernel(np.sqrt(r2), h, kid, 3, sigma_k)
             vj = m[j] / rho[j]
             w0 = d0 * f
@@ -106,7 +99,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, 
     :func:`.physics2d.momentum`)."""
     n = x.shape[0]
     eta2 = 0.01 * h * h
-    q0, q1, q2 = _inverse_period(period)
+    q0, q1, q2 = inverse_period(period)
     on_fluid = 1.0 if visc == VISC_STRESS else 0.0
     morris_fluid = 1.0 if visc == VISC_MORRIS else 0.0
     morris_wall = 1.0 if visc != VISC_NONE else 0.0
@@ -128,7 +121,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, 
         a0 = a1 = a2 = 0.0
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
-            d0, d1, d2, r2 = _separation(x, i, j, xi0, xi1, xi2, period, q0, q1, q2)
+            d0, d1, d2, r2 = _separation(x, j, xi0, xi1, xi2, period, q0, q1, q2)
             _, f = kernel(np.sqrt(r2), h, kid, 3, sigma_k)
             rhoj = rho[j]
             rj2 = rhoj * rhoj

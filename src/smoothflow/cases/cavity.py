@@ -29,7 +29,7 @@ from ..walls import Planes
 from .common import scheme_for, simulation_for
 
 SUMMARY = "lid-driven cavity, Re = U L / nu, centre-line velocities vs Ghia et al. 1982"
-EXPECTED_RUNTIME = {"cavity": "about 5 min on 2 cores (100 x 100, Re = 100, to t = 15)"}
+EXPECTED_RUNTIME = {"cavity": "about 14 min on 2 cores (100 x 100, Re = 100, to t = 15)"}
 
 
 @dataclass(frozen=True)
