@@ -268,6 +268,13 @@ def hydrostatic(quick: bool, out: Path) -> list[Metric]:
         sim.add_callback(np.inf, lambda s: before.update(x=s.particles.x.copy(), id=s.particles.id.copy()),
                          start=end - window)
         sim.add_callback(0.05, lambda s: bottom.append(profile(s, p, n=2)[1][0]), start=end - 1.0)
+        speeds = []  # (t, max, mean) fluid speed, for the figure
+
+        def sample(s):
+            u = np.linalg.norm(s.particles.v[s.particles.fluid], axis=1)
+            speeds.append((s.t, u.max(), u.mean()))
+
+        sim.add_callback(0.05, sample)
         start = time.perf_counter()
         sim.run()
         wall = time.perf_counter() - start
@@ -287,10 +294,26 @@ def hydrostatic(quick: bool, out: Path) -> list[Metric]:
                  Metric("hydrostatic", f"max displacement / dx over the last {window:g} s", moved, 0.1,
                         moved < 0.1, resl, wall)]
         plt = _plt()
-        fig, ax = plt.subplots(figsize=(4, 4.5), dpi=110)
+        fig, (ax, ax_u, ax_q) = plt.subplots(1, 3, figsize=(12, 4.2), dpi=110)
         ax.plot(p.rho0 * p.g * (p.H - y) / scale, y / p.H, "k-", label="rho g (H - y)")
         ax.plot(pr / scale, y / p.H, "o", mfc="none", ms=3, label=f"smoothflow H/dx = {res}")
-        _save(fig, ax, out / f"hydrostatic_{res}.png", "p / rho g H", "y / H")
+        ax.set_xlabel("p / rho g H")
+        ax.set_ylabel("y / H")
+        ax.legend(fontsize=8)
+        t_u = np.array(speeds)
+        ax_u.semilogy(t_u[:, 0], t_u[:, 1] / np.sqrt(p.g * p.H), label="max")
+        ax_u.semilogy(t_u[:, 0], t_u[:, 2] / np.sqrt(p.g * p.H), label="mean")
+        ax_u.axhline(tol_u, color="k", ls="--", lw=1, label="target for max at the end")
+        ax_u.set_xlabel("t [s]")
+        ax_u.set_ylabel("fluid speed / sqrt(g H)")
+        ax_u.legend(fontsize=8)
+        xf, vf = pa.x[fluid], pa.v[fluid]
+        ax_q.quiver(xf[:, 0] / p.H, xf[:, 1] / p.H, vf[:, 0], vf[:, 1], np.linalg.norm(vf, axis=1), width=0.003)
+        ax_q.set_aspect("equal")
+        ax_q.set(xlabel="x / H", ylabel="y / H", title=f"fluid velocity at t = {sim.t:g} s")
+        fig.tight_layout()
+        fig.savefig(out / f"hydrostatic_{res}.png")
+        plt.close(fig)
     return rows
 
 
