@@ -145,10 +145,13 @@ class Scheme:
         eos = EOS[self.eos]
         core.pressure(pa.rho, eos, self.rho0, self.c0, self.gamma, pa.p)
         if self.wall == "adami":
+            if work.near_fluid_build != (id(nbrs), nbrs.builds):
+                core.walls_near_fluid(pa.kind, nbrs.nbr_start, nbrs.nbr_j, work.near_fluid)
+                work.near_fluid_build = (id(nbrs), nbrs.builds)
             core.adami_wall(
                 pa.x, pa.v, pa.m, pa.rho, pa.kind, nbrs.nbr_start, nbrs.nbr_j, period, self.h, W.id,
                 W.sigma, self.g3, self.no_slip, eos, self.rho0, self.c0, self.gamma, pa.p, pa.rho,
-                work.v_visc,
+                work.v_visc, work.near_fluid,
             )
         else:
             work.v_visc[:] = pa.v
@@ -202,6 +205,8 @@ class Workspace:
     sigma : (N, dim, dim)   viscous stress [Pa]
     v_visc : (N, dim)  velocity seen by viscous terms (ghost velocity on walls)
     dr : (N, dim)      particle shift of the last :meth:`Scheme.shift` [m]
+    near_fluid : (N,)  wall particles with a fluid neighbour, for the neighbour
+                       list build ``near_fluid_build`` (list id, build count)
     """
 
     def __init__(self, n: int, dim: int):
@@ -211,6 +216,8 @@ class Workspace:
         self.sigma = np.zeros((n, dim, dim))
         self.v_visc = np.zeros((n, dim))
         self.dr = np.zeros((n, dim))
+        self.near_fluid = np.ones(n, np.bool_)
+        self.near_fluid_build = None
 
     def rates(self) -> dict[str, np.ndarray]:
         """The rate arrays by the names used in :attr:`Scheme.evolved`."""
@@ -218,5 +225,7 @@ class Workspace:
 
     def permute(self, order: np.ndarray) -> None:
         for name, a in vars(self).items():
-            setattr(self, name, np.ascontiguousarray(a[order]))
+            if isinstance(a, np.ndarray):
+                setattr(self, name, np.ascontiguousarray(a[order]))
+        self.near_fluid_build = None
 

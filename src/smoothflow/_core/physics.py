@@ -73,9 +73,23 @@ def pressure(rho, eos, rho0, c0, gamma, p):
         p[i] = eos_p(rho[i], eos, rho0, c0, gamma)
 
 
+@nb.njit(cache=True, parallel=True)
+def walls_near_fluid(kind, nbr_start, nbr_j, near):
+    """``near[i]``: wall particle i has a fluid particle in its neighbour
+    list (the others need no wall-model sum until the next build)."""
+    for i in nb.prange(kind.shape[0]):
+        found = False
+        if kind[i] == WALL:
+            for k in range(nbr_start[i], nbr_start[i + 1]):
+                if kind[nbr_j[k]] == FLUID:
+                    found = True
+                    break
+        near[i] = found
+
+
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
 def adami_wall(x, v, m, rho, kind, nbr_start, nbr_j, period, h, kid, sigma_k, g, no_slip,
-               eos, rho0, c0, gamma, p, rho_out, v_visc):
+               eos, rho0, c0, gamma, p, rho_out, v_visc, near):
     """Generalised wall boundary condition, Adami, Hu & Adams (2012).
 
     For each wall particle w, from its fluid neighbours f (eqs. 22, 27 of
@@ -87,7 +101,9 @@ def adami_wall(x, v, m, rho, kind, nbr_start, nbr_j, period, h, kid, sigma_k, g,
         v_visc_w = 2 u_w - u~_w  (no-slip)   or   u~_w  (free-slip)
 
     A wall particle with no fluid neighbour gets p = 0, rho = rho0 and its
-    own velocity. Fluid rows of ``v_visc`` are set to ``v``.
+    own velocity; ``near`` (from :func:`walls_near_fluid`) marks the wall
+    particles that may have one, the others skip the sum. Fluid rows of
+    ``v_visc`` are set to ``v``.
 
     References
     ----------
@@ -104,7 +120,7 @@ def adami_wall(x, v, m, rho, kind, nbr_start, nbr_j, period, h, kid, sigma_k, g,
         sp = 0.0
         sg = 0.0
         su = np.zeros(3)
-        for k in range(nbr_start[i], nbr_start[i + 1]):
+        for k in range(nbr_start[i], nbr_start[i + 1] if near[i] else nbr_start[i]):
             j = nbr_j[k]
             if kind[j] != FLUID:
                 continue
