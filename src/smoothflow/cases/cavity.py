@@ -23,25 +23,20 @@ import numpy as np
 from ..diagnostics import interpolate
 from ..domain import Domain
 from ..geometry import lattice
-from ..params import NumericsParams, param
+from ..params import param
 from ..particles import FLUID, WALL, Particles
 from ..walls import Planes
-from .common import scheme_for, simulation_for
+from .common import ViscousFlowParams, scheme_for, simulation_for
 
 SUMMARY = "lid-driven cavity, Re = U L / nu, centre-line velocities vs Ghia et al. 1982"
 EXPECTED_RUNTIME = {"cavity": "about 14 min on 2 cores (100 x 100, Re = 100, to t = 15)"}
 
 
 @dataclass(frozen=True)
-class Params(NumericsParams):
-    Re: float = param(100.0, "Reynolds number U L / nu", lo=0.0, lo_open=True)
+class Params(ViscousFlowParams):
     U: float = param(1.0, "lid velocity", "m/s", lo=0.0, lo_open=True)
     L: float = param(1.0, "side of the cavity", "m", lo=0.0, lo_open=True)
     resolution: int = param(100, "particles along each side, L / dx", lo=8, hi=4000)
-    alpha: float = param(0.0, "Monaghan artificial viscosity alpha (0: off)", lo=0.0, hi=2.0)
-    g: float = param(0.0, "gravity magnitude, along -y", "m/s^2", lo=0.0)
-    shifting: str = param("sun2017", "particle shifting after each step (Sun et al. 2017; no free surface)",
-                          choices=("none", "sun2017"))
     end_time: float = param(15.0, "simulated time", "s", lo=0.0, lo_open=True)
     output_interval: float = param(1.0, "interval between snapshots; 0 writes first and last only", "s", lo=0.0)
 

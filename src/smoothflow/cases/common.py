@@ -2,15 +2,31 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..domain import Domain
 from ..geometry import tank_walls
+from ..params import NumericsParams, param
 from ..particles import FLUID, WALL, Particles
-from ..scheme import Scheme
+from ..scheme import SHIFTING, Scheme
 from ..simulation import Simulation
 from ..timestep import TimeStepPolicy
 from ..walls import Planes
+
+
+@dataclass(frozen=True)
+class ViscousFlowParams(NumericsParams):
+    """Defaults of the viscous flows set by a Reynolds number (mu = rho0 U L
+    / Re): no artificial viscosity, no gravity, particle shifting (no free
+    surface to keep)."""
+
+    Re: float = param(100.0, "Reynolds number U L / nu", lo=0.0, lo_open=True)
+    alpha: float = param(0.0, "Monaghan artificial viscosity alpha (0: off)", lo=0.0, hi=2.0)
+    g: float = param(0.0, "gravity magnitude, along -y", "m/s^2", lo=0.0)
+    shifting: str = param("sun2017", "particle shifting after each step (Sun et al. 2017; no free surface)",
+                          choices=SHIFTING)
 
 
 def sound_speed(params, u_ref: float) -> float:

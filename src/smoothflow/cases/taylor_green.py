@@ -14,23 +14,18 @@ import numpy as np
 
 from ..domain import Domain
 from ..geometry import lattice
-from ..params import NumericsParams, param
+from ..params import param
 from ..particles import FLUID, Particles
-from .common import density_from_pressure, scheme_for, simulation_for
+from .common import ViscousFlowParams, density_from_pressure, scheme_for, simulation_for
 
 SUMMARY = "2D Taylor-Green vortex, periodic unit box, decay against the exact solution"
 EXPECTED_RUNTIME = {"taylor_green": "about 1 min on 2 cores (100 x 100 to t = 1)"}
 
 
 @dataclass(frozen=True)
-class Params(NumericsParams):
-    Re: float = param(100.0, "Reynolds number U L / nu", lo=0.0, lo_open=True)
+class Params(ViscousFlowParams):
     U: float = param(1.0, "velocity amplitude", "m/s", lo=0.0, lo_open=True)
     resolution: int = param(100, "particles along each side of the unit box", lo=8, hi=4000)
-    alpha: float = param(0.0, "Monaghan artificial viscosity alpha (0: off)", lo=0.0, hi=2.0)
-    g: float = param(0.0, "gravity magnitude, along -y", "m/s^2", lo=0.0)
-    shifting: str = param("sun2017", "particle shifting after each step (Sun et al. 2017; no free surface)",
-                          choices=("none", "sun2017"))
     end_time: float = param(1.0, "simulated time", "s", lo=0.0, lo_open=True)
     output_interval: float = param(0.25, "interval between snapshots; 0 writes first and last only", "s", lo=0.0)
 

@@ -66,15 +66,26 @@ def _save(fig, ax, path: Path, xlabel: str, ylabel: str, title: str = "") -> Non
     _plt().close(fig)
 
 
-def _run(case: str, **kw):
+def _build(case: str, **kw):
+    """The registered case with parameters ``kw``: (simulation, params)."""
     module, cls = RUN_CASES[case]
     params = make(cls, kw)
-    sim = module.build(params)
+    return module.build(params), params
+
+
+def _timed(sim) -> float:
+    """Run ``sim`` to its end time; wall seconds. Ctrl-C or SIGTERM stops
+    the whole suite, not just this run."""
     start = time.perf_counter()
     sim.run()
-    if sim.interrupted:  # Ctrl-C or SIGTERM stops the whole suite, not just this run
+    if sim.interrupted:
         raise KeyboardInterrupt
-    return sim, params, time.perf_counter() - start
+    return time.perf_counter() - start
+
+
+def _run(case: str, **kw):
+    sim, params = _build(case, **kw)
+    return sim, params, _timed(sim)
 
 
 # ---------------------------------------------------------------- channel
@@ -192,14 +203,10 @@ def _taylor_green_run(res: int, viscosity: str):
     error, wall seconds, (t, max|u|) history every 0.02)."""
     from ..cases.taylor_green import exact_velocity
 
-    module, cls = RUN_CASES["taylor_green"]
-    params = make(cls, dict(resolution=res, viscosity=viscosity, c0=TAYLOR_GREEN_C0))
-    sim = module.build(params)
+    sim, params = _build("taylor_green", resolution=res, viscosity=viscosity, c0=TAYLOR_GREEN_C0)
     hist = []
     sim.add_callback(0.02, lambda s: hist.append((s.t, np.linalg.norm(s.particles.v, axis=1).max())))
-    start = time.perf_counter()
-    sim.run()
-    wall = time.perf_counter() - start
+    wall = _timed(sim)
     pa = sim.particles
     ue = exact_velocity(pa.x, sim.t, params.U, params.Re)
     decay = params.U * np.exp(-8 * np.pi**2 / params.Re * sim.t)
@@ -275,9 +282,7 @@ def hydrostatic(quick: bool, out: Path) -> list[Metric]:
             speeds.append((s.t, u.max(), u.mean()))
 
         sim.add_callback(0.05, sample)
-        start = time.perf_counter()
-        sim.run()
-        wall = time.perf_counter() - start
+        wall = _timed(sim)
         y, pr = profile(sim, p)
         scale = p.rho0 * p.g * p.H
         e_p = abs(np.mean(bottom) - scale) / scale
@@ -396,10 +401,8 @@ def buchner(quick: bool, out: Path) -> list[Metric]:
     H = 0.6
     res = 20 if quick else 40
     g = 9.81
-    module, cls = RUN_CASES["dam_break"]
-    params = make(cls, dict(a=2 * H, column_ratio=0.5, resolution=2 * res, tank_length=5.366 / 2,
-                            tank_height=1.5, end_time=6.0 * np.sqrt(H / g), front_interval=1.0))
-    sim = module.build(params)
+    sim, params = _build("dam_break", a=2 * H, column_ratio=0.5, resolution=2 * res, tank_length=5.366 / 2,
+                         tank_height=1.5, end_time=6.0 * np.sqrt(H / g), front_interval=1.0)
     L = 5.366 * H
     probe = np.array([[L, BUCHNER_PROBE * H]])
     samples = []
@@ -409,9 +412,7 @@ def buchner(quick: bool, out: Path) -> list[Metric]:
         samples.append((s.t, interpolate(pa, probe, pa.p, s.scheme.W, s.scheme.h, kinds=(0, 1))[0]))
 
     sim.add_callback(0.0025, sample)
-    start = time.perf_counter()
-    sim.run()
-    wall = time.perf_counter() - start
+    wall = _timed(sim)
     t, p = np.array(samples).T
     p = np.nan_to_num(p)
     k = max(1, int(round(BUCHNER_WINDOW / 0.0025)))
@@ -453,7 +454,7 @@ CAVITY_AVERAGE = 0.2
 def cavity(quick: bool, out: Path) -> list[Metric]:
     """Lid-driven cavity against Ghia, Ghia & Shin (1982), Re = 100 and
     1000, 100 x 100 particles (quick: Re = 100 only, 40 x 40), default
-    scheme with particle shifting (sun2017). Velocities along both centre
+    scheme with alpha = 0 and particle shifting (sun2017). Velocities along both centre
     lines are Shepard-interpolated every 0.1 s and averaged over the last
     CAVITY_AVERAGE of the run (a weakly compressible flow keeps acoustic
     noise of a few per cent of U at Mach 0.1; the steady solution is the
@@ -473,9 +474,7 @@ def cavity(quick: bool, out: Path) -> list[Metric]:
     fig, axes = plt.subplots(1, 2, figsize=(9, 4), dpi=110)
     for Re in ((100.0,) if quick else (100.0, 1000.0)):
         end = CAVITY_END[Re]
-        module, cls = RUN_CASES["cavity"]
-        params = make(cls, dict(Re=Re, resolution=res, end_time=end, output_interval=0.0))
-        sim = module.build(params)
+        sim, params = _build("cavity", Re=Re, resolution=res, end_time=end, output_interval=0.0)
         (su, ru), (sv, rv) = ghia("u", Re), ghia("v", Re)
         samples = []
 
@@ -483,9 +482,7 @@ def cavity(quick: bool, out: Path) -> list[Metric]:
             samples.append((centrelines(s, params, su)[0], centrelines(s, params, sv)[1]))
 
         sim.add_callback(0.1, sample, start=(1 - CAVITY_AVERAGE) * end)
-        start = time.perf_counter()
-        sim.run()
-        wall = time.perf_counter() - start
+        wall = _timed(sim)
         u, v = (np.mean(c, axis=0) for c in zip(*samples))
         half = len(samples) // 2
         drift = max(np.abs(np.mean([a[k] for a in samples[:half]], axis=0)
@@ -549,7 +546,7 @@ CHOICES = {
     "taylor_green": "alpha = 0; particle shifting sun2017; c0 = 20 U (Mach 0.05); Morris judged, stress reported; mu from Re",
     "hydrostatic": "default scheme with c0 = 20 sqrt(2 g H) (Mach 0.05)",
     "dam_break": "default scheme; comparison delayed by the stated time shift 0.175 in T",
-    "cavity": "default scheme with particle shifting sun2017; mu from Re; mean of the last 20 % of the run",
+    "cavity": "alpha = 0 (viscous flow); particle shifting sun2017; mu from Re; mean of the last 20 % of the run",
     "buchner": f"default scheme; probe at {BUCHNER_PROBE} H on the impact wall, +-{BUCHNER_WINDOW * 1e3:g} ms average",
 }
 
