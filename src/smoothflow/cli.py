@@ -12,12 +12,17 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 
+from . import checkpoint
 from .cases import CASES
+from .checkpoint import CheckpointError
+from .guard import BlowUp
+from .output import atomic
 from .params import ConfigError, as_dict, help_table, make
-from .simulation import BlowUp
+from .preflight import output_problems, warnings, writable_folder
 
 EXIT_CONFIG = 2
 EXIT_BLOWUP = 3
+EXIT_INTERRUPTED = 130
 
 
 def _parse_sets(items: list[str]) -> tuple[dict, list[str]]:
@@ -46,13 +51,15 @@ def _read_config(path: str) -> tuple[str | None, dict]:
     return case, data
 
 
-def resolve(case: str | None, config: str | None, sets: list[str]):
-    """Case name and validated parameters from the config file and --set
-    options (--set wins); raises ConfigError listing every problem."""
-    values, problems = {}, []
+def resolve(case: str | None, config: str | None, sets: list[str], base: dict | None = None):
+    """Case name and validated parameters from ``base`` values, the config
+    file and --set options (later ones win); raises ConfigError listing
+    every problem."""
+    values, problems = dict(base or {}), []
     file_case = None
     if config:
-        file_case, values = _read_config(config)
+        file_case, more = _read_config(config)
+        values.update(more)
     case = case or file_case or "dam_break"
     if case not in CASES:
         import difflib
@@ -72,6 +79,28 @@ def resolve(case: str | None, config: str | None, sets: list[str]):
     return case, params
 
 
+def _bad_config(problems: list[str]) -> int:
+    print("smoothflow: bad configuration:", file=sys.stderr)
+    for prob in problems:
+        print(f"  - {prob}", file=sys.stderr)
+    return EXIT_CONFIG
+
+
+def _from_checkpoint(args, sets: list[str]):
+    """Case, parameters, checkpoint content and run folder for --restart."""
+    run_dir = Path(args.restart)
+    path, groups, attrs, skipped = checkpoint.newest(run_dir / "checkpoints")
+    for problem in skipped:
+        print(f"smoothflow: skipping {problem}", file=sys.stderr)
+    saved = tomllib.loads(attrs["config"])
+    case = saved.pop("case")
+    if args.case and args.case != case:
+        raise ConfigError([f"--restart {run_dir}: the run is a {case} run, not {args.case}"])
+    case, params = resolve(case, args.config, sets, base=saved)
+    print(f"smoothflow: restarting from {path} (t = {attrs['t']:.6g} s, step {attrs['step']})")
+    return case, params, (groups, attrs), run_dir
+
+
 def cmd_run(args) -> int:
     if args.help_params:
         name = args.case or "dam_break"
@@ -82,46 +111,64 @@ def cmd_run(args) -> int:
         print(f"{name}: {module.SUMMARY}\n\nparameters (--set key=value):")
         print(help_table(cls))
         return 0
+    sets = (args.set or []) + ([f"on_blowup={args.on_blowup}"] if args.on_blowup else []) \
+        + ([f"retries={args.retries}"] if args.retries is not None else [])
+    saved = None
     try:
-        case, params = resolve(args.case, args.config, args.set or [])
-    except ConfigError as exc:
-        print("smoothflow: bad configuration:", file=sys.stderr)
-        for prob in exc.problems:
-            print(f"  - {prob}", file=sys.stderr)
-        return EXIT_CONFIG
+        if args.restart:
+            case, params, saved, out = _from_checkpoint(args, sets)
+        else:
+            case, params = resolve(args.case, args.config, sets)
+            out = Path(args.out) if args.out else Path("runs") / f"{case}_{time.strftime('%Y%m%d-%H%M%S')}"
+    except (ConfigError, CheckpointError) as exc:
+        return _bad_config(exc.problems if isinstance(exc, ConfigError) else [str(exc)])
+    problem = writable_folder(out)
+    if problem:
+        return _bad_config([problem])
     if args.threads:
         import numba
 
         numba.set_num_threads(args.threads)
-    out = Path(args.out) if args.out else Path("runs") / f"{case}_{time.strftime('%Y%m%d-%H%M%S')}"
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.toml").write_text(tomli_w.dumps({"case": case, **as_dict(params)}))
+    config = tomli_w.dumps({"case": case, **as_dict(params)})
+    with atomic(out / "config.toml") as f:
+        f.write(config)
     module = CASES[case][0]
     try:
         sim = module.build(params, out=out)
-    except ValueError as exc:  # a combination of values the case cannot build
-        print(f"smoothflow: bad configuration:\n  - {exc}", file=sys.stderr)
-        return EXIT_CONFIG
+        sim.config = config
+        if saved is not None:
+            sim.restore(*saved)
+    except (ValueError, CheckpointError) as exc:  # values the case cannot build, or a checkpoint that does not fit
+        return _bad_config([str(exc)])
+    problems = output_problems(sim)
+    if problems:
+        return _bad_config(problems)
+    for warning in warnings(sim):
+        print(f"smoothflow: warning: {warning}", file=sys.stderr)
     n = sim.particles.n
     print(f"smoothflow: {case}, {int(sim.particles.fluid.sum())} fluid + {int((~sim.particles.fluid).sum())} "
           f"wall particles, to t = {params.end_time:g} s; writing to {out}")
     try:
         stats = sim.run(progress=not args.quiet)
     except BlowUp as exc:
-        print(f"smoothflow: the run went unstable: {exc}", file=sys.stderr)
+        print(f"smoothflow: the run went unstable.\n{exc}", file=sys.stderr)
         print(f"outputs written so far are in {out.resolve()}", file=sys.stderr)
         return EXIT_BLOWUP
+    for r in sim.rollbacks:
+        print(f"rollback: {r['check']} at t = {r['t']:.6g} s (step {r['step']}); went back to t = "
+              f"{r['back_to']:.6g} s with cfl = {r['cfl']:.4g}" + (f", dt = {r['dt_fixed']:.3g} s" if r["dt_fixed"] else ""))
     if sim.interrupted:
-        print(f"interrupted at t = {sim.t:.6g} s; the state reached is the last snapshot in {out.resolve()}")
+        print(f"interrupted at t = {sim.t:.6g} s (step {sim.step_count}); a checkpoint and a snapshot of the state "
+              f"reached are in {out.resolve()}\nresume with: smoothflow run --restart {out}")
     print(
-        f"done: {stats.steps} steps in {stats.wall_s:.1f} s ({stats.particle_steps_per_s(n) / 1e6:.2f} M "
+        f"done: {stats.session_steps} steps in {stats.wall_s:.1f} s ({stats.particle_steps_per_s(n) / 1e6:.2f} M "
         f"particle-steps/s), dt {stats.dt_min:.2e}..{stats.dt_max:.2e} s, "
         f"max |rho/rho0 - 1| = {stats.max_density_error:.2%}, wall collisions = {stats.collisions}"
     )
     limits = ", ".join(f"{k} {v / stats.steps:.0%}" for k, v in sorted(stats.limit_counts.items()))
     print(f"time step limited by: {limits}; {stats.rhs_evaluations} right-hand-side evaluations")
     print(f"results: {out.resolve()}")
-    return 0
+    return EXIT_INTERRUPTED if sim.interrupted else 0
 
 
 def cmd_validate(args) -> int:
@@ -140,7 +187,7 @@ def cmd_validate(args) -> int:
         metrics = suite.run(args.cases or None, quick=args.quick, out=args.out)
     except KeyboardInterrupt:
         print(f"interrupted; the report so far is in {Path(args.out).resolve()}", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     failed = [m for m in metrics if not m.passed]
     for m in metrics:
         verdict = "pass" if m.passed else "FAIL"
@@ -196,6 +243,11 @@ def main(argv=None) -> int:
     run.add_argument("--out", metavar="DIR", help="run folder (default runs/CASE_TIMESTAMP)")
     run.add_argument("--threads", type=int, help="number of threads")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--restart", metavar="RUN_DIR", help="continue the run in RUN_DIR from its newest checkpoint "
+                     "(--set may change values, e.g. a later end_time)")
+    run.add_argument("--on-blowup", choices=("stop", "rollback"), help="when a blow-up check fails: stop (exit "
+                     "code 3, the default) or go back to the last checkpoint with half the cfl")
+    run.add_argument("--retries", type=int, help="rollbacks allowed before giving up (default 3)")
     run.add_argument("-h", "--help", dest="help_params", action="store_true",
                      help="list the case's parameters with units and defaults")
     val = sub.add_parser("validate", help="run the validation cases against their references")
@@ -214,7 +266,7 @@ def main(argv=None) -> int:
     sub.add_parser("list", help="list the cases")
     sub.add_parser("info", help="versions and threading")
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.WARNING)
+    logging.basicConfig(level=logging.WARNING, format="smoothflow: %(message)s")
     if args.command == "run":
         return cmd_run(args)
     if args.command == "list":

@@ -74,6 +74,23 @@ class CellList:
             )
         return lo, cell, ncell
 
+    def state(self) -> dict[str, np.ndarray]:
+        """What a checkpoint needs to rebuild this exact list: the positions
+        of the last build while the list is being reused (empty otherwise)."""
+        return {"x0": self._x0.copy()} if self._x0 is not None else {}
+
+    def restore(self, state: dict, x: np.ndarray) -> None:
+        """Rebuild the list :meth:`state` described (the build is
+        deterministic, so the list is the one the saved run was using), or
+        force a rebuild at the next :meth:`update`; ``x`` are the current
+        positions, which must match the list's particle count."""
+        self.invalidate()
+        x0 = state.get("x0")
+        if x0 is not None and self.skin > 0:
+            if x0.shape != x.shape:
+                raise ValueError(f"neighbour-list positions {x0.shape} do not match the particles {x.shape}")
+            self.build(np.array(x0))
+
     def invalidate(self) -> None:
         """Force a rebuild at the next :meth:`update` (after a reordering)."""
         self._x0 = None

@@ -7,12 +7,36 @@ run killed at any moment leaves only complete files.
 from __future__ import annotations
 
 import os
+from contextlib import contextmanager
 from pathlib import Path
 
 import h5py
 import numpy as np
 from pyevtk.hl import pointsToVTK
 from pyevtk.vtk import VtkGroup
+
+
+@contextmanager
+def atomic(path: Path, mode: str = "w"):
+    """``with atomic(path) as f:`` writes a text file under a temporary name
+    beside ``path`` and renames it into place when the block succeeds."""
+    path = Path(path)
+    tmp = path.with_name("." + path.name + ".tmp")
+    try:
+        with open(tmp, mode, newline="") as f:
+            yield f
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def remove_partial(out: Path) -> int:
+    """Delete the temporary files a killed run left in ``out`` and its
+    subfolders (hidden names containing ``.tmp``); returns how many."""
+    stale = [p for p in Path(out).rglob(".*.tmp*") if p.is_file()]
+    for p in stale:
+        p.unlink(missing_ok=True)
+    return len(stale)
 
 
 def _fields(pa) -> dict[str, np.ndarray]:
@@ -31,21 +55,11 @@ class VTUSeries:
         self.name = name
         self.entries: list[tuple[float, str]] = []
 
+    def filename(self, k: int) -> str:
+        return f"{self.name}_{k:05d}.vtu"
+
     def write(self, pa, t: float) -> Path:
-        k = len(self.entries)
-        final = self.dir / f"{self.name}_{k:05d}.vtu"
-        tmp = self.dir / f".{self.name}_{k:05d}.tmp"
-        xyz = [np.ascontiguousarray(pa.x[:, d]) if d < pa.dim else np.zeros(pa.n) for d in range(3)]
-        data = {}
-        for key, a in _fields(pa).items():
-            if key == "x":
-                continue
-            if a.ndim == 2:
-                data[key] = tuple(np.ascontiguousarray(a[:, d]) if d < pa.dim else np.zeros(pa.n) for d in range(3))
-            else:
-                data[key] = np.ascontiguousarray(a, dtype=np.float64 if a.dtype.kind == "f" else np.int32)
-        pointsToVTK(str(tmp), *xyz, data=data)
-        os.replace(str(tmp) + ".vtu", final)
+        final = write_vtu(self.dir / self.filename(len(self.entries)), pa)
         self.entries.append((t, final.name))
         # VtkGroup stores paths relative to the folder of the .pvd
         group = VtkGroup(str(self.dir.parent / f".{self.name}.tmp"))
@@ -54,6 +68,25 @@ class VTUSeries:
         group.save()
         os.replace(self.dir.parent / f".{self.name}.tmp.pvd", self.dir.parent / f"{self.name}.pvd")
         return final
+
+
+def write_vtu(path: Path, pa) -> Path:
+    """Every particle field of ``pa`` as point data of a ``.vtu`` file
+    (written under a temporary name, then renamed)."""
+    path = Path(path)
+    tmp = path.with_name("." + path.stem + ".tmp")
+    xyz = [np.ascontiguousarray(pa.x[:, d]) if d < pa.dim else np.zeros(pa.n) for d in range(3)]
+    data = {}
+    for key, a in _fields(pa).items():
+        if key == "x":
+            continue
+        if a.ndim == 2:
+            data[key] = tuple(np.ascontiguousarray(a[:, d]) if d < pa.dim else np.zeros(pa.n) for d in range(3))
+        else:
+            data[key] = np.ascontiguousarray(a, dtype=np.float64 if a.dtype.kind == "f" else np.int32)
+    pointsToVTK(str(tmp), *xyz, data=data)
+    os.replace(str(tmp) + ".vtu", path)
+    return path
 
 
 def write_h5(path: Path, pa, t: float, step: int, **attrs) -> None:

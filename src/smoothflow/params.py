@@ -64,6 +64,17 @@ class NumericsParams:
                         lo=0.0, hi=1.0)
     reorder_every: int = param(25, "sort particles by cell every N steps (0: never)", lo=0)
     g: float = param(9.81, "gravity magnitude, along -y", "m/s^2", lo=0.0)
+    guard_density: float = param(0.1, "blow-up check: largest |rho/rho0 - 1| over the fluid (0: off)", lo=0.0)
+    guard_energy_jump: float = param(1.0, "blow-up check: largest kinetic-energy gain in one step, over "
+                                     "max(E_k, M (c0/10)^2 / 2) (0: off)", lo=0.0)
+    guard_dt_floor: float = param(1e-3, "blow-up check: smallest adaptive dt over the first one (0: off)",
+                                  lo=0.0, hi=1.0)
+    on_blowup: str = param("stop", "when a blow-up check fails: stop (exit code 3), or rollback to the last "
+                           "checkpoint with half the cfl (and half a fixed dt)", choices=("stop", "rollback"))
+    retries: int = param(3, "rollbacks allowed before giving up", lo=0, hi=20)
+    checkpoint_steps: int = param(0, "checkpoint every N steps (0: off; one is always written at the start, "
+                                  "the end and on interrupt)", lo=0)
+    checkpoint_seconds: float = param(60.0, "checkpoint every this many wall-clock seconds (0: off)", "s", lo=0.0)
 
 
 def _base_type(tp):

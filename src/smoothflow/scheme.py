@@ -77,6 +77,9 @@ class Scheme:
         CFL * Mach of the shifting law (Sun et al. 2017).
     dx : float
         Particle spacing [m] (the shifting law's W(dx)).
+    u_ref : float
+        The largest speed expected [m/s], that ``c0`` was chosen for (0:
+        not known); the pre-run checks estimate the Mach number from it.
     """
 
     dim: int
@@ -99,6 +102,7 @@ class Scheme:
     shifting: str = "none"
     shift_coef: float = 0.025
     dx: float = 0.0
+    u_ref: float = 0.0
 
     def __post_init__(self):
         for key, value, allowed in (

@@ -15,17 +15,19 @@ import logging
 import signal
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
+from . import checkpoint
 from ._core.update import axpy, fluid_extremes, wrap_periodic
 from .domain import Domain
+from .guard import BlowUp, Guard, describe
 from .integrators import INTEGRATORS
 from .neighbours import CellList
-from .output import VTUSeries, plot_state, write_h5
+from .output import VTUSeries, plot_state, remove_partial, write_h5, write_vtu
 from .particles import Particles
 from .scheme import Scheme, Workspace
 from .timestep import TimeStepPolicy, clip_to
@@ -35,8 +37,11 @@ from .walls import Planes
 log = logging.getLogger(__name__)
 
 
-class BlowUp(RuntimeError):
-    """The run went unstable; the message says where and when."""
+#: the guard keeps a copy of the state every this many steps (the last good
+#: state written when a check fails)
+BACKUP_EVERY = 10
+#: checkpoints kept on disk (the newest readable one is used to restart)
+KEEP_CHECKPOINTS = 2
 
 
 @dataclass
@@ -51,7 +56,11 @@ class Callback:
 
 @dataclass
 class Stats:
+    """Counters of the trajectory (saved in checkpoints) and of this session's
+    work (``session_steps``, ``wall_s``: not saved)."""
+
     steps: int = 0
+    session_steps: int = 0
     wall_s: float = 0.0
     max_density_error: float = 0.0
     collisions: int = 0
@@ -61,7 +70,7 @@ class Stats:
     limit_counts: dict = field(default_factory=dict)
 
     def particle_steps_per_s(self, n: int) -> float:
-        return n * self.steps / self.wall_s if self.wall_s > 0 else 0.0
+        return n * self.session_steps / self.wall_s if self.wall_s > 0 else 0.0
 
 
 class Simulation:
@@ -88,12 +97,30 @@ class Simulation:
     skin : float
         Verlet skin of the neighbour list, as a fraction of the support
         radius (0: rebuild at every evaluation).
+    guard : Guard or None
+        Blow-up checks after every step (None: only non-finite values and
+        particles leaving the domain stop the run).
+    checkpoint_steps, checkpoint_seconds : int, float
+        Write a checkpoint every this many steps and every this many wall
+        seconds (0: not on that account); one is always written at the start,
+        at the end and when the run is interrupted.
+    on_blowup : str
+        ``stop``, or ``rollback``: go back to the last checkpoint with half
+        the CFL factor (and half a fixed dt), at most ``retries`` times.
+    retries : int
+        Rollbacks allowed before giving up.
+    config : str
+        The run's configuration (TOML text), stored in every checkpoint.
     """
 
     def __init__(self, particles: Particles, domain: Domain, scheme: Scheme, t_end: float,
                  policy: TimeStepPolicy, integrator: str = "kdk", walls: Planes | None = None,
                  out: Path | None = None, output_interval: float = 0.0, reorder_every: int = 25,
-                 skin: float = 0.0, name: str = "run"):
+                 skin: float = 0.0, name: str = "run", guard: Guard | None = Guard(),
+                 checkpoint_steps: int = 0, checkpoint_seconds: float = 0.0, on_blowup: str = "stop",
+                 retries: int = 3, config: str = ""):
+        if on_blowup not in ("stop", "rollback"):
+            raise ValueError(f"on_blowup = {on_blowup!r}: allowed: stop, rollback")
         if particles.dim != domain.dim or scheme.dim != domain.dim:
             raise ValueError(f"dimensions differ: particles {particles.dim}, domain {domain.dim}, scheme {scheme.dim}")
         self.particles = particles
@@ -129,10 +156,26 @@ class Simulation:
         self.vtu = None
         self.snapshots = 0
         self.interrupted = False
-        #: a case's measurement object (surge front, velocity profiles), if any
+        #: a case's measurement object (surge front, velocity profiles), if
+        #: any; its ``state()`` and ``restore(arrays)``, if it has them, put
+        #: it in checkpoints
         self.recorder = None
+        self.guard = guard
+        self.checkpoint_steps = checkpoint_steps
+        self.checkpoint_seconds = checkpoint_seconds
+        self.on_blowup = on_blowup
+        self.retries = retries
+        self.config = config
+        #: one entry per rollback: time, step, check that failed, new cfl
+        self.rollbacks: list[dict] = []
+        self._ke = 0.0
+        self._dt_first = 0.0
+        self._backup = None
+        self._last_checkpoint = None
+        self._checkpoint_wall = time.perf_counter()
         if self.out is not None:
             self.out.mkdir(parents=True, exist_ok=True)
+            remove_partial(self.out)
             self.vtu = VTUSeries(self.out)
             (self.out / "h5").mkdir(exist_ok=True)
             self.add_callback(output_interval if output_interval > 0 else self.t_end, self.write_snapshot)
@@ -149,14 +192,15 @@ class Simulation:
         pa = self.particles
         if "drho_dt" in names:
             if not np.isfinite(pa.x).all():
-                self._blow_up("non-finite positions", ~np.isfinite(pa.x).all(1))
+                raise self.blow_up("non-finite", "non-finite positions", ~np.isfinite(pa.x).all(1))
             try:
                 with self.clock("neighbours"):
                     self.neighbours.update(pa.x)
             except ValueError:  # the search grid would be huge: particles have flown off
                 dim = self.domain.dim
                 away = ((pa.x < self._lo_box[:dim]) | (pa.x > self._hi_box[:dim])).any(1) & pa.fluid
-                self._blow_up("particles left the domain during the step", away)
+                raise self.blow_up("outside domain", "particles left the domain during the step", away,
+                                   np.linalg.norm(pa.v, axis=1), "|u| [m/s]") from None
             self.scheme.density_rate(pa, self.neighbours, self.period, self.work, self.clock)
         if "dv_dt" in names:
             self.scheme.acceleration(pa, self.neighbours, self.period, self.work, self.clock)
@@ -212,51 +256,187 @@ class Simulation:
     def _final_outputs(self, sim=None) -> None:
         plot_state(self.out / "final_state.png", self.particles, self.t, self.name)
 
-    # ------------------------------------------------------------------- run
+    # ------------------------------------------------------------- state
+    def state(self) -> tuple[dict, dict]:
+        """A copy of everything the run needs to continue bit for bit:
+        groups of arrays (particle fields, the kept acceleration, the
+        neighbour list's reference positions, the schedules, the snapshot
+        series, the recorder's samples) and scalars (time, step, time-step
+        state, counters, configuration)."""
+        pa = self.particles
+        groups = {"particles": {k: a.copy() for k, a in pa.arrays().items()},
+                  "schedule": {"next_t": np.array([c.next_t for c in self.callbacks], float)},
+                  "neighbours": self.neighbours.state()}
+        if self.integrator.rates is not None:
+            groups["rates"] = {"dv_dt": self.work.dv_dt.copy()}
+        if self.vtu is not None:
+            groups["series"] = {"t": np.array([t for t, _ in self.vtu.entries], float)}
+        if hasattr(self.recorder, "state"):
+            groups["recorder"] = self.recorder.state()
+        stats = asdict(self.stats)
+        del stats["session_steps"], stats["wall_s"]
+        attrs = dict(t=self.t, step=self.step_count, dt=self.dt, dt_limit=self.dt_limit, cfl=self.policy.cfl,
+                     dt_fixed=self.policy.dt_fixed, dt_first=self._dt_first, ke=self._ke, snapshots=self.snapshots,
+                     t_end=self.t_end, stats=stats, config=self.config, rollbacks=self.rollbacks)
+        return groups, attrs
+
+    def restore(self, groups: dict, attrs: dict) -> None:
+        """Continue from a :meth:`state` (or a checkpoint file's content):
+        the run then goes on exactly as the one that saved it, with the same
+        thread count. A later end time restarts the schedules that had run
+        out at the old one."""
+        n_cb = len(groups["schedule"]["next_t"])
+        if n_cb != len(self.callbacks):
+            raise checkpoint.CheckpointError(f"the checkpoint has {n_cb} scheduled tasks and this run "
+                                             f"{len(self.callbacks)}: it was written by a run built differently")
+        pa = Particles(**{k: np.array(a) for k, a in groups["particles"].items()})
+        if pa.dim != self.domain.dim:
+            raise checkpoint.CheckpointError(f"the checkpoint is {pa.dim}D and this run {self.domain.dim}D")
+        self.particles = pa
+        self.work = Workspace(pa.n, pa.dim)
+        self.hits = np.zeros(pa.n, np.int32)
+        self.integrator.invalidate()
+        if "rates" in groups:
+            self.work.dv_dt[:] = groups["rates"]["dv_dt"]
+            self.integrator.rates = self.work.rates()
+        self.neighbours.restore(groups.get("neighbours", {}), pa.x)
+        self.t, self.step_count = float(attrs["t"]), int(attrs["step"])
+        for c, t in zip(self.callbacks, groups["schedule"]["next_t"]):
+            c.next_t = float(t)
+            if attrs["t_end"] < self.t_end and not np.isfinite(c.next_t) and np.isfinite(c.interval):
+                c.next_t = self.t + c.interval
+        if self.vtu is not None:
+            self.vtu.entries = [(float(t), self.vtu.filename(k)) for k, t in enumerate(groups["series"]["t"])]
+        if hasattr(self.recorder, "restore"):
+            self.recorder.restore(groups.get("recorder", {}))
+        self.dt, self.dt_limit = float(attrs["dt"]), attrs["dt_limit"]
+        self.policy = replace(self.policy, cfl=attrs["cfl"], dt_fixed=attrs["dt_fixed"])
+        self._dt_first, self._ke, self.snapshots = attrs["dt_first"], attrs["ke"], int(attrs["snapshots"])
+        saved = dict(attrs["stats"], limit_counts=dict(attrs["stats"]["limit_counts"]))
+        self.stats = Stats(**saved, session_steps=self.stats.session_steps, wall_s=self.stats.wall_s)
+        self.rollbacks = list(attrs["rollbacks"])
+        self._last_checkpoint = ((groups, attrs) if self.out is None
+                                 else checkpoint.path_for(self.out / "checkpoints", self.step_count))
+        self._backup = None
+
+    def checkpoint(self) -> None:
+        """Write the state to ``checkpoints/step_NNNNNNNNN.h5`` (the two
+        newest are kept), or keep it in memory if the run has no output
+        folder."""
+        self._checkpoint_wall = time.perf_counter()
+        if self.out is None:
+            self._last_checkpoint = self.state()
+            return
+        folder = self.out / "checkpoints"
+        folder.mkdir(exist_ok=True)
+        self._last_checkpoint = checkpoint.write(checkpoint.path_for(folder, self.step_count), *self.state())
+        checkpoint.prune(folder, KEEP_CHECKPOINTS)
+
+    def _checkpoint_state(self) -> tuple[dict, dict]:
+        """The last checkpoint's content."""
+        if isinstance(self._last_checkpoint, Path):
+            return checkpoint.read(self._last_checkpoint)
+        return self._last_checkpoint
+
+    def _checkpoint_due(self) -> bool:
+        by_steps = self.checkpoint_steps > 0 and self.step_count % self.checkpoint_steps == 0
+        by_wall = 0 < self.checkpoint_seconds <= time.perf_counter() - self._checkpoint_wall
+        return by_steps or by_wall
+
+    # ------------------------------------------------------------- blow-ups
+    def blow_up(self, check: str, what: str, bad: np.ndarray, value: np.ndarray | None = None,
+                label: str = "") -> BlowUp:
+        """The :class:`BlowUp` for a failed check (see :func:`.guard.describe`)."""
+        return describe(check, what, self, bad, value, label)
+
     def diagnose(self) -> tuple[float, float]:
-        """|u|max and |a|max over fluid; stops with :class:`BlowUp` if a value
-        is not finite or a fluid particle has left the domain."""
+        """|u|max and |a|max over fluid, after the blow-up checks: raises
+        :class:`BlowUp` if a value is not finite, a fluid particle has left
+        the domain, or a check of :attr:`guard` fails."""
         pa = self.particles
         if self.integrator.rates is None:
             self.integrator.rates = self.rhs()
         if self._extremes.shape[0] != pa.n:
             self._extremes = np.zeros((pa.n, 4))
-        u, a, err, finite, outside = fluid_extremes(pa.x, pa.v, self.work.dv_dt, pa.rho, pa.fluid,
-                                                    self.scheme.rho0, self._lo_box, self._hi_box,
-                                                    self._extremes)
-        if not finite or outside:
-            bad = self._extremes[:, 3] > 0
-            what = f"{outside} fluid particles left the domain {self.domain.lo}..{self.domain.hi}"
-            if not finite:
-                bad = ~np.isfinite(self._extremes[:, :3]).all(1)
-                what = "non-finite velocity, acceleration or density"
-            self._blow_up(what, bad)
+        u, a, err, ke, finite, outside = fluid_extremes(pa.x, pa.v, self.work.dv_dt, pa.m, pa.rho, pa.fluid,
+                                                        self.scheme.rho0, self._lo_box, self._hi_box,
+                                                        self._extremes)
+        if not finite:
+            raise self.blow_up("non-finite", "non-finite velocity, acceleration or density",
+                               ~np.isfinite(self._extremes[:, :3]).all(1))
+        if outside:
+            raise self.blow_up("outside domain", f"{outside} fluid particles left the domain "
+                               f"{self.domain.lo}..{self.domain.hi}", self._extremes[:, 3] > 0,
+                               np.sqrt(self._extremes[:, 0]), "|u| [m/s]")
+        if self.guard is not None:
+            self.guard.check(self, err, ke, self._ke)
+        self._ke = ke
         self.stats.max_density_error = max(self.stats.max_density_error, err)
         return u, a
 
-    def _blow_up(self, what: str, bad: np.ndarray):
-        pa = self.particles
-        ids = pa.id[bad][:5].tolist()
-        where = np.array2string(pa.x[bad][:5], precision=3)
-        raise BlowUp(
-            f"{what} at t = {self.t:.6g} s, step {self.step_count}: {int(bad.sum())} particles, "
-            f"first ids {ids} at {where}; last dt = {self.dt:.3g} s limited by '{self.dt_limit}'. "
-            f"Likely causes: a time step above the stability limit (lower cfl or dt), too low a "
-            f"sound speed c0, or particles packed too closely at the start."
-        )
+    def _keep_diagnosis(self, exc: BlowUp) -> None:
+        """Write ``blowup/``: the diagnosis, the failed state and the last
+        good one (snapshot files); when the run stops there, the last good
+        state also becomes the newest checkpoint (a restart begins there)."""
+        if self.out is None:
+            return
+        folder = self.out / "blowup"
+        folder.mkdir(exist_ok=True)
+        groups, attrs = self._backup or self._checkpoint_state()
+        good = Particles(**groups["particles"])
+        files = [write_vtu(folder / f"failed_step{self.step_count}.vtu", self.particles),
+                 write_vtu(folder / f"last_good_step{attrs['step']}.vtu", good)]
+        files.append(folder / f"last_good_step{attrs['step']}.h5")
+        write_h5(files[-1], good, attrs["t"], attrs["step"])
+        if self.on_blowup != "rollback" or len(self.rollbacks) >= self.retries:
+            files.append(checkpoint.write(checkpoint.path_for(self.out / "checkpoints", attrs["step"]),
+                                          groups, attrs))
+        exc.files = [str(f) for f in files]
+        text = folder / f"diagnosis_step{self.step_count}.txt"
+        text.write_text(str(exc) + "\n")
+        exc.files.append(str(text))
 
+    def _recover(self, exc: BlowUp) -> None:
+        """After a failed check: with ``on_blowup = rollback`` and tries
+        left, go back to the last checkpoint with half the CFL factor (and
+        half a fixed dt); otherwise re-raise, listing the rollbacks made."""
+        self._keep_diagnosis(exc)
+        if self.on_blowup != "rollback" or len(self.rollbacks) >= self.retries:
+            if self.rollbacks:
+                tries = "; ".join(f"t = {r['t']:.6g} s ({r['check']}) -> back to t = {r['back_to']:.6g} s, "
+                                  f"cfl {r['cfl']:.4g}" for r in self.rollbacks)
+                exc.args = (f"{exc.args[0]}\ngave up after {len(self.rollbacks)} rollbacks: {tries}",)
+            raise exc
+        cfl, dt_fixed = 0.5 * self.policy.cfl, 0.5 * self.policy.dt_fixed
+        groups, attrs = self._checkpoint_state()
+        rollbacks = self.rollbacks + [dict(t=exc.t, step=exc.step, check=exc.check, cfl=cfl, dt_fixed=dt_fixed,
+                                           back_to=attrs["t"])]
+        self.restore(groups, attrs)
+        self.policy = replace(self.policy, cfl=cfl, dt_fixed=dt_fixed)
+        self.rollbacks = rollbacks
+        log.warning("blow-up (%s) at t = %.6g s, step %d; rollback %d of %d to t = %.6g s with cfl = %.4g%s",
+                    exc.check, exc.t, exc.step, len(rollbacks), self.retries, self.t, cfl,
+                    f", dt = {dt_fixed:.3g} s" if dt_fixed > 0 else "")
+
+    # ------------------------------------------------------------------- run
     def step(self) -> None:
         """One time step. :attr:`clock` accumulates the wall time of its
         stages: ``neighbours``, ``eos_walls``, ``velocity_gradient``,
         ``momentum``, ``boundaries`` (periodic wrap, collisions),
-        ``shifting``, ``diagnose`` (extremes and dt), ``reorder`` and
-        ``step`` (the whole step; the remainder is the integrator's
-        updates and Python)."""
+        ``shifting``, ``diagnose`` (extremes, blow-up checks and dt),
+        ``reorder`` and ``step`` (the whole step; the remainder is the
+        integrator's updates and Python)."""
         clock = self.clock
         with clock("step"):
             with clock("diagnose"):
                 u, a = self.diagnose()
                 dt, limit = self.policy(u, a)
+                if limit != "fixed":
+                    self._dt_first = self._dt_first or dt
+                    if self.guard is not None:
+                        self.guard.check_dt(self, dt, self._dt_first)
+                if self.step_count % BACKUP_EVERY == 0:
+                    self._backup = self.state()
             t_next = self._next_event()
             self.dt = clip_to(self.t, dt, t_next)
             self.dt_limit = limit
@@ -273,6 +453,7 @@ class Simulation:
             self.step_count += 1
             st = self.stats
             st.steps += 1
+            st.session_steps += 1
             st.dt_min = min(st.dt_min, self.dt)
             st.dt_max = max(st.dt_max, self.dt)
             st.limit_counts[limit] = st.limit_counts.get(limit, 0) + 1
@@ -282,11 +463,14 @@ class Simulation:
                     self.reorder()
 
     def run(self, progress: bool = False) -> Stats:
-        """Advance to ``t_end``; writers and callbacks run on their schedules.
+        """Advance to ``t_end``; writers, callbacks and checkpoints run on
+        their schedules, and the blow-up checks after every step.
 
-        Ctrl-C or SIGTERM ends the run after the current step: the state
-        reached is written as a snapshot and the end-of-run outputs are made,
-        and :attr:`interrupted` is set.
+        Ctrl-C or SIGTERM ends the run after the current step: a checkpoint
+        and a snapshot of the state reached are written, the end-of-run
+        outputs are made, and :attr:`interrupted` is set. A failed check
+        raises :class:`BlowUp` (after writing ``blowup/``) unless
+        ``on_blowup = rollback`` recovers from it.
         """
         stop = []
         handlers = {}
@@ -303,22 +487,33 @@ class Simulation:
         eps = 1e-12 * max(self.t_end, 1.0)
         try:
             self._run_due()
-            while self.t < self.t_end - eps and not stop:
-                self.step()
-                self._run_due()
+            if self._last_checkpoint is None:
+                self.checkpoint()
+            while True:
+                try:
+                    if self.t >= self.t_end - eps or stop:
+                        self.diagnose()  # the state reached passes the checks too
+                        break
+                    self.step()
+                    self._run_due()
+                except BlowUp as exc:
+                    self._recover(exc)
+                    continue
+                if self._checkpoint_due():
+                    self.checkpoint()
                 if bar is not None and (self.step_count % 20 == 0 or self.t >= self.t_end - eps):
                     bar.n = self.t
                     bar.set_postfix_str(f"step {self.step_count}, dt {self.dt:.2e} s, N {self.particles.n}",
                                         refresh=False)
                     bar.refresh()
-            self.diagnose()
+            self.interrupted = bool(stop)
+            self.checkpoint()
         finally:
             self.stats.wall_s += time.perf_counter() - start
             if bar is not None:
                 bar.close()
             for sig, handler in handlers.items():
                 signal.signal(sig, handler)
-        self.interrupted = bool(stop)
         if self.interrupted:
             log.warning("interrupted at t = %.6g s (step %d)", self.t, self.step_count)
             self.write_snapshot()

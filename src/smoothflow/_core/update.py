@@ -60,12 +60,13 @@ def collide_planes(x, v, mask, plane_p, plane_n, restitution, gap, hits):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def fluid_extremes(x, v, a, rho, mask, rho0, lo, hi, out):
+def fluid_extremes(x, v, a, m, rho, mask, rho0, lo, hi, out):
     """Per fluid row: |v|^2, |a|^2, |rho/rho0 - 1| and whether x lies outside
     the box [lo, hi], into ``out`` (N, 4) (zero on other rows).
 
-    Returns max |v|, max |a|, max |rho/rho0 - 1|, whether all of them are
-    finite, and the number of fluid particles outside the box.
+    Returns max |v|, max |a|, max |rho/rho0 - 1|, the kinetic energy
+    sum m |v|^2 / 2, whether all of them are finite, and the number of fluid
+    particles outside the box.
     """
     n, dim = v.shape
     for i in nb.prange(n):
@@ -84,7 +85,7 @@ def fluid_extremes(x, v, a, rho, mask, rho0, lo, hi, out):
         out[i, 1] = sa
         out[i, 2] = e
         out[i, 3] = away
-    m0 = m1 = m2 = 0.0
+    m0 = m1 = m2 = ke = 0.0
     finite = True
     outside = 0
     for i in range(n):
@@ -92,5 +93,6 @@ def fluid_extremes(x, v, a, rho, mask, rho0, lo, hi, out):
         m0 = max(m0, out[i, 0])
         m1 = max(m1, out[i, 1])
         m2 = max(m2, out[i, 2])
+        ke += 0.5 * m[i] * out[i, 0]
         outside += int(out[i, 3])
-    return np.sqrt(m0), np.sqrt(m1), m2, finite, outside
+    return np.sqrt(m0), np.sqrt(m1), m2, ke, finite, outside

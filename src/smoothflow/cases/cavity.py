@@ -23,6 +23,7 @@ import numpy as np
 from ..diagnostics import interpolate
 from ..domain import Domain
 from ..geometry import lattice
+from ..output import atomic
 from ..params import param
 from ..particles import FLUID, WALL, Particles
 from ..walls import Planes
@@ -89,7 +90,7 @@ def write_centrelines(sim, p: Params) -> None:
             s = np.linspace(0.0, 1.0, 41)[1:-1]
             ref = np.full_like(s, np.nan)
         rows += zip([line] * len(s), s, centrelines(sim, p, s)[col], ref)
-    with open(Path(sim.out) / "centrelines.csv", "w", newline="") as f:
+    with atomic(Path(sim.out) / "centrelines.csv") as f:
         w = csv.writer(f)
         w.writerow(["component", "s", "sph_over_U", "ghia_over_U"])
         w.writerows([(c, f"{a:.5g}", f"{b:.6g}", "" if np.isnan(r) else f"{r:.6g}") for c, a, b, r in rows])

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..domain import Domain
 from ..geometry import lattice
+from ..output import atomic
 from ..params import NumericsParams, param
 from ..particles import FLUID, WALL, Particles
 from ..walls import Planes
@@ -110,6 +111,16 @@ class ProfileRecorder:
 
         return sample
 
+    def state(self) -> dict[str, np.ndarray]:
+        """The profiles sampled so far, for checkpoints."""
+        out = {"t": np.array(list(self.profiles), float)}
+        for k, (y, u) in enumerate(self.profiles.values()):
+            out[f"y{k}"], out[f"u{k}"] = y, u
+        return out
+
+    def restore(self, state: dict) -> None:
+        self.profiles = {float(t): (state[f"y{k}"], state[f"u{k}"]) for k, t in enumerate(state["t"])}
+
     def exact(self, y, t):
         from ..validation.analytic import couette, poiseuille
 
@@ -127,7 +138,7 @@ class ProfileRecorder:
     def write(self, sim) -> None:
         if sim.out is None:
             return
-        with open(Path(sim.out) / "profiles.csv", "w", newline="") as f:
+        with atomic(Path(sim.out) / "profiles.csv") as f:
             w = csv.writer(f)
             w.writerow(["t_s", "y_m", "u_sph_m_s", "u_exact_m_s"])
             for t, (y, u) in self.profiles.items():

@@ -8,6 +8,7 @@ import numpy as np
 
 from ..domain import Domain
 from ..geometry import tank_walls
+from ..guard import Guard
 from ..params import NumericsParams, param
 from ..particles import FLUID, WALL, Particles
 from ..scheme import SHIFTING, Scheme
@@ -49,7 +50,7 @@ def scheme_for(params, dx: float, u_ref: float, g: tuple | None = None) -> Schem
         mu=params.mu, lam=params.lam, alpha=params.alpha, beta=params.beta,
         diffusion=params.diffusion, delta=params.delta, wall=params.wall,
         no_slip=params.slip == "no_slip", g=gravity(params) if g is None else g, shifting=params.shifting,
-        dx=dx,
+        dx=dx, u_ref=u_ref,
     )
 
 
@@ -92,6 +93,10 @@ def simulation_for(params, particles: Particles, domain: Domain, scheme: Scheme,
     neighbour-list settings."""
     nu = params.mu / params.rho0 if params.viscosity != "none" else 0.0
     policy = TimeStepPolicy(h=scheme.h, c0=scheme.c0, nu=nu, cfl=params.cfl, dt_fixed=params.dt)
+    guard = Guard(density=params.guard_density, energy_jump=params.guard_energy_jump,
+                  dt_floor=params.guard_dt_floor)
     return Simulation(particles, domain, scheme, params.end_time, policy, integrator=params.integrator,
                       walls=walls, out=out, output_interval=params.output_interval,
-                      reorder_every=params.reorder_every, skin=params.skin, name=name)
+                      reorder_every=params.reorder_every, skin=params.skin, name=name, guard=guard,
+                      checkpoint_steps=params.checkpoint_steps, checkpoint_seconds=params.checkpoint_seconds,
+                      on_blowup=params.on_blowup, retries=params.retries)

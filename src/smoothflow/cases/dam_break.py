@@ -21,7 +21,7 @@ import numpy as np
 
 from ..diagnostics import front_position
 from ..geometry import lattice
-from ..output import save_figure
+from ..output import atomic, save_figure
 from ..params import NumericsParams, param
 from ..reference import martin_moyce
 from .common import tank_run
@@ -79,20 +79,35 @@ class FrontRecorder:
         self.path = Path(sim.out) / "front.csv" if sim.out is not None else None
 
     def attach(self) -> None:
-        if self.path is not None:
-            with open(self.path, "w", newline="") as f:
-                csv.writer(f).writerow(["t_s", "front_x_m", "T", "Z"])
+        self._write_csv()
         self.sim.add_callback(self.p.front_interval, self.sample)
         self.sim.finals.append(self.plot)
 
+    def _write_csv(self) -> None:
+        """Rewrite ``front.csv`` with every sample so far (atomically: a
+        killed run leaves a complete file)."""
+        if self.path is None:
+            return
+        k = np.sqrt(2 * self.p.g / self.p.a)
+        with atomic(self.path) as f:
+            w = csv.writer(f)
+            w.writerow(["t_s", "front_x_m", "T", "Z"])
+            for t, x in self.rows:
+                w.writerow([f"{t:.6g}", f"{x:.6g}", f"{t * k:.6g}", f"{x / self.p.a:.6g}"])
+
     def sample(self, sim) -> None:
         sim.neighbours.update(sim.particles.x)
-        x = front_position(sim.particles, sim.neighbours)
-        self.rows.append((sim.t, x))
-        if self.path is not None:
-            T = sim.t * np.sqrt(2 * self.p.g / self.p.a)
-            with open(self.path, "a", newline="") as f:
-                csv.writer(f).writerow([f"{sim.t:.6g}", f"{x:.6g}", f"{T:.6g}", f"{x / self.p.a:.6g}"])
+        self.rows.append((sim.t, front_position(sim.particles, sim.neighbours)))
+        self._write_csv()
+
+    def state(self) -> dict[str, np.ndarray]:
+        """The samples so far, for checkpoints."""
+        return {"rows": np.array(self.rows, float).reshape(-1, 2)}
+
+    def restore(self, state: dict) -> None:
+        """Take the samples of a checkpoint (and rewrite ``front.csv``)."""
+        self.rows = [tuple(r) for r in state["rows"].tolist()]
+        self._write_csv()
 
     def TZ(self) -> np.ndarray:
         """Rows (T, Z) of the samples so far."""

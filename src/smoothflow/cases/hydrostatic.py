@@ -14,7 +14,7 @@ import numpy as np
 
 from ..diagnostics import interpolate
 from ..geometry import lattice
-from ..output import save_figure
+from ..output import atomic, save_figure
 from ..params import NumericsParams, param
 from ..particles import FLUID, WALL
 from .common import tank_run
@@ -76,7 +76,7 @@ def write_profile(sim, p: Params) -> None:
     y, pr = profile(sim, p)
     exact = p.rho0 * p.g * (p.H - y)
     path = Path(sim.out) / "pressure.csv"
-    with open(path, "w", newline="") as f:
+    with atomic(path) as f:
         w = csv.writer(f)
         w.writerow(["y_m", "p_sph_Pa", "p_exact_Pa"])
         w.writerows(zip(y, pr, exact))

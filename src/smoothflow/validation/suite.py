@@ -322,6 +322,66 @@ def hydrostatic(quick: bool, out: Path) -> list[Metric]:
     return rows
 
 
+#: steps of the long hydrostatic run (quick: a tenth)
+LONG_STEPS = 100_000
+
+
+def hydrostatic_long(quick: bool, out: Path) -> list[Metric]:
+    """A coarse tank at rest (H/dx = 10, default scheme and c0) for at least
+    100,000 steps (quick: 10,000), the reliability issue's long run with the
+    blow-up guard on. Targets: no fluid particle outside the tank (no leak;
+    0 allowed); the column's centre of mass moves less than 0.1 dx between
+    t = 2 s and the end (no drift); bottom pressure (mean of the last 1 s)
+    within 2 % of rho g H and max speed at the end below 2e-2 sqrt(g H),
+    the tolerances of the quick hydrostatic check, as the column is as
+    coarse."""
+    from ..cases.hydrostatic import profile
+
+    steps = LONG_STEPS // 10 if quick else LONG_STEPS
+    module, cls = RUN_CASES["hydrostatic"]
+    p = make(cls, dict(resolution=10))
+    sim = module.build(p)
+    dt0, _ = sim.policy(0.0, p.g)
+    end = 1.02 * steps * dt0  # the adaptive step is at most dt0 in a column at rest
+    sim.t_end = end
+    com, bottom, hist = {}, [], []
+
+    def centre(s):
+        return s.particles.x[s.particles.fluid].mean(axis=0)
+
+    sim.add_callback(np.inf, lambda s: com.update(start=centre(s)), start=2.0)
+    sim.add_callback(0.05, lambda s: bottom.append(profile(s, p, n=2)[1][0]), start=end - 1.0)
+    sim.add_callback(end / 200, lambda s: hist.append((s.t, s.step_count, centre(s)[1],
+                                                       np.linalg.norm(s.particles.v[s.particles.fluid], axis=1).max())))
+    wall = _timed(sim)
+    pa, dx = sim.particles, p.H / p.resolution
+    xf = pa.x[pa.fluid]
+    W = p.width * p.H
+    leaked = int(((xf[:, 0] < 0) | (xf[:, 0] > W) | (xf[:, 1] < 0) | (xf[:, 1] > p.H + 2 * dx)).sum())
+    drift = np.linalg.norm(centre(sim) - com["start"]) / dx
+    scale = p.rho0 * p.g * p.H
+    e_p = abs(np.mean(bottom) - scale) / scale
+    speed = np.linalg.norm(pa.v[pa.fluid], axis=1).max() / np.sqrt(p.g * p.H)
+    resl = f"H/dx=10, {sim.step_count} steps, t={sim.t:.4g} s"
+    rows = [Metric("hydrostatic_long", "steps run", sim.step_count, steps, sim.step_count >= steps, resl, wall),
+            Metric("hydrostatic_long", "fluid particles outside the tank at the end", leaked, 0, leaked == 0, resl, wall),
+            Metric("hydrostatic_long", "centre-of-mass drift / dx from t = 2 s to the end", drift, 0.1, drift < 0.1,
+                   resl, wall),
+            Metric("hydrostatic_long", "|mean p_bottom (last 1 s) - rho g H| / rho g H", e_p, 0.02, e_p < 0.02, resl,
+                   wall),
+            Metric("hydrostatic_long", "max|u| / sqrt(g H) at end", speed, 0.02, speed < 0.02, resl, wall)]
+    h = np.array([(t, n, y, u) for t, n, y, u in hist])
+    plt = _plt()
+    fig, (ax, ax_u) = plt.subplots(1, 2, figsize=(10, 4), dpi=110)
+    ax.plot(h[:, 1], (h[:, 2] - h[0, 2]) / dx, label="centre of mass height - initial")
+    ax.set(xlabel="step", ylabel="displacement / dx", title=f"Hydrostatic tank, H/dx = 10, {sim.step_count} steps")
+    ax.legend(fontsize=8)
+    ax_u.semilogy(h[:, 1], h[:, 3] / np.sqrt(p.g * p.H), label="max fluid speed")
+    ax_u.axhline(0.02, color="k", ls="--", lw=1, label="target at the end")
+    _save(fig, ax_u, out / "hydrostatic_long.png", "step", "|u|max / sqrt(g H)")
+    return rows
+
+
 # -------------------------------------------------------------- dam break
 def dam_break(quick: bool, out: Path) -> list[Metric]:
     """Surge front against Martin & Moyce (1952), both digitisations, T in
@@ -513,6 +573,7 @@ CASES = {
     "convergence_taylor_green": convergence_taylor_green,
     "taylor_green": taylor_green,
     "hydrostatic": hydrostatic,
+    "hydrostatic_long": hydrostatic_long,
     "dam_break": dam_break,
     "buchner": buchner,
     "cavity": cavity,
@@ -545,6 +606,7 @@ CHOICES = {
     "convergence_taylor_green": "as the Taylor-Green case (c0 = 20 U), at three resolutions",
     "taylor_green": "alpha = 0; particle shifting sun2017; c0 = 20 U (Mach 0.05); Morris judged, stress reported; mu from Re",
     "hydrostatic": "default scheme with c0 = 20 sqrt(2 g H) (Mach 0.05)",
+    "hydrostatic_long": "default scheme and c0 (Mach 0.1), blow-up guard on; end time set for the step count",
     "dam_break": "default scheme; comparison delayed by the stated time shift 0.175 in T",
     "cavity": "alpha = 0 (viscous flow); particle shifting sun2017; mu from Re; mean of the last 20 % of the run",
     "buchner": f"default scheme; probe at {BUCHNER_PROBE} H on the impact wall, +-{BUCHNER_WINDOW * 1e3:g} ms average",
