@@ -23,7 +23,8 @@ CAUSES = {
     "outside domain": "particles went through a wall: lower cfl, add wall_layers, or check that no fluid starts "
                       "inside or beyond a wall",
     "density": "the flow is more compressed than weak compressibility allows: raise c0 (Mach below 0.1), lower "
-               "cfl, or add density diffusion (diffusion = fourtakas) and artificial viscosity (alpha)",
+               "cfl, or add density diffusion (diffusion = fourtakas) and artificial viscosity (alpha); if a violent "
+               "impact really compresses the fluid this much, raise guard_density",
     "energy jump": "an instability is growing: lower cfl (or a fixed dt), raise alpha, or check the initial "
                    "state for overlapping particles",
     "dt floor": "a few particles feel a huge force (usually particles pushed almost onto each other or into a "

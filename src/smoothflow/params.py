@@ -77,6 +77,15 @@ class NumericsParams:
     checkpoint_seconds: float = param(60.0, "checkpoint every this many wall-clock seconds (0: off)", "s", lo=0.0)
 
 
+    def problems(self) -> list[str]:
+        """Values that are each allowed but do not make sense together."""
+        out = []
+        if self.dt >= self.end_time:
+            out.append(f"dt = {self.dt!r} s: must be smaller than end_time = {self.end_time!r} s")
+        if self.on_blowup == "rollback" and self.retries == 0:
+            out.append("retries = 0: on_blowup = 'rollback' needs at least one")
+        return out
+
 def _base_type(tp):
     """The concrete type of an annotation, and whether None is allowed."""
     args = typing.get_args(tp)
@@ -153,7 +162,7 @@ def make(cls, overrides: dict | None = None):
         tp, optional = _base_type(hints[key])
         try:
             value = _coerce(raw, tp, optional)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             problems.append(f"{key} = {raw!r}: expected {'none or ' if optional else ''}{tp.__name__} ({describe(f)})")
             continue
         values[key] = value
@@ -164,7 +173,11 @@ def make(cls, overrides: dict | None = None):
             problems.append(problem)
     if problems:
         raise ConfigError(problems)
-    return replace(cls(), **values)
+    params = replace(cls(), **values)
+    problems = params.problems() if hasattr(params, "problems") else []
+    if problems:
+        raise ConfigError(problems)
+    return params
 
 
 def _check(f, value):

@@ -37,8 +37,8 @@ from .walls import Planes
 log = logging.getLogger(__name__)
 
 
-#: the guard keeps a copy of the state every this many steps (the last good
-#: state written when a check fails)
+#: a run with an output folder keeps a copy of the state every this many
+#: steps: the last good state it writes when a check fails
 BACKUP_EVERY = 10
 #: checkpoints kept on disk (the newest readable one is used to restart)
 KEEP_CHECKPOINTS = 2
@@ -435,7 +435,7 @@ class Simulation:
                     self._dt_first = self._dt_first or dt
                     if self.guard is not None:
                         self.guard.check_dt(self, dt, self._dt_first)
-                if self.step_count % BACKUP_EVERY == 0:
+                if self.out is not None and self.step_count % BACKUP_EVERY == 0:
                     self._backup = self.state()
             t_next = self._next_event()
             self.dt = clip_to(self.t, dt, t_next)
