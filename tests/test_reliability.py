@@ -211,13 +211,15 @@ def _wait_for(condition, proc, timeout=120.0):
 
 def test_sigkill_at_any_moment_leaves_only_complete_files(tmp_path):
     """Kill -9 a run that writes a snapshot every few steps and a checkpoint
-    every 10 steps, at several moments: every file it left is complete, the
-    .pvd names only such files, and the run restarts."""
+    every 10 steps, at random moments, until a kill has landed in the middle
+    of a write (a temporary file is left): every file under its final name
+    is complete, the .pvd names only such files, and the run restarts."""
     run = tmp_path / "run"
     args = ["--set", "resolution=16", "--set", "end_time=0.3", "--set", "output_interval=0.002",
             "--set", "checkpoint_steps=10"]
     rng = np.random.default_rng(1)
-    for k in range(4):
+    mid_write = 0
+    for k in range(16):
         proc = subprocess.Popen(_cli(*args, out=run) if k == 0 else _cli("--restart", str(run), *args),
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         before = len(_complete(run, "vtk/*.vtu"))
@@ -225,7 +227,11 @@ def test_sigkill_at_any_moment_leaves_only_complete_files(tmp_path):
         time.sleep(rng.uniform(0.0, 0.3))
         proc.kill()
         proc.wait()
+        mid_write += bool(list(run.rglob(".*.tmp*")))
         _check_complete(run)
+        if mid_write and k >= 3:
+            break
+    assert mid_write, "no kill landed during a write"
     done = subprocess.run(_cli("--restart", str(run), *args), capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     _check_complete(run)
