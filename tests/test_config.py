@@ -82,3 +82,12 @@ def test_case_level_inconsistency_is_a_config_error(tmp_path, capsys):
     """Values each valid alone but not together for the case: exit 2, named."""
     assert main(["run", "channel", "--set", "dim=3", "--out", str(tmp_path / "r")]) == 2
     assert "dim = 3: the channel case is 2D" in capsys.readouterr().err
+
+
+def test_values_that_clash_are_reported_with_the_others():
+    with pytest.raises(ConfigError) as exc:
+        make(CASES["dam_break"][1], {"alpha": "-1", "dt": "2", "end_time": "1"})
+    assert exc.value.problems == ["alpha = -1.0: out of range; must be >= 0.0 and <= 2.0",
+                                  "dt = 2.0 s: must be smaller than end_time = 1.0 s"]
+    with pytest.raises(ConfigError, match="retries = 0: on_blowup = 'rollback' needs at least one"):
+        make(CASES["dam_break"][1], {"on_blowup": "rollback", "retries": 0})

@@ -145,7 +145,8 @@ def make(cls, overrides: dict | None = None):
 
     Every problem is collected and raised together as :class:`ConfigError`:
     unknown keys (with the nearest valid key), values of the wrong type,
-    values out of range or not among the choices.
+    values out of range or not among the choices, and valid values that
+    clash (the class's ``problems()``).
     """
     overrides = dict(overrides or {})
     problems = []
@@ -171,10 +172,10 @@ def make(cls, overrides: dict | None = None):
         problem = _check(f, value)
         if problem:
             problems.append(problem)
-    if problems:
-        raise ConfigError(problems)
+            values.pop(key, None)
+    # values that are each fine but clash, judged on the valid ones
     params = replace(cls(), **values)
-    problems = params.problems() if hasattr(params, "problems") else []
+    problems += params.problems() if hasattr(params, "problems") else []
     if problems:
         raise ConfigError(problems)
     return params
