@@ -87,8 +87,11 @@ class Guard:
             e = np.abs(pa.rho / sim.scheme.rho0 - 1.0)
             raise sim.blow_up("density", f"|rho/rho0 - 1| = {err:.3g} > {self.density:g}",
                               pa.fluid & (e > self.density), e, "|rho/rho0 - 1|")
-        e_ref = 0.5 * pa.m[pa.fluid].sum() * (0.1 * sim.scheme.c0) ** 2
-        if self.energy_jump > 0 and sim.step_count > 0 and ke - ke_before > self.energy_jump * max(ke_before, e_ref):
+        gain = ke - ke_before
+        if self.energy_jump <= 0 or sim.step_count == 0 or gain <= self.energy_jump * ke_before:
+            return
+        e_ref = 0.5 * pa.m[pa.fluid].sum() * (0.1 * sim.scheme.c0) ** 2  # only now: it costs a pass
+        if gain > self.energy_jump * max(ke_before, e_ref):
             speed = np.linalg.norm(pa.v, axis=1)
             fast = pa.fluid & (speed >= np.sort(speed[pa.fluid])[-min(5, int(pa.fluid.sum()))])
             raise sim.blow_up("energy jump", f"kinetic energy {ke_before:.4g} -> {ke:.4g} J in one step "
