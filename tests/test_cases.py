@@ -53,7 +53,7 @@ def test_smoke_every_case_writes_readable_output(name, tmp_path):
     vtu_order = np.argsort(last.point_data["id"].ravel())
     dim = fields["x"].shape[1]
     assert np.allclose(last.points[vtu_order, :dim], fields["x"][order])
-    assert np.allclose(last.point_data["rho"].ravel()[vtu_order], fields["rho"][order])
+    assert np.allclose(last.point_data["density [kg/m^3]"].ravel()[vtu_order], fields["rho"][order])
     assert set(fields) >= {"x", "v", "rho", "p", "m", "kind", "id"}
     if name == "cavity":  # centre-line velocities beside Ghia et al. at their 2 x 15 interior points
         rows = (out / "centrelines.csv").read_text().splitlines()

@@ -39,6 +39,21 @@ def remove_partial(out: Path) -> int:
     return len(stale)
 
 
+#: field name -> (name in ParaView files, unit); HDF5 keeps the short name
+#: and stores the unit as the dataset's ``unit`` attribute
+FIELDS = {
+    "x": ("position", "m"), "v": ("velocity", "m/s"), "m": ("mass", "kg (per unit depth in 2D: kg/m)"),
+    "rho": ("density", "kg/m^3"), "kind": ("kind", "0 fluid, 1 wall"), "id": ("id", ""), "p": ("pressure", "Pa"),
+    "speed": ("speed", "m/s"),
+}
+
+
+def vtk_name(key: str) -> str:
+    """``density [kg/m^3]``: the field's ParaView name, with its unit."""
+    name, unit = FIELDS.get(key, (key, ""))
+    return f"{name} [{unit}]" if unit and key not in ("kind",) else name
+
+
 def _fields(pa) -> dict[str, np.ndarray]:
     out = pa.arrays()
     out["speed"] = np.linalg.norm(pa.v, axis=1)
@@ -81,9 +96,10 @@ def write_vtu(path: Path, pa) -> Path:
         if key == "x":
             continue
         if a.ndim == 2:
-            data[key] = tuple(np.ascontiguousarray(a[:, d]) if d < pa.dim else np.zeros(pa.n) for d in range(3))
+            value = tuple(np.ascontiguousarray(a[:, d]) if d < pa.dim else np.zeros(pa.n) for d in range(3))
         else:
-            data[key] = np.ascontiguousarray(a, dtype=np.float64 if a.dtype.kind == "f" else np.int32)
+            value = np.ascontiguousarray(a, dtype=np.float64 if a.dtype.kind == "f" else np.int32)
+        data[vtk_name(key)] = value
     pointsToVTK(str(tmp), *xyz, data=data)
     os.replace(str(tmp) + ".vtu", path)
     return path
@@ -96,7 +112,7 @@ def write_h5(path: Path, pa, t: float, step: int, **attrs) -> None:
     tmp = path.with_name("." + path.name + ".tmp")
     with h5py.File(tmp, "w") as f:
         for key, a in _fields(pa).items():
-            f.create_dataset(key, data=a)
+            f.create_dataset(key, data=a).attrs["unit"] = FIELDS.get(key, (key, ""))[1]
         f.attrs["t"] = t
         f.attrs["step"] = step
         for k, v in attrs.items():

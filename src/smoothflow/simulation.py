@@ -250,7 +250,9 @@ class Simulation:
         if self.out is None:
             return
         self.vtu.write(self.particles, self.t)
-        write_h5(self.out / "h5" / f"snap_{self.snapshots:05d}.h5", self.particles, self.t, self.step_count)
+        sc = self.scheme
+        write_h5(self.out / "h5" / f"snap_{self.snapshots:05d}.h5", self.particles, self.t, self.step_count,
+                 dim=sc.dim, dx=sc.dx, h=sc.h, kernel=sc.kernel, rho0=sc.rho0, c0=sc.c0, name=self.name)
         self.snapshots += 1
 
     def _final_outputs(self, sim=None) -> None:
