@@ -91,3 +91,14 @@ def test_values_that_clash_are_reported_with_the_others():
                                   "dt = 2.0 s: must be smaller than end_time = 1.0 s"]
     with pytest.raises(ConfigError, match="retries = 0: on_blowup = 'rollback' needs at least one"):
         make(CASES["dam_break"][1], {"on_blowup": "rollback", "retries": 0})
+
+
+def test_version_and_info(capsys):
+    from smoothflow import __version__
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0 and capsys.readouterr().out.strip() == f"smoothflow {__version__}"
+    assert main(["info"]) == 0
+    out = capsys.readouterr().out
+    assert "threading layer" in out and "compilation cache:" in out and "h5py" in out

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 
-from . import checkpoint
+from . import checkpoint, scene
 from .cases import CASES
 from .checkpoint import CheckpointError
 from .guard import BlowUp
@@ -96,7 +96,10 @@ def _from_checkpoint(args, sets: list[str]):
     case = saved.pop("case")
     if args.case and args.case != case:
         raise ConfigError([f"--restart {run_dir}: the run is a {case} run, not {args.case}"])
-    case, params = resolve(case, args.config, sets, base=saved)
+    if case == "scene":
+        params = scene.load(saved, sets)
+    else:
+        case, params = resolve(case, args.config, sets, base=saved)
     print(f"smoothflow: restarting from {path} (t = {attrs['t']:.6g} s, step {attrs['step']})")
     return case, params, (groups, attrs), run_dir
 
@@ -117,6 +120,9 @@ def cmd_run(args) -> int:
     try:
         if args.restart:
             case, params, saved, out = _from_checkpoint(args, sets)
+        elif args.case and args.case.endswith(".toml"):
+            case, params = "scene", scene.load(args.case, sets)
+            out = Path(args.out) if args.out else Path("runs") / f"{Path(args.case).stem}_{time.strftime('%Y%m%d-%H%M%S')}"
         else:
             case, params = resolve(args.case, args.config, sets)
             out = Path(args.out) if args.out else Path("runs") / f"{case}_{time.strftime('%Y%m%d-%H%M%S')}"
@@ -129,12 +135,11 @@ def cmd_run(args) -> int:
         import numba
 
         numba.set_num_threads(args.threads)
-    config = tomli_w.dumps({"case": case, **as_dict(params)})
+    config = tomli_w.dumps({"case": case, **(params.data if case == "scene" else as_dict(params))})
     with atomic(out / "config.toml") as f:
         f.write(config)
-    module = CASES[case][0]
     try:
-        sim = module.build(params, out=out)
+        sim = scene.build(params, out=out) if case == "scene" else CASES[case][0].build(params, out=out)
         sim.config = config
         if saved is not None:
             sim.restore(*saved)
@@ -146,8 +151,8 @@ def cmd_run(args) -> int:
     for warning in warnings(sim):
         print(f"smoothflow: warning: {warning}", file=sys.stderr)
     n = sim.particles.n
-    print(f"smoothflow: {case}, {int(sim.particles.fluid.sum())} fluid + {int((~sim.particles.fluid).sum())} "
-          f"wall particles, to t = {params.end_time:g} s; writing to {out}")
+    print(f"smoothflow: {sim.name if case == 'scene' else case}, {int(sim.particles.fluid.sum())} fluid + {int((~sim.particles.fluid).sum())} "
+          f"wall particles, to t = {sim.t_end:g} s; writing to {out}")
     try:
         stats = sim.run(progress=not args.quiet)
     except BlowUp as exc:
@@ -202,6 +207,15 @@ def cmd_list(args) -> int:
     return 0
 
 
+def _version(dist: str) -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version(dist)
+    except PackageNotFoundError:
+        return "not installed"
+
+
 def cmd_info(args) -> int:
     import numba
 
@@ -216,6 +230,11 @@ def cmd_info(args) -> int:
     axpy(one, 1.0, one, np.ones(4, np.bool_))  # start the thread pool, so the layer is known
     print(f"threads: {numba.get_num_threads()}, threading layer {numba.threading_layer()!r}, "
           f"GOMP_SPINCOUNT={os.environ.get('GOMP_SPINCOUNT')}, OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')}")
+    print(f"compilation cache: {numba.config.CACHE_DIR or '(beside the sources, numba default)'}")
+    import h5py
+
+    print(f"python {sys.version.split()[0]}, h5py {h5py.__version__}, matplotlib {_version('matplotlib')}, "
+          f"pyevtk {_version('pyevtk')}")
     return 0
 
 
@@ -233,11 +252,28 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_render(args) -> int:
+    from . import render
+
+    problems = render.problems(args.run_dir, args.field, args.format, args.fps)
+    if problems:
+        for prob in problems:
+            print(f"smoothflow render: {prob}", file=sys.stderr)
+        return EXIT_CONFIG
+    path = render.render(args.run_dir, args.field, args.format, args.fps, args.out)
+    print(f"wrote {path}")
+    return 0
+
+
 def main(argv=None) -> int:
+    from . import __version__
+
     parser = argparse.ArgumentParser(prog="smoothflow", description="SPH fluid simulator")
+    parser.add_argument("--version", action="version", version=f"smoothflow {__version__}")
     sub = parser.add_subparsers(dest="command")
     run = sub.add_parser("run", help="run a case", add_help=False)
-    run.add_argument("case", nargs="?", help="case name (default dam_break); see 'smoothflow list'")
+    run.add_argument("case", nargs="?", help="case name (default dam_break; see 'smoothflow list') or a scene "
+                     "file SCENE.toml")
     run.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter")
     run.add_argument("--config", metavar="FILE.toml", help="parameters from a TOML file")
     run.add_argument("--out", metavar="DIR", help="run folder (default runs/CASE_TIMESTAMP)")
@@ -263,6 +299,14 @@ def main(argv=None) -> int:
     bench.add_argument("--threads", type=int, help="number of threads (default: all cores)")
     bench.add_argument("--steps", type=int, help="timed steps per workload (default: 2e7 particle-steps)")
     bench.add_argument("--json", metavar="FILE", help="also write the results as a JSON list")
+    rend = sub.add_parser("render", help="movie or pictures of a run's snapshots")
+    rend.add_argument("run_dir", metavar="RUN_DIR", help="run folder written by 'smoothflow run'")
+    rend.add_argument("--field", default="speed", help="speed (default), pressure, density or vorticity")
+    rend.add_argument("--format", default="mp4", help="mp4 (default; a GIF if ffmpeg is missing), gif, or png "
+                      "(one picture per snapshot in a folder)")
+    rend.add_argument("--fps", type=int, default=10, help="frames per second of a movie (default 10)")
+    rend.add_argument("--out", metavar="FILE", help="output file, a folder for png (default "
+                      "RUN_DIR/render/FIELD.mp4, .gif or FIELD/)")
     sub.add_parser("list", help="list the cases")
     sub.add_parser("info", help="versions and threading")
     args = parser.parse_args(argv)
@@ -277,6 +321,8 @@ def main(argv=None) -> int:
         return cmd_info(args)
     if args.command == "bench":
         return cmd_bench(args)
+    if args.command == "render":
+        return cmd_render(args)
     parser.print_help()
     return 0
 

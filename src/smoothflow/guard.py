@@ -80,7 +80,7 @@ class Guard:
 
     def check(self, sim, err: float, ke: float, ke_before: float) -> None:
         """Raise :class:`BlowUp` if the state of ``sim`` fails a check;
-        ``err`` is max |rho/rho0 - 1| and ``ke``, ``ke_before`` the kinetic
+        ``err`` is ``max |rho/rho0 - 1|`` and ``ke``, ``ke_before`` the kinetic
         energy now and one step before."""
         pa = sim.particles
         if self.density > 0 and err > self.density:

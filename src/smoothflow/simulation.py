@@ -28,6 +28,7 @@ from .guard import BlowUp, Guard, describe
 from .integrators import INTEGRATORS
 from .neighbours import CellList
 from .output import VTUSeries, plot_state, remove_partial, write_h5, write_vtu
+from .measure import Integrals
 from .particles import Particles
 from .scheme import Scheme, Workspace
 from .timestep import TimeStepPolicy, clip_to
@@ -156,10 +157,9 @@ class Simulation:
         self.vtu = None
         self.snapshots = 0
         self.interrupted = False
-        #: a case's measurement object (surge front, velocity profiles), if
-        #: any; its ``state()`` and ``restore(arrays)``, if it has them, put
-        #: it in checkpoints
-        self.recorder = None
+        #: measurement objects (surge front, profiles, probes, integrals), see
+        #: :meth:`record`
+        self.recorders: list = []
         self.guard = guard
         self.checkpoint_steps = checkpoint_steps
         self.checkpoint_seconds = checkpoint_seconds
@@ -180,6 +180,11 @@ class Simulation:
             (self.out / "h5").mkdir(exist_ok=True)
             self.add_callback(output_interval if output_interval > 0 else self.t_end, self.write_snapshot)
             self.finals.append(self._final_outputs)
+        #: kinetic energy, mass, momentum, ... at every output time (runs with an output folder)
+        self.integrals = None
+        if self.out is not None:
+            self.integrals = Integrals(self, output_interval if output_interval > 0 else self.t_end)
+            self.integrals.attach()
 
     # ------------------------------------------------------------------ stages
     def rhs(self, names=("drho_dt", "dv_dt")) -> dict[str, np.ndarray]:
@@ -226,6 +231,22 @@ class Simulation:
             self.integrator.rates = self.work.rates()
 
     # ------------------------------------------------------------- schedules
+    def record(self, recorder):
+        """Attach a measurement object: ``recorder.attach()`` registers its
+        callbacks; its ``state()`` and ``restore(arrays)``, if it has them,
+        put its samples in checkpoints. Returns it."""
+        self.recorders.append(recorder)
+        recorder.attach()
+        return recorder
+
+    @property
+    def recorder(self):
+        """The first measurement object (a case's own), or None."""
+        return self.recorders[0] if self.recorders else None
+
+    def _measures(self) -> list:
+        return ([self.integrals] if self.integrals is not None else []) + self.recorders
+
     def add_callback(self, interval: float, fn: Callable, start: float | None = None) -> None:
         """Call ``fn(sim)`` at ``start`` (default: now) and every ``interval``
         after it, and at the end time; ``interval = inf`` calls it once."""
@@ -252,7 +273,8 @@ class Simulation:
         self.vtu.write(self.particles, self.t)
         sc = self.scheme
         write_h5(self.out / "h5" / f"snap_{self.snapshots:05d}.h5", self.particles, self.t, self.step_count,
-                 dim=sc.dim, dx=sc.dx, h=sc.h, kernel=sc.kernel, rho0=sc.rho0, c0=sc.c0, name=self.name)
+                 dim=sc.dim, dx=sc.dx, h=sc.h, kernel=sc.kernel, rho0=sc.rho0, c0=sc.c0, name=self.name,
+                 lo=self.domain.lo, hi=self.domain.hi, periodic=np.array(self.domain.periodic))
         self.snapshots += 1
 
     def _final_outputs(self, sim=None) -> None:
@@ -273,8 +295,9 @@ class Simulation:
             groups["rates"] = {"dv_dt": self.work.dv_dt.copy()}
         if self.vtu is not None:
             groups["series"] = {"t": np.array([t for t, _ in self.vtu.entries], float)}
-        if hasattr(self.recorder, "state"):
-            groups["recorder"] = self.recorder.state()
+        for k, rec in enumerate(self._measures()):
+            if hasattr(rec, "state"):
+                groups[f"recorder{k}"] = rec.state()
         stats = asdict(self.stats)
         del stats["session_steps"], stats["wall_s"]
         attrs = dict(t=self.t, step=self.step_count, dt=self.dt, dt_limit=self.dt_limit, cfl=self.policy.cfl,
@@ -309,8 +332,9 @@ class Simulation:
                 c.next_t = self.t + c.interval
         if self.vtu is not None:
             self.vtu.entries = [(float(t), self.vtu.filename(k)) for k, t in enumerate(groups["series"]["t"])]
-        if hasattr(self.recorder, "restore"):
-            self.recorder.restore(groups.get("recorder", {}))
+        for k, rec in enumerate(self._measures()):
+            if hasattr(rec, "restore"):
+                rec.restore(groups.get(f"recorder{k}", {}))
         self.dt, self.dt_limit = float(attrs["dt"]), attrs["dt_limit"]
         self.policy = replace(self.policy, cfl=attrs["cfl"], dt_fixed=attrs["dt_fixed"])
         self._dt_first, self._ke, self.snapshots = attrs["dt_first"], attrs["ke"], int(attrs["snapshots"])
@@ -352,7 +376,7 @@ class Simulation:
         return describe(check, what, self, bad, value, label)
 
     def diagnose(self) -> tuple[float, float]:
-        """|u|max and |a|max over fluid, after the blow-up checks: raises
+        """``|u|max`` and ``|a|max`` over fluid, after the blow-up checks: raises
         :class:`BlowUp` if a value is not finite, a fluid particle has left
         the domain, or a check of :attr:`guard` fails."""
         pa = self.particles
@@ -488,6 +512,8 @@ class Simulation:
         start = time.perf_counter()
         eps = 1e-12 * max(self.t_end, 1.0)
         try:
+            if self.integrator.rates is None:  # pressures of the initial state, for the first outputs
+                self.integrator.rates = self.rhs()
             self._run_due()
             if self._last_checkpoint is None:
                 self.checkpoint()

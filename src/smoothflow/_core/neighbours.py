@@ -140,7 +140,7 @@ def build_neighbour_list(x, radius, period, ncell, periodic, cell_of, cell_start
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
 def max_displacement2(x, x0, period):
-    """max_i |x_i - x0_i|^2 with the minimum image (Verlet-list check)."""
+    """``max_i |x_i - x0_i|^2`` with the minimum image (Verlet-list check)."""
     n, dim = x.shape
     out = np.zeros(n)
     for i in nb.prange(n):

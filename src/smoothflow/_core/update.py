@@ -61,11 +61,11 @@ def collide_planes(x, v, mask, plane_p, plane_n, restitution, gap, hits):
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
 def fluid_extremes(x, v, a, m, rho, mask, rho0, lo, hi, out):
-    """Per fluid row: |v|^2, |a|^2, |rho/rho0 - 1| and whether x lies outside
+    """Per fluid row: ``|v|^2``, ``|a|^2``, ``|rho/rho0 - 1|`` and whether x lies outside
     the box [lo, hi], into ``out`` (N, 4) (zero on other rows).
 
-    Returns max |v|, max |a|, max |rho/rho0 - 1|, the kinetic energy
-    sum m |v|^2 / 2, whether all of them are finite, and the number of fluid
+    Returns ``max |v|``, ``max |a|``, ``max |rho/rho0 - 1|``, the kinetic energy
+    ``sum m |v|^2 / 2``, whether all of them are finite, and the number of fluid
     particles outside the box.
     """
     n, dim = v.shape

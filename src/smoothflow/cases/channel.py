@@ -85,8 +85,7 @@ def build(p: Params, out=None):
     domain = Domain([0.0, -pad - dx], [Lx, p.L + pad + dx], [True, False])
     walls = Planes([[0.0, 0.0], [0.0, p.L]], [[0.0, 1.0], [0.0, -1.0]], p.restitution)
     sim = simulation_for(p, pa, domain, scheme, out, f"{p.flow} flow", walls=walls)
-    sim.recorder = ProfileRecorder(sim, p)
-    sim.recorder.attach()
+    sim.record(ProfileRecorder(sim, p))
     return sim
 
 
@@ -131,7 +130,7 @@ class ProfileRecorder:
         return couette(y, t, V0=p.V0, nu=nu, L=p.L)
 
     def errors(self) -> dict[float, float]:
-        """max_i |u_i - u_exact(y_i, t)| / u_max at each sampled time."""
+        """``max_i |u_i - u_exact(y_i, t)| / u_max`` at each sampled time."""
         U = u_max(self.p)
         return {t: float(np.abs(u - self.exact(y, t)).max() / U) for t, (y, u) in self.profiles.items()}
 

@@ -64,8 +64,7 @@ def build(p: Params, out=None):
     fluid = lattice([0.0] * p.dim, block_hi, dx)
     u_ref = np.sqrt(2.0 * p.g * H)  # free-fall speed from the column top
     sim = tank_run(p, fluid, H, tank, p.tank_height * p.a, dx, u_ref, out, "dam break")
-    sim.recorder = FrontRecorder(sim, p)
-    sim.recorder.attach()
+    sim.record(FrontRecorder(sim, p))
     return sim
 
 
@@ -142,7 +141,7 @@ class FrontRecorder:
 
 
 def front_error(TZ: np.ndarray, which: str, T_range=(0.5, 2.5), shift: float = 0.0) -> np.ndarray:
-    """Relative error |Z_sim - Z_exp| / Z_exp at the experimental points with
+    """Relative error ``|Z_sim - Z_exp| / Z_exp`` at the experimental points with
     T in ``T_range``, the simulation linearly interpolated in T and delayed
     by ``shift`` (0: raw comparison)."""
     ref = martin_moyce(which)

@@ -1,0 +1,236 @@
+"""Measurements during a run: integral quantities, point probes and
+water-level gauges, each written as CSV as it goes and plotted at the end.
+
+Every recorder has ``attach()`` (register its callbacks), ``state()`` and
+``restore(arrays)`` (its samples in checkpoints) and ``write()`` (the CSV,
+rewritten atomically; also called at the end with the PNG).
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from .diagnostics import interpolate
+from .output import atomic, save_figure
+from .particles import FLUID, WALL
+
+#: rewrite a recorder's CSV every this many samples (and at the end)
+WRITE_EVERY = 10
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+class _Table:
+    """Rows of floats under a header, kept in memory and in ``out/<name>.csv``."""
+
+    def __init__(self, sim, name: str, header: list[str]):
+        self.sim, self.header = sim, header
+        self.rows: list[list[float]] = []
+        self.path = Path(sim.out) / f"{name}.csv" if sim.out is not None else None
+
+    def add(self, row) -> None:
+        self.rows.append([float(v) for v in row])
+        if len(self.rows) % WRITE_EVERY == 1:
+            self.write()
+
+    def write(self, sim=None) -> None:
+        if self.path is None:
+            return
+        with atomic(self.path) as f:
+            w = csv.writer(f)
+            w.writerow(self.header)
+            w.writerows([[f"{v:.9g}" for v in r] for r in self.rows])
+
+    def array(self) -> np.ndarray:
+        return np.array(self.rows, float).reshape(-1, len(self.header))
+
+    def state(self) -> dict[str, np.ndarray]:
+        return {"rows": self.array()}
+
+    def restore(self, state: dict) -> None:
+        self.rows = state["rows"].tolist() if "rows" in state else []
+        self.write()
+
+
+class Integrals(_Table):
+    """At every output time: number of fluid particles, fluid mass, kinetic
+    energy ``sum m |u|^2 / 2``, momentum ``sum m u``, ``max |rho/rho0 - 1|``
+    and the wall collisions so far. ``integrals.csv`` and ``integrals.png``."""
+
+    def __init__(self, sim, interval: float):
+        dim = sim.domain.dim
+        super().__init__(sim, "integrals", ["t_s", "step", "n_fluid", "mass_kg", "kinetic_energy_J"]
+                         + [f"momentum_{'xyz'[d]}_kg_m_s" for d in range(dim)]
+                         + ["max_density_error", "collisions"])
+        self.interval = interval
+
+    def attach(self) -> None:
+        self.sim.add_callback(self.interval, self.sample)
+        self.sim.finals.append(self.plot)
+
+    def sample(self, sim) -> None:
+        pa = sim.particles
+        f = pa.fluid
+        m, v = pa.m[f], pa.v[f]
+        err = np.abs(pa.rho[f] / sim.scheme.rho0 - 1.0).max() if f.any() else 0.0
+        self.add([sim.t, sim.step_count, f.sum(), m.sum(), 0.5 * (m * (v * v).sum(1)).sum(),
+                  *(m[:, None] * v).sum(0), err, sim.stats.collisions])
+
+    def plot(self, sim) -> None:
+        self.write()
+        if self.path is None or not self.rows:
+            return
+        a = self.array()
+        plt = _plt()
+        fig, axes = plt.subplots(2, 2, figsize=(10, 6.5), dpi=110, sharex=True)
+        t = a[:, 0]
+        axes[0, 0].plot(t, a[:, 4])
+        axes[0, 0].set_ylabel("kinetic energy [J]")
+        for d in range(sim.domain.dim):
+            axes[0, 1].plot(t, a[:, 5 + d], label=f"{'xyz'[d]}")
+        axes[0, 1].set_ylabel("momentum [kg m/s]")
+        axes[0, 1].legend(fontsize=8)
+        m0 = a[0, 3] if a[0, 3] else 1.0
+        axes[1, 0].plot(t, a[:, 3] / m0 - 1.0, label="mass / initial - 1")
+        axes[1, 0].plot(t, a[:, 2] / a[0, 2] - 1.0, "--", label="fluid particles / initial - 1")
+        axes[1, 0].legend(fontsize=8)
+        axes[1, 1].plot(t, 100 * a[:, -2])
+        axes[1, 1].set_ylabel("max |rho/rho0 - 1| [%]")
+        for ax in axes[1]:
+            ax.set_xlabel("t [s]")
+        for ax in axes.flat:
+            ax.grid(alpha=0.3)
+        fig.suptitle(f"{sim.name}: integral quantities")
+        fig.tight_layout()
+        save_figure(fig, self.path.with_suffix(".png"))
+        plt.close(fig)
+
+
+class Probes(_Table):
+    """Pressure and velocity at fixed points, by Shepard-normalised kernel
+    interpolation (:func:`~smoothflow.diagnostics.interpolate`: sum_j f_j W_j
+    V_j / sum_j W_j V_j): the pressure over fluid and wall particles (walls
+    carry the wall model's pressure, so a probe on a wall reads the wall
+    pressure), the velocity over fluid particles. NaN where no particle is
+    within the support. ``probes.csv`` and ``probes.png``.
+
+    Parameters
+    ----------
+    points : dict
+        name -> position.
+    interval : float
+        Sampling interval [s].
+    """
+
+    def __init__(self, sim, points: dict[str, list[float]], interval: float):
+        self.names = list(points)
+        self.points = np.array([points[k] for k in self.names], float).reshape(len(self.names), sim.domain.dim)
+        dim = sim.domain.dim
+        header = ["t_s"]
+        for k in self.names:
+            header += [f"{k}_p_Pa"] + [f"{k}_u{'xyz'[d]}_m_s" for d in range(dim)]
+        super().__init__(sim, "probes", header)
+        self.interval = interval
+
+    def attach(self) -> None:
+        self.sim.add_callback(self.interval, self.sample)
+        self.sim.finals.append(self.plot)
+
+    def sample(self, sim) -> None:
+        pa, sc = sim.particles, sim.scheme
+        p = interpolate(pa, self.points, pa.p, sc.W, sc.h, kinds=(FLUID, WALL))
+        u = np.column_stack([interpolate(pa, self.points, pa.v[:, d], sc.W, sc.h) for d in range(pa.dim)])
+        row = [sim.t]
+        for k in range(len(self.names)):
+            row += [p[k], *u[k]]
+        self.add(row)
+
+    def plot(self, sim) -> None:
+        self.write()
+        if self.path is None or not self.rows:
+            return
+        a = self.array()
+        dim = sim.domain.dim
+        plt = _plt()
+        fig, (ax_p, ax_u) = plt.subplots(2, 1, figsize=(9, 6), dpi=110, sharex=True)
+        for k, name in enumerate(self.names):
+            col = 1 + k * (1 + dim)
+            ax_p.plot(a[:, 0], a[:, col], label=name)
+            ax_u.plot(a[:, 0], np.linalg.norm(a[:, col + 1:col + 1 + dim], axis=1), label=name)
+        ax_p.set_ylabel("pressure [Pa]")
+        ax_u.set_ylabel("speed [m/s]")
+        ax_u.set_xlabel("t [s]")
+        for ax in (ax_p, ax_u):
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
+        fig.suptitle(f"{sim.name}: probes (Shepard-normalised kernel interpolation)")
+        fig.tight_layout()
+        save_figure(fig, self.path.with_suffix(".png"))
+        plt.close(fig)
+
+
+class Gauges(_Table):
+    """Water level along lines: the line from ``start`` to ``end`` is sampled
+    every dx / 4, and the level is the distance from ``start`` of the last
+    sample where the fluid's kernel sum sum_j W_j V_j (1 inside the fluid,
+    falling to 0 across the free surface) is at least 1/2, as in the wave
+    gauges of DualSPHysics. ``gauges.csv`` (level in m along each line) and
+    ``gauges.png``.
+    """
+
+    #: kernel-sum threshold of the free surface
+    THRESHOLD = 0.5
+
+    def __init__(self, sim, lines: dict[str, tuple[list[float], list[float]]], interval: float):
+        self.names = list(lines)
+        self.lines = [(np.array(a, float), np.array(b, float)) for a, b in (lines[k] for k in self.names)]
+        super().__init__(sim, "gauges", ["t_s"] + [f"{k}_level_m" for k in self.names])
+        self.interval = interval
+
+    def attach(self) -> None:
+        self.sim.add_callback(self.interval, self.sample)
+        self.sim.finals.append(self.plot)
+
+    def level(self, sim, start: np.ndarray, end: np.ndarray) -> float:
+        pa, sc = sim.particles, sim.scheme
+        length = float(np.linalg.norm(end - start))
+        s = np.linspace(0.0, length, max(int(4 * length / sc.dx), 1) + 1)
+        pts = start + s[:, None] * (end - start) / length
+        f = pa.fluid
+        near = np.all((pa.x[f] > pts.min(0) - sc.support) & (pa.x[f] < pts.max(0) + sc.support), axis=1)
+        xj, vj = pa.x[f][near], (pa.m[f] / pa.rho[f])[near]
+        filled = np.zeros(len(s), bool)
+        for k, pt in enumerate(pts):
+            r = np.linalg.norm(xj - pt, axis=1)
+            w, _ = sc.W(r, sc.h)
+            filled[k] = (w * vj).sum() >= self.THRESHOLD
+        return float(s[np.flatnonzero(filled)[-1]]) if filled.any() else 0.0
+
+    def sample(self, sim) -> None:
+        self.add([sim.t] + [self.level(sim, a, b) for a, b in self.lines])
+
+    def plot(self, sim) -> None:
+        self.write()
+        if self.path is None or not self.rows:
+            return
+        a = self.array()
+        plt = _plt()
+        fig, ax = plt.subplots(figsize=(9, 4), dpi=110)
+        for k, name in enumerate(self.names):
+            ax.plot(a[:, 0], a[:, 1 + k], label=name)
+        ax.set(xlabel="t [s]", ylabel="water level along the gauge [m]", title=f"{sim.name}: gauges")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        save_figure(fig, self.path.with_suffix(".png"))
+        plt.close(fig)

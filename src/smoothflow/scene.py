@@ -1,0 +1,390 @@
+"""Scene files: your own case in TOML, without writing a solver.
+
+A scene places fluid and walls on one lattice of spacing ``dx`` over the
+domain, so that no fluid particle overlaps a wall particle::
+
+    name = "sloshing tank"         # title of the run's figures
+    dim = 2
+    dx = 0.02                      # particle spacing [m]
+    u_ref = 3.0                    # optional: the largest speed expected [m/s]; c0 = 10 u_ref
+    gravity = [0.0, -9.81]         # optional body force [m/s^2]; default (0, -numerics.g)
+
+    [domain]                       # particles leaving it stop the run
+    lo = [-0.1, -0.1]
+    hi = [2.1, 1.5]
+    periodic = [false, false]      # a periodic axis must hold a whole number of dx
+
+    [material]                     # rho0, mu, lam, viscosity, eos, gamma, c0
+    mu = 1e-3
+
+    [numerics]                     # every other run parameter: end_time, output_interval, alpha, ...
+    end_time = 2.0
+
+    [[fluid]]                      # box | circle (2D) | sphere (3D) | polygon (2D); optional velocity
+    box = { lo = [0.0, 0.0], hi = [2.0, 0.5] }
+
+    [[wall]]                       # box | circle | sphere | polygon | polyline | plane; optional velocity
+    polyline = { points = [[0, 1], [0, 0], [2, 0], [2, 1]] }    # a U-shaped container
+    velocity = [0.0, 0.0]          # a moving wall (a lid): its particles carry it and stay in place
+
+    [[probe]]                      # pressure and velocity at a point
+    name = "bottom"
+    point = [1.0, 0.02]
+
+    [[gauge]]                      # water level along a line
+    name = "left"
+    start = [0.1, 0.0]
+    end = [0.1, 1.0]
+
+    [measure]
+    interval = 0.01                # probe and gauge sampling [s]
+
+Shapes: ``box = {lo, hi}``, ``circle = {centre, radius}`` (``sphere`` in
+3D), ``polygon = [[x, y], ...]`` (2D), ``polyline = {points, thickness}``
+(2D: a wall band ``thickness`` deep, default ``wall_layers`` dx, on the
+right-hand side of the line walked from its first point: list a
+container's inner contour counter-clockwise and the fluid is on the left), ``plane = {point, normal, thickness}`` (a wall slab
+behind the plane, the fluid side being the one the normal points to; the
+plane also stops particles as a collision wall). Fluid takes the lattice
+points inside a fluid shape and not inside a wall. With gravity, the fluid starts at hydrostatic pressure
+below the top of its shape in the same lattice column.
+
+Every problem of a scene is reported at once, each naming its key
+(``fluid[2].circle.radius``), before anything is built.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .cases.common import density_from_pressure, scheme_for, simulation_for
+from .domain import Domain
+from .geometry import lattice
+from .measure import Gauges, Probes
+from .params import ConfigError, NumericsParams, make
+from .particles import FLUID, WALL, Particles
+from .walls import Planes
+
+TOP = ("name", "dim", "dx", "u_ref", "gravity", "domain", "material", "numerics", "fluid", "wall", "probe",
+       "gauge", "measure")
+MATERIAL = ("rho0", "mu", "lam", "viscosity", "eos", "gamma", "c0")
+FLUID_SHAPES = ("box", "circle", "sphere", "polygon")
+WALL_SHAPES = FLUID_SHAPES + ("polyline", "plane")
+#: keys ``--set`` changes at the top of a scene; the others go to [numerics]
+TOP_SCALARS = ("name", "dx", "u_ref")
+
+
+class _Check:
+    """Collects the problems of a scene, each named by its key path."""
+
+    def __init__(self):
+        self.problems: list[str] = []
+
+    def bad(self, key: str, value, what: str) -> None:
+        self.problems.append(f"{key} = {value!r}: {what}")
+
+    def keys(self, where: str, table, allowed) -> dict:
+        if not isinstance(table, dict):
+            self.bad(where, table, "expected a table")
+            return {}
+        for k in table:
+            if k not in allowed:
+                near = difflib.get_close_matches(k, allowed, n=1)
+                hint = f"; did you mean '{near[0]}'?" if near else f"; allowed: {', '.join(allowed)}"
+                self.problems.append(f"unknown key '{where + '.' if where else ''}{k}'{hint}")
+        return table
+
+    def number(self, key: str, value, positive: bool = False) -> float | None:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            self.bad(key, value, "expected a number")
+            return None
+        if positive and value <= 0:
+            self.bad(key, value, "must be > 0")
+            return None
+        return float(value)
+
+    def vector(self, key: str, value, n: int) -> np.ndarray | None:
+        if (not isinstance(value, list) or len(value) != n
+                or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in value)):
+            self.bad(key, value, f"expected {n} numbers")
+            return None
+        return np.array(value, float)
+
+    def points(self, key: str, value, dim: int, least: int) -> np.ndarray | None:
+        if not isinstance(value, list) or len(value) < least:
+            self.bad(key, value, f"expected a list of at least {least} points")
+            return None
+        pts = [self.vector(f"{key}[{k}]", v, dim) for k, v in enumerate(value)]
+        return None if any(p is None for p in pts) else np.array(pts)
+
+
+@dataclass
+class Shape:
+    """One fluid or wall shape: which lattice points it holds, and their velocity."""
+
+    kind: str
+    spec: dict
+    velocity: np.ndarray
+
+    def contains(self, x: np.ndarray, dx: float) -> np.ndarray:
+        s = self.spec
+        if self.kind == "box":
+            return np.all((x >= s["lo"]) & (x <= s["hi"]), axis=1)
+        if self.kind in ("circle", "sphere"):
+            return np.linalg.norm(x - s["centre"], axis=1) <= s["radius"]
+        if self.kind == "polygon":
+            from matplotlib.path import Path as Polygon
+
+            return Polygon(s["points"]).contains_points(x)
+        if self.kind == "polyline":
+            return _right_of(s["points"], x, s["thickness"])
+        depth = -(x - s["point"]) @ s["normal"]  # plane: the slab behind it
+        return (depth > 0) & (depth <= s["thickness"])
+
+
+def _right_of(p: np.ndarray, x: np.ndarray, thickness: float) -> np.ndarray:
+    """Points within ``thickness`` of the polyline ``p`` on its right-hand
+    side (walking from p[0]), judged against the nearest segment; near a
+    vertex, against both of its segments, so that outer corners are filled
+    square. Nothing beyond the two ends."""
+    seg = p[1:] - p[:-1]
+    normal = np.column_stack([seg[:, 1], -seg[:, 0]]) / np.linalg.norm(seg, axis=1)[:, None]
+    t = np.clip(np.einsum("nkd,kd->nk", x[:, None] - p[None, :-1], seg) / (seg * seg).sum(1), 0.0, 1.0)
+    foot = p[None, :-1] + t[..., None] * seg[None]
+    rows = np.arange(len(x))
+    k = np.argmin(np.linalg.norm(x[:, None] - foot, axis=2), axis=1)
+    tk = t[rows, k]
+    # the other segment at a vertex (the segment itself elsewhere)
+    other = np.where((tk == 0.0) & (k > 0), k - 1, np.where((tk == 1.0) & (k < len(seg) - 1), k + 1, k))
+    rel = x - foot[rows, k]
+    depth = np.maximum(np.einsum("nd,nd->n", rel, normal[k]), np.einsum("nd,nd->n", rel, normal[other]))
+    side = np.einsum("nd,nd->n", rel, normal[k] + normal[other])
+    beyond_ends = ((tk == 0.0) & (k == 0)) | ((tk == 1.0) & (k == len(seg) - 1))
+    return (side >= 0.0) & (depth <= thickness) & ~beyond_ends
+
+
+@dataclass
+class Scene:
+    """A checked scene: everything :func:`build` needs."""
+
+    data: dict
+    name: str
+    dx: float
+    u_ref: float | None
+    gravity: np.ndarray | None
+    domain: Domain
+    params: NumericsParams
+    fluid: list[Shape]
+    walls: list[Shape]
+    probes: dict
+    gauges: dict
+    interval: float | None
+
+
+def _shape(check: _Check, key: str, table: dict, allowed: tuple, dim: int, layers_dx: float) -> Shape | None:
+    present = [k for k in allowed if k in table]
+    check.keys(key, table, allowed + ("velocity",))
+    if len(present) != 1:
+        check.problems.append(f"{key}: give exactly one shape of {', '.join(allowed)} (found "
+                              f"{', '.join(present) or 'none'})")
+        return None
+    kind = present[0]
+    raw = table[kind]
+    velocity = check.vector(f"{key}.velocity", table.get("velocity", [0.0] * dim), dim)
+    spec, k = {}, f"{key}.{kind}"
+    if kind in ("circle", "sphere") and (kind == "circle") != (dim == 2):
+        check.problems.append(f"{k}: a {kind} needs dim = {2 if kind == 'circle' else 3}; use "
+                              f"{'sphere' if kind == 'circle' else 'circle'}")
+        return None
+    if kind in ("polygon", "polyline") and dim != 2:
+        check.problems.append(f"{k}: {kind}s are 2D; use box or plane in 3D")
+        return None
+    if kind == "box":
+        t = check.keys(k, raw, ("lo", "hi"))
+        spec = {"lo": check.vector(f"{k}.lo", t.get("lo"), dim), "hi": check.vector(f"{k}.hi", t.get("hi"), dim)}
+        if spec["lo"] is not None and spec["hi"] is not None and np.any(spec["hi"] <= spec["lo"]):
+            check.bad(f"{k}.hi", t["hi"], f"must exceed lo = {t['lo']} on every axis")
+    elif kind in ("circle", "sphere"):
+        t = check.keys(k, raw, ("centre", "radius"))
+        spec = {"centre": check.vector(f"{k}.centre", t.get("centre"), dim),
+                "radius": check.number(f"{k}.radius", t.get("radius"), positive=True)}
+    elif kind == "polygon":
+        spec = {"points": check.points(k, raw, dim, 3)}
+    elif kind == "polyline":
+        t = check.keys(k, raw, ("points", "thickness"))
+        spec = {"points": check.points(f"{k}.points", t.get("points"), dim, 2),
+                "thickness": check.number(f"{k}.thickness", t.get("thickness", layers_dx), positive=True)}
+    else:
+        t = check.keys(k, raw, ("point", "normal", "thickness"))
+        spec = {"point": check.vector(f"{k}.point", t.get("point"), dim),
+                "normal": check.vector(f"{k}.normal", t.get("normal"), dim),
+                "thickness": check.number(f"{k}.thickness", t.get("thickness", layers_dx), positive=True)}
+        if spec["normal"] is not None:
+            norm = np.linalg.norm(spec["normal"])
+            if norm == 0:
+                check.bad(f"{k}.normal", t["normal"], "must not be zero")
+            else:
+                spec["normal"] = spec["normal"] / norm
+    if velocity is None or any(v is None for v in spec.values()):
+        return None
+    return Shape(kind, spec, velocity)
+
+
+def load(source, sets: list[str] | tuple = ()) -> Scene:
+    """Read and check a scene (a path, TOML text, or an already parsed
+    dictionary) with ``--set key=value`` overrides; raises
+    :class:`~smoothflow.params.ConfigError` listing every problem."""
+    if isinstance(source, dict):
+        data = source
+    else:
+        text = source
+        if isinstance(source, Path) or (isinstance(source, str) and "\n" not in source and source.endswith(".toml")):
+            try:
+                text = Path(source).read_text()
+            except OSError as exc:
+                raise ConfigError([f"scene {source}: cannot read it ({exc.strerror or exc})"]) from None
+        try:
+            data = tomllib.loads(text)
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise ConfigError([f"scene {source}: not valid TOML ({exc})"]) from None
+    data = {k: v for k, v in data.items() if k != "case"}
+    check = _Check()
+    numerics = dict(data.get("numerics", {})) if isinstance(data.get("numerics", {}), dict) else {}
+    for item in sets:
+        key, sep, value = item.partition("=")
+        if not sep:
+            check.problems.append(f"--set {item!r}: expected key=value")
+            continue
+        key, value = key.strip(), value.strip()
+        if key in TOP_SCALARS:
+            data[key] = value if key == "name" else _number(value)
+        else:
+            numerics[key] = value
+    if numerics:
+        data["numerics"] = numerics
+    check.keys("", data, TOP)
+    dim = data.get("dim", 2)
+    if dim not in (2, 3):
+        check.bad("dim", dim, "one of 2, 3")
+        raise ConfigError(check.problems)
+    dx = check.number("dx", data.get("dx"), positive=True)
+    u_ref = check.number("u_ref", data["u_ref"], positive=True) if "u_ref" in data else None
+    gravity = check.vector("gravity", data["gravity"], dim) if "gravity" in data else None
+    material = check.keys("material", data.get("material", {}), MATERIAL)
+    values = {**numerics, **material, "dim": dim}
+    try:
+        params = make(NumericsParams, values)
+    except ConfigError as exc:
+        check.problems += [f"numerics: {p}" for p in exc.problems]
+        params = None
+    dom = check.keys("domain", data.get("domain"), ("lo", "hi", "periodic"))
+    lo, hi = check.vector("domain.lo", dom.get("lo"), dim), check.vector("domain.hi", dom.get("hi"), dim)
+    periodic = dom.get("periodic", [False] * dim)
+    if not (isinstance(periodic, list) and len(periodic) == dim and all(isinstance(b, bool) for b in periodic)):
+        check.bad("domain.periodic", periodic, f"expected {dim} booleans")
+        periodic = [False] * dim
+    domain = None
+    if lo is not None and hi is not None and dx is not None:
+        if np.any(hi <= lo):
+            check.bad("domain.hi", dom["hi"], f"must exceed domain.lo = {dom['lo']} on every axis")
+        else:
+            for d in range(dim):
+                cells = (hi[d] - lo[d]) / dx
+                if periodic[d] and abs(cells - round(cells)) > 1e-6:
+                    check.bad("dx", dx, f"the periodic axis {d} is {hi[d] - lo[d]:g} long: it must hold a whole "
+                              f"number of dx (it holds {cells:.4g})")
+            domain = Domain(lo, hi, periodic)
+    layers_dx = (params.wall_layers if params else 3) * (dx or 0.0)
+    shapes = {}
+    for group, allowed in (("fluid", FLUID_SHAPES), ("wall", WALL_SHAPES)):
+        items = data.get(group, [])
+        if not isinstance(items, list):
+            check.bad(group, items, f"expected [[{group}]] tables")
+            items = []
+        shapes[group] = [_shape(check, f"{group}[{k}]", t, allowed, dim, layers_dx)
+                         if isinstance(t, dict) else check.bad(f"{group}[{k}]", t, "expected a table")
+                         for k, t in enumerate(items)]
+    if not data.get("fluid"):
+        check.problems.append("fluid: a scene needs at least one [[fluid]] shape")
+    probes, gauges = {}, {}
+    for group, target in (("probe", probes), ("gauge", gauges)):
+        items = data.get(group, [])
+        for k, t in enumerate(items if isinstance(items, list) else []):
+            key = f"{group}[{k}]"
+            t = check.keys(key, t, ("name", "point") if group == "probe" else ("name", "start", "end"))
+            name = t.get("name", f"{group}{k}")
+            if not isinstance(name, str) or not name.isidentifier() or name in target:
+                check.bad(f"{key}.name", name, "expected a unique name of letters, digits and _")
+                continue
+            if group == "probe":
+                target[name] = check.vector(f"{key}.point", t.get("point"), dim)
+            else:
+                target[name] = (check.vector(f"{key}.start", t.get("start"), dim),
+                                check.vector(f"{key}.end", t.get("end"), dim))
+    measure = check.keys("measure", data.get("measure", {}), ("interval",))
+    interval = check.number("measure.interval", measure["interval"], positive=True) if "interval" in measure else None
+    if check.problems:
+        raise ConfigError(check.problems)
+    return Scene(data, str(data.get("name", "scene")), dx, u_ref, gravity, domain, params,
+                 shapes["fluid"], shapes["wall"], probes, gauges, interval)
+
+
+def _number(text: str):
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def build(scene: Scene, out=None):
+    """The :class:`~smoothflow.simulation.Simulation` a scene describes."""
+    dim, dx, p = scene.params.dim, scene.dx, scene.params
+    grid = lattice(scene.domain.lo, scene.domain.hi, dx)
+    in_wall = np.zeros(len(grid), bool)
+    v = np.zeros_like(grid)
+    for shape in scene.walls:
+        inside = shape.contains(grid, dx)
+        in_wall |= inside
+        v[inside] = shape.velocity
+    in_fluid = np.zeros(len(grid), bool)
+    top = np.full(len(grid), -np.inf)  # the fluid surface above each point, for the hydrostatic start
+    column = np.unique(np.rint(np.delete(grid, 1, axis=1) / dx), axis=0, return_inverse=True)[1].ravel()
+    for shape in scene.fluid:
+        inside = shape.contains(grid, dx) & ~in_wall
+        in_fluid |= inside
+        v[inside] = shape.velocity
+        surface = np.full(column.max() + 1, -np.inf)
+        np.maximum.at(surface, column[inside], grid[inside, 1] + 0.5 * dx)
+        top[inside] = surface[column[inside]]
+    if not in_fluid.any():
+        raise ValueError("the fluid shapes hold no lattice point outside the walls: check fluid and dx")
+    g = scene.gravity if scene.gravity is not None else np.array([0.0, -p.g] + [0.0] * (dim - 2))
+    xf = grid[in_fluid]
+    u_ref = scene.u_ref or max(np.sqrt(2.0 * np.linalg.norm(g) * (np.ptp(xf[:, 1]) + dx)),
+                               float(np.abs(v[in_fluid | in_wall]).max(initial=0.0)))
+    if not u_ref > 0:
+        raise ValueError("u_ref: no speed to size the sound speed by (no gravity, fluid and walls at rest): "
+                         "set u_ref, the largest speed you expect [m/s]")
+    scheme = scheme_for(p, dx, u_ref, g=tuple(g))
+    mass = p.rho0 * dx**dim
+    rho = np.full(len(xf), p.rho0)
+    if g[1] < 0:
+        rho = density_from_pressure(scheme, p.rho0 * -g[1] * (top[in_fluid] - xf[:, 1]))
+    pa = Particles.concat(Particles(x=xf, v=v[in_fluid], m=mass, rho=rho, kind=FLUID),
+                          Particles(x=grid[in_wall], v=v[in_wall], m=mass, rho=p.rho0, kind=WALL))
+    planes = [s.spec for s in scene.walls if s.kind == "plane"]
+    walls = Planes([s["point"] for s in planes], [s["normal"] for s in planes], p.restitution) if planes else None
+    sim = simulation_for(p, pa, scene.domain, scheme, out, scene.name, walls=walls)
+    interval = scene.interval or (p.output_interval / 10 if p.output_interval > 0 else p.end_time / 200)
+    if scene.probes:
+        sim.record(Probes(sim, scene.probes, interval))
+    if scene.gauges:
+        sim.record(Gauges(sim, scene.gauges, interval))
+    return sim
+

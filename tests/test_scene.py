@@ -1,0 +1,145 @@
+"""Scene files, probes, gauges, integrals and the examples (tiers 1 and 3)."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from smoothflow import scene
+from smoothflow.cases import CASES
+from smoothflow.cli import main
+from smoothflow.params import ConfigError, make
+
+EXAMPLES = Path(__file__).parent.parent / "examples"
+
+TANK = """
+name = "tank"
+dim = 2
+dx = 0.05
+[domain]
+lo = [-0.2, -0.2]
+hi = [1.2, 2.0]
+[numerics]
+end_time = 0.02
+output_interval = 0.01
+[[fluid]]
+box = { lo = [0.0, 0.0], hi = [1.0, 1.0] }
+[[wall]]
+polyline = { points = [[0.0, 1.5], [0.0, 0.0], [1.0, 0.0], [1.0, 1.5]], thickness = 0.15 }
+[[probe]]
+name = "mid"
+point = [0.5, 0.5]
+[[gauge]]
+name = "centre"
+start = [0.5, 0.0]
+end = [0.5, 1.5]
+"""
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in EXAMPLES.glob("*.toml")))
+def test_every_example_scene_runs_and_writes_its_measurements(name, tmp_path):
+    assert main(["run", str(EXAMPLES / f"{name}.toml"), "--quiet", "--out", str(tmp_path),
+                 "--set", "end_time=0.02", "--set", "output_interval=0.01"]) == 0
+    for f in ("config.toml", "particles.pvd", "integrals.csv", "integrals.png", "probes.csv", "probes.png"):
+        assert (tmp_path / f).stat().st_size > 0, f
+    rows = np.loadtxt(tmp_path / "probes.csv", delimiter=",", skiprows=1)
+    assert rows.shape[0] >= 3 and np.isfinite(rows).all()
+
+
+@pytest.mark.parametrize("script", sorted(p.name for p in EXAMPLES.glob("*.py")))
+def test_every_example_script_runs(script, tmp_path):
+    done = subprocess.run([sys.executable, str(EXAMPLES / script), "0.01", str(tmp_path)], capture_output=True,
+                          text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+
+
+def test_scene_cavity_is_the_builtin_cavity():
+    """The cavity example places the same particles, with the same lid
+    velocity, as the hand-written case."""
+    mine = scene.build(scene.load(EXAMPLES / "cavity.toml")).particles
+    module, cls = CASES["cavity"]
+    case = module.build(make(cls, {"resolution": 40})).particles
+
+    def rows(pa):
+        a = np.round(np.column_stack([pa.x, pa.v, pa.kind]), 9)
+        return a[np.lexsort(a.T[::-1])]
+
+    assert mine.n == case.n
+    assert np.allclose(rows(mine), rows(case), atol=1e-12)
+
+
+def test_probe_and_gauge_read_the_hydrostatic_start(tmp_path):
+    """At t = 0 the tank holds p = rho0 g (H - y): the probe at mid-depth
+    reads it within 1 % (Shepard interpolation of a linear field, exact in
+    the interior up to the lattice's symmetry), the gauge finds the free
+    surface within dx / 2 of H (the kernel sum falls through 1/2 there)."""
+    sim = scene.build(scene.load(TANK), out=tmp_path)
+    sim.run()
+    probe = np.loadtxt(tmp_path / "probes.csv", delimiter=",", skiprows=1)
+    assert probe[0, 1] == pytest.approx(1000 * 9.81 * 0.5, rel=0.01)
+    gauge = np.loadtxt(tmp_path / "gauges.csv", delimiter=",", skiprows=1)
+    assert abs(gauge[0, 1] - 1.0) <= 0.025
+    integrals = np.loadtxt(tmp_path / "integrals.csv", delimiter=",", skiprows=1)
+    assert np.all(integrals[:, 2] == 400) and np.allclose(integrals[:, 3], 400 * 1000 * 0.05**2)
+
+
+def test_polyline_walls_sit_on_the_right_of_the_walk():
+    sim = scene.build(scene.load(TANK))
+    pa = sim.particles
+    walls = pa.x[~pa.fluid]
+    assert (pa.x[pa.fluid].min(0) > 0).all() and (pa.x[pa.fluid, 0].max() < 1.0)
+    assert walls[:, 1].min() > -0.15 and walls[:, 1].max() < 1.5  # no caps past the line's ends
+    assert ((walls[:, 0] < 0) | (walls[:, 0] > 1) | (walls[:, 1] < 0)).all()  # none on the fluid side
+    assert ((walls[:, 0] < 0) & (walls[:, 1] < 0)).sum() == 9  # the outer corner filled: 3 x 3
+
+
+def test_every_scene_problem_is_named_at_once(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("""
+dim = 2
+dx = 0.03
+gravty = [0, -9.81]
+[domain]
+lo = [0.0, 0.0]
+hi = [1.0, 1.0]
+periodic = [true, false]
+[numerics]
+alpah = 0.1
+[[fluid]]
+circle = { centre = [0.5, 0.5], radius = -1 }
+[[wall]]
+sphere = { centre = [0.5, 0.5, 0.5], radius = 0.1 }
+[[probe]]
+name = "bad name"
+point = [0.5]
+""")
+    assert main(["run", str(bad), "--quiet", "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err
+    for expected in ("unknown key 'gravty'; did you mean 'gravity'?",
+                     "numerics: unknown key 'alpah'; did you mean 'alpha'?",
+                     "the periodic axis 0 is 1 long: it must hold a whole number of dx",
+                     "fluid[0].circle.radius = -1: must be > 0",
+                     "wall[0].sphere: a sphere needs dim = 3; use circle",
+                     "probe[0].name = 'bad name'"):
+        assert expected in err, (expected, err)
+    assert not (tmp_path / "run").exists()
+
+
+def test_scene_errors_from_python():
+    with pytest.raises(ConfigError, match="fluid: a scene needs at least one"):
+        scene.load({"dim": 2, "dx": 0.1, "domain": {"lo": [0, 0], "hi": [1, 1]}})
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        scene.load("dim = = 2\n")
+
+
+def test_scene_run_restarts(tmp_path, capsys):
+    path = tmp_path / "tank.toml"
+    path.write_text(TANK)
+    run = tmp_path / "run"
+    assert main(["run", str(path), "--quiet", "--out", str(run)]) == 0
+    assert main(["run", "--restart", str(run), "--quiet", "--set", "end_time=0.04"]) == 0
+    assert "restarting from" in capsys.readouterr().out
+    t = np.loadtxt(run / "probes.csv", delimiter=",", skiprows=1)[:, 0]
+    assert t[-1] == pytest.approx(0.04) and np.all(np.diff(t) > 0)
