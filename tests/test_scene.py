@@ -143,3 +143,40 @@ def test_scene_run_restarts(tmp_path, capsys):
     assert "restarting from" in capsys.readouterr().out
     t = np.loadtxt(run / "probes.csv", delimiter=",", skiprows=1)[:, 0]
     assert t[-1] == pytest.approx(0.04) and np.all(np.diff(t) > 0)
+
+
+PISTON = """
+dim = 2
+dx = 0.025
+[domain]
+lo = [-0.2, -0.1]
+hi = [1.1, 1.0]
+[numerics]
+end_time = 0.1
+output_interval = 0.05
+[[fluid]]
+box = { lo = [0.0, 0.0], hi = [1.0, 0.5] }
+[[wall]]
+polyline = { points = [[1.0, 0.0], [1.0, 0.7]] }
+[[wall]]
+box = { lo = [-0.2, -0.075], hi = [1.075, 0.0] }
+[[wall]]
+box = { lo = [-0.075, 0.0], hi = [0.0, 0.7] }
+velocity = [0.5, 0.0]
+moving = true
+"""
+
+
+def test_a_moving_wall_moves_and_pushes_the_fluid():
+    sim = scene.build(scene.load(PISTON))
+    x0 = {int(i): x.copy() for i, x in zip(sim.particles.id, sim.particles.x)}
+    sim.run()
+    pa = sim.particles
+    walls = ~pa.fluid
+    moved = np.array([pa.x[k] - x0[int(i)] for k, i in enumerate(pa.id)])
+    piston = walls & (pa.v[:, 0] == 0.5)
+    assert piston.sum() == 3 * 28
+    assert np.allclose(moved[piston], [0.5 * sim.t, 0.0], atol=1e-12)  # x <- x + dt v, every step
+    assert np.all(moved[walls & ~piston] == 0.0)
+    assert pa.v[pa.fluid, 0].mean() > 0.01  # pushed along
+    assert pa.x[pa.fluid, 0].min() > pa.x[piston, 0].max()  # none got through

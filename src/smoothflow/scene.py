@@ -25,7 +25,8 @@ domain, so that no fluid particle overlaps a wall particle::
 
     [[wall]]                       # box | circle | sphere | polygon | polyline | plane; optional velocity
     polyline = { points = [[0, 1], [0, 0], [2, 0], [2, 1]] }    # a U-shaped container
-    velocity = [0.0, 0.0]          # a moving wall (a lid): its particles carry it and stay in place
+    velocity = [0.0, 0.0]          # a wall velocity: its particles carry it and stay in place (a lid),
+    moving = false                 # or, with moving = true, move with it (a piston)
 
     [[probe]]                      # pressure and velocity at a point
     name = "bottom"
@@ -131,6 +132,7 @@ class Shape:
     kind: str
     spec: dict
     velocity: np.ndarray
+    moving: bool = False
 
     def contains(self, x: np.ndarray, dx: float) -> np.ndarray:
         s = self.spec
@@ -189,7 +191,10 @@ class Scene:
 
 def _shape(check: _Check, key: str, table: dict, allowed: tuple, dim: int, layers_dx: float) -> Shape | None:
     present = [k for k in allowed if k in table]
-    check.keys(key, table, allowed + ("velocity",))
+    check.keys(key, table, allowed + (("velocity",) if allowed == FLUID_SHAPES else ("velocity", "moving")))
+    moving = table.get("moving", False)
+    if not isinstance(moving, bool):
+        check.bad(f"{key}.moving", moving, "expected true or false")
     if len(present) != 1:
         check.problems.append(f"{key}: give exactly one shape of {', '.join(allowed)} (found "
                               f"{', '.join(present) or 'none'})")
@@ -233,7 +238,7 @@ def _shape(check: _Check, key: str, table: dict, allowed: tuple, dim: int, layer
                 spec["normal"] = spec["normal"] / norm
     if velocity is None or any(v is None for v in spec.values()):
         return None
-    return Shape(kind, spec, velocity)
+    return Shape(kind, spec, velocity, moving is True)
 
 
 def load(source, sets: list[str] | tuple = ()) -> Scene:
@@ -347,10 +352,12 @@ def build(scene: Scene, out=None):
     dim, dx, p = scene.params.dim, scene.dx, scene.params
     grid = lattice(scene.domain.lo, scene.domain.hi, dx)
     in_wall = np.zeros(len(grid), bool)
+    moves = np.zeros(len(grid), bool)
     v = np.zeros_like(grid)
     for shape in scene.walls:
         inside = shape.contains(grid, dx)
         in_wall |= inside
+        moves[inside] = shape.moving
         v[inside] = shape.velocity
     in_fluid = np.zeros(len(grid), bool)
     top = np.full(len(grid), -np.inf)  # the fluid surface above each point, for the hydrostatic start
@@ -380,7 +387,8 @@ def build(scene: Scene, out=None):
                           Particles(x=grid[in_wall], v=v[in_wall], m=mass, rho=p.rho0, kind=WALL))
     planes = [s.spec for s in scene.walls if s.kind == "plane"]
     walls = Planes([s["point"] for s in planes], [s["normal"] for s in planes], p.restitution) if planes else None
-    sim = simulation_for(p, pa, scene.domain, scheme, out, scene.name, walls=walls)
+    moving = pa.id[xf.shape[0]:][moves[in_wall]]  # walls follow the fluid in the particle set
+    sim = simulation_for(p, pa, scene.domain, scheme, out, scene.name, walls=walls, moving=moving)
     interval = scene.interval or (p.output_interval / 10 if p.output_interval > 0 else p.end_time / 200)
     if scene.probes:
         sim.record(Probes(sim, scene.probes, interval))

@@ -112,6 +112,10 @@ class Simulation:
         Rollbacks allowed before giving up.
     config : str
         The run's configuration (TOML text), stored in every checkpoint.
+    moving : array of int or None
+        Ids of wall particles that move with their velocity (a piston); the
+        other walls carry their velocity in place (a lid). They are moved
+        after each step, ``x <- x + dt v``.
     """
 
     def __init__(self, particles: Particles, domain: Domain, scheme: Scheme, t_end: float,
@@ -119,7 +123,7 @@ class Simulation:
                  out: Path | None = None, output_interval: float = 0.0, reorder_every: int = 25,
                  skin: float = 0.0, name: str = "run", guard: Guard | None = Guard(),
                  checkpoint_steps: int = 0, checkpoint_seconds: float = 0.0, on_blowup: str = "stop",
-                 retries: int = 3, config: str = ""):
+                 retries: int = 3, config: str = "", moving=None):
         if on_blowup not in ("stop", "rollback"):
             raise ValueError(f"on_blowup = {on_blowup!r}: allowed: stop, rollback")
         if particles.dim != domain.dim or scheme.dim != domain.dim:
@@ -168,6 +172,8 @@ class Simulation:
         self.config = config
         #: one entry per rollback: time, step, check that failed, new cfl
         self.rollbacks: list[dict] = []
+        self.moving_ids = np.asarray([] if moving is None else moving, np.int64)
+        self._moving = None
         self._ke = 0.0
         self._dt_first = 0.0
         self._backup = None
@@ -226,6 +232,7 @@ class Simulation:
         order = self.neighbours.order
         self.particles.permute(order)
         self.work.permute(order)
+        self._moving = None
         self.neighbours.invalidate()
         if self.integrator.rates is not None:
             self.integrator.rates = self.work.rates()
@@ -318,6 +325,7 @@ class Simulation:
         if pa.dim != self.domain.dim:
             raise checkpoint.CheckpointError(f"the checkpoint is {pa.dim}D and this run {self.domain.dim}D")
         self.particles = pa
+        self._moving = None
         self.work = Workspace(pa.n, pa.dim)
         self.hits = np.zeros(pa.n, np.int32)
         self.integrator.invalidate()
@@ -467,6 +475,10 @@ class Simulation:
             self.dt = clip_to(self.t, dt, t_next)
             self.dt_limit = limit
             self.integrator.step(self.particles, self.rhs, self.constrain, self.dt)
+            if self.moving_ids.size:
+                if self._moving is None:
+                    self._moving = np.isin(self.particles.id, self.moving_ids)
+                axpy(self.particles.x, self.dt, self.particles.v, self._moving)
             if self.scheme.shifting != "none":
                 with clock("shifting"):
                     pa = self.particles

@@ -87,7 +87,7 @@ def tank_run(params, fluid_x: np.ndarray, surface: float, tank: list, tank_heigh
 
 
 def simulation_for(params, particles: Particles, domain: Domain, scheme: Scheme, out, name: str,
-                   walls: Planes | None = None) -> Simulation:
+                   walls: Planes | None = None, moving=None) -> Simulation:
     """The run the numerical parameters describe: time-step policy (with the
     viscous limit unless the viscous term is off), integrator, outputs and
     neighbour-list settings."""
@@ -99,4 +99,4 @@ def simulation_for(params, particles: Particles, domain: Domain, scheme: Scheme,
                       walls=walls, out=out, output_interval=params.output_interval,
                       reorder_every=params.reorder_every, skin=params.skin, name=name, guard=guard,
                       checkpoint_steps=params.checkpoint_steps, checkpoint_seconds=params.checkpoint_seconds,
-                      on_blowup=params.on_blowup, retries=params.retries)
+                      on_blowup=params.on_blowup, retries=params.retries, moving=moving)
