@@ -122,10 +122,11 @@ def cmd_run(args) -> int:
             case, params, saved, out = _from_checkpoint(args, sets)
         elif args.case and args.case.endswith(".toml"):
             case, params = "scene", scene.load(args.case, sets)
-            out = Path(args.out) if args.out else Path("runs") / f"{Path(args.case).stem}_{time.strftime('%Y%m%d-%H%M%S')}"
         else:
             case, params = resolve(args.case, args.config, sets)
-            out = Path(args.out) if args.out else Path("runs") / f"{case}_{time.strftime('%Y%m%d-%H%M%S')}"
+        if not args.restart:
+            label = Path(args.case).stem if case == "scene" else case
+            out = Path(args.out) if args.out else Path("runs") / f"{label}_{time.strftime('%Y%m%d-%H%M%S')}"
     except (ConfigError, CheckpointError) as exc:
         return _bad_config(exc.problems if isinstance(exc, ConfigError) else [str(exc)])
     problem = writable_folder(out)
@@ -151,7 +152,8 @@ def cmd_run(args) -> int:
     for warning in warnings(sim):
         print(f"smoothflow: warning: {warning}", file=sys.stderr)
     n = sim.particles.n
-    print(f"smoothflow: {sim.name if case == 'scene' else case}, {int(sim.particles.fluid.sum())} fluid + {int((~sim.particles.fluid).sum())} "
+    fluid = int(sim.particles.fluid.sum())
+    print(f"smoothflow: {sim.name if case == 'scene' else case}, {fluid} fluid + {sim.particles.n - fluid} "
           f"wall particles, to t = {sim.t_end:g} s; writing to {out}")
     try:
         stats = sim.run(progress=not args.quiet)
@@ -160,8 +162,9 @@ def cmd_run(args) -> int:
         print(f"outputs written so far are in {out.resolve()}", file=sys.stderr)
         return EXIT_BLOWUP
     for r in sim.rollbacks:
+        dt = f", dt = {r['dt_fixed']:.3g} s" if r["dt_fixed"] else ""
         print(f"rollback: {r['check']} at t = {r['t']:.6g} s (step {r['step']}); went back to t = "
-              f"{r['back_to']:.6g} s with cfl = {r['cfl']:.4g}" + (f", dt = {r['dt_fixed']:.3g} s" if r["dt_fixed"] else ""))
+              f"{r['back_to']:.6g} s with cfl = {r['cfl']:.4g}{dt}")
     if sim.interrupted:
         print(f"interrupted at t = {sim.t:.6g} s (step {sim.step_count}); a checkpoint and a snapshot of the state "
               f"reached are in {out.resolve()}\nresume with: smoothflow run --restart {out}")

@@ -44,11 +44,12 @@ Shapes: ``box = {lo, hi}``, ``circle = {centre, radius}`` (``sphere`` in
 3D), ``polygon = [[x, y], ...]`` (2D), ``polyline = {points, thickness}``
 (2D: a wall band ``thickness`` deep, default ``wall_layers`` dx, on the
 right-hand side of the line walked from its first point: list a
-container's inner contour counter-clockwise and the fluid is on the left), ``plane = {point, normal, thickness}`` (a wall slab
-behind the plane, the fluid side being the one the normal points to; the
-plane also stops particles as a collision wall). Fluid takes the lattice
-points inside a fluid shape and not inside a wall. With gravity, the fluid starts at hydrostatic pressure
-below the top of its shape in the same lattice column.
+container's inner contour counter-clockwise and the fluid is on the left),
+``plane = {point, normal, thickness}`` (a wall slab behind the plane, the
+fluid side being the one the normal points to; the plane also stops
+particles as a collision wall). Fluid takes the lattice points inside a
+fluid shape and not inside a wall. With gravity, the fluid starts at
+hydrostatic pressure below the top of its shape in the same lattice column.
 
 Every problem of a scene is reported at once, each naming its key
 (``fluid[2].circle.radius``), before anything is built.
