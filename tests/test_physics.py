@@ -204,7 +204,8 @@ def test_written_out_passes_equal_the_generic_ones(dim, visc):
                               s.h, W.id, W.sigma, VISCOSITY[visc], s.mu, s.lam_value, DIFFUSION["fourtakas"], s.delta,
                               s.c0, s.rho0, s.g3, False, grad_v, sigma, drho)
     generic.momentum(pa.x, pa.v, work.v_visc, pa.m, pa.rho, pa.p, work.sigma, pa.kind, nb.nbr_start, nb.nbr_j,
-                     domain.period, s.h, W.id, W.sigma, VISCOSITY[visc], s.mu, s.alpha, s.beta, s.c0, s.g3, dv)
+                     domain.period, s.h, W.id, W.sigma, VISCOSITY[visc], np.full(pa.n, s.mu), s.alpha, s.beta, s.c0,
+                     s.g3, dv)
     fluid = pa.kind == FLUID
     _close(work.drho_dt, drho)
     _close(work.grad_v[fluid], grad_v[fluid])

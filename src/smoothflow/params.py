@@ -12,6 +12,7 @@ from dataclasses import MISSING, dataclass, field, fields, replace
 
 from .integrators import INTEGRATORS
 from .kernels import KERNELS
+from .rheology import MODELS, REGULARISATIONS, Rheology
 from .scheme import DIFFUSION, EOS, SHIFTING, VISCOSITY, WALLS
 
 
@@ -44,6 +45,23 @@ class NumericsParams:
                            "laminar viscosity, or none", choices=tuple(VISCOSITY))
     mu: float = param(1.0e-3, "dynamic viscosity", "Pa s", lo=0.0)
     lam: float | None = param(None, "second viscosity lambda; none means -2 mu / dim (zero bulk viscosity)", "Pa s")
+    rheology: str = param("newtonian", "viscosity model: newtonian (mu), or mu(shear rate) of a generalised "
+                          "Newtonian fluid (mu then sets a floor to the viscous time-step limit)",
+                          choices=tuple(MODELS))
+    K: float = param(0.0, "consistency (power law, Herschel-Bulkley, Mendes-Dutra; Pa s^n), plastic viscosity "
+                     "(Bingham; Pa s) or time constant (Cross; s)", lo=0.0)
+    n_index: float = param(1.0, "flow index n (1 for Bingham)", lo=0.0, lo_open=True, hi=5.0)
+    mu0: float = param(0.0, "zero-shear viscosity (Cross, Carreau, Mendes-Dutra)", "Pa s", lo=0.0)
+    jump_number: float = param(0.0, "Mendes-Dutra jump number J; > 0 sets mu0 = (J + 1) tau0 / (tau0 / K)^(1/n)",
+                               lo=0.0)
+    mu_inf: float = param(0.0, "infinite-shear viscosity (Cross, Carreau)", "Pa s", lo=0.0)
+    tau0: float = param(0.0, "yield stress (Bingham, Herschel-Bulkley, Mendes-Dutra)", "Pa", lo=0.0)
+    m_reg: float = param(0.0, "Papanastasiou exponent m of the yield-stress models", "s", lo=0.0)
+    lambda_t: float = param(0.0, "Carreau time constant", "s", lo=0.0)
+    mu_max: float = param(0.0, "upper bound of a non-Newtonian viscosity (0: none; the regularisation with "
+                          "regularisation = cap)", "Pa s", lo=0.0)
+    regularisation: str = param("papanastasiou", "of the yield stress: Papanastasiou (1987) or the mu_max cap",
+                                choices=tuple(REGULARISATIONS))
     alpha: float = param(0.02, "Monaghan artificial viscosity alpha (0: off)", lo=0.0, hi=2.0)
     beta: float = param(0.0, "Monaghan artificial viscosity beta", lo=0.0, hi=4.0)
     diffusion: str = param("fourtakas", "density diffusion (delta-SPH)", choices=tuple(DIFFUSION))
@@ -84,7 +102,20 @@ class NumericsParams:
             out.append(f"dt = {self.dt!r} s: must be smaller than end_time = {self.end_time!r} s")
         if self.on_blowup == "rollback" and self.retries == 0:
             out.append("retries = 0: on_blowup = 'rollback' needs at least one")
+        if self.rheology != "newtonian":
+            out += self.rheology_model().problems()
+            if self.viscosity == "none":
+                out.append(f"viscosity = 'none': rheology = {self.rheology!r} needs stress or morris")
+            if self.lam is not None:
+                out.append(f"lam = {self.lam!r}: a non-Newtonian fluid takes lambda = -2 mu / dim; leave lam unset")
         return out
+
+    def rheology_model(self) -> Rheology:
+        """The viscosity model these parameters describe."""
+        if self.rheology == "mendes_dutra" and self.jump_number > 0 and self.tau0 > 0 and self.K > 0:
+            return Rheology.mendes_dutra(self.tau0, self.K, self.n_index, self.jump_number, mu_max=self.mu_max)
+        return Rheology(self.rheology, self.K, self.n_index, self.mu0, self.mu_inf, self.tau0, self.m_reg,
+                        self.lambda_t, self.mu_max, self.regularisation)
 
 def _base_type(tp):
     """The concrete type of an annotation, and whether None is allowed."""

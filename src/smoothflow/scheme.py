@@ -16,6 +16,7 @@ from ._core import physics as core
 from ._core import physics2d, physics3d
 from .kernels import Kernel
 from .particles import Particles
+from .rheology import Rheology
 from .timing import Stopwatch
 
 #: the pair passes written out per dimension (the generic ones serve 1D)
@@ -80,6 +81,9 @@ class Scheme:
     u_ref : float
         The largest speed expected [m/s], that ``c0`` was chosen for (0:
         not known); the pre-run checks estimate the Mach number from it.
+    rheology : Rheology
+        The viscosity model; Newtonian (``mu``) by default, otherwise
+        ``mu(gamma_dot)`` per particle with lambda = -2 mu / dim.
     """
 
     dim: int
@@ -103,6 +107,7 @@ class Scheme:
     shift_coef: float = 0.025
     dx: float = 0.0
     u_ref: float = 0.0
+    rheology: Rheology = Rheology()
 
     def __post_init__(self):
         for key, value, allowed in (
@@ -117,6 +122,11 @@ class Scheme:
         if len(self.g) != self.dim:
             raise ValueError(f"g: needs {self.dim} components, got {self.g}")
         Kernel(self.kernel, self.dim)  # validates the name
+        problems = self.rheology.problems()
+        if problems:
+            raise ValueError("; ".join(problems))
+        if self.rheology.model != "newtonian" and self.viscosity == "none":
+            raise ValueError(f"rheology {self.rheology.model!r} needs a viscous term (viscosity = stress or morris)")
 
     @property
     def W(self) -> Kernel:
@@ -174,6 +184,11 @@ class Scheme:
                 self.delta, self.c0, self.rho0, self.g3, self.wall == "dynamic", work.grad_v, work.sigma,
                 work.drho_dt,
             )
+            if self.rheology.model != "newtonian":
+                core.generalised_stress(work.grad_v, pa.kind, *self.rheology.args(), work.sigma, work.mu)
+            elif work.mu_value != self.mu:
+                work.mu[:] = self.mu
+                work.mu_value = self.mu
 
     def acceleration(self, pa: Particles, nbrs, period: np.ndarray, work: "Workspace", clock=NO_CLOCK) -> None:
         """Stages EOS, wall model, momentum: writes ``dv_dt`` (seed eq. 16),
@@ -184,7 +199,7 @@ class Scheme:
         with clock("momentum"):
             PASSES.get(self.dim, core).momentum(
                 pa.x, pa.v, work.v_visc, pa.m, pa.rho, pa.p, work.sigma, pa.kind, nbrs.nbr_start, nbrs.nbr_j,
-                period, self.h, W.id, W.sigma, VISCOSITY[self.viscosity], self.mu, self.alpha, self.beta,
+                period, self.h, W.id, W.sigma, VISCOSITY[self.viscosity], work.mu, self.alpha, self.beta,
                 self.c0, self.g3, work.dv_dt,
             )
 
@@ -211,6 +226,8 @@ class Workspace:
     dr : (N, dim)      particle shift of the last :meth:`Scheme.shift` [m]
     near_fluid : (N,)  wall particles with a fluid neighbour, for the neighbour
                        list build ``near_fluid_build`` (list id, build count)
+    mu : (N,)          viscosity of each fluid particle [Pa s] (the constant
+                       ``mu_value`` for a Newtonian fluid)
     """
 
     def __init__(self, n: int, dim: int):
@@ -222,6 +239,8 @@ class Workspace:
         self.dr = np.zeros((n, dim))
         self.near_fluid = np.ones(n, np.bool_)
         self.near_fluid_build = None
+        self.mu = np.zeros(n)
+        self.mu_value = None
 
     def rates(self) -> dict[str, np.ndarray]:
         """The rate arrays by the names used in :attr:`Scheme.evolved`."""

@@ -408,6 +408,16 @@ class Simulation:
         self.stats.max_density_error = max(self.stats.max_density_error, err)
         return u, a
 
+    def _nu_max(self) -> float | None:
+        """The kinematic viscosity of the viscous step limit: for a
+        non-Newtonian fluid the largest of its particles', but at least the
+        policy's (``mu``, which then stands for the viscosity expected: a
+        shear-thickening fluid at rest has almost none, and its first steps
+        would be unbounded); None for a Newtonian fluid (the policy's)."""
+        if self.scheme.rheology.model == "newtonian" or not self.particles.fluid.any():
+            return None
+        return max(self.policy.nu, float(self.work.mu[self.particles.fluid].max()) / self.scheme.rho0)
+
     def _keep_diagnosis(self, exc: BlowUp) -> None:
         """Write ``blowup/``: the diagnosis, the failed state and the last
         good one (snapshot files); when the run stops there, the last good
@@ -464,7 +474,7 @@ class Simulation:
         with clock("step"):
             with clock("diagnose"):
                 u, a = self.diagnose()
-                dt, limit = self.policy(u, a)
+                dt, limit = self.policy(u, a, self._nu_max())
                 if limit != "fixed":
                     self._dt_first = self._dt_first or dt
                     if self.guard is not None:

@@ -34,18 +34,20 @@ class TimeStepPolicy:
     cfl: float = 0.25
     dt_fixed: float = 0.0
 
-    def limits(self, u_max: float, a_max: float) -> dict[str, float]:
-        """Each limit by name, before the factor C."""
+    def limits(self, u_max: float, a_max: float, nu: float | None = None) -> dict[str, float]:
+        """Each limit by name, before the factor C; ``nu`` replaces the
+        policy's viscosity (the largest of a non-Newtonian fluid)."""
+        nu = self.nu if nu is None else nu
         out = {"acoustic": self.h / (self.c0 + u_max)}
         out["force"] = np.sqrt(self.h / a_max) if a_max > 0 else np.inf
-        out["viscous"] = 0.125 * self.h**2 / self.nu if self.nu > 0 else np.inf
+        out["viscous"] = 0.125 * self.h**2 / nu if nu > 0 else np.inf
         return out
 
-    def __call__(self, u_max: float, a_max: float) -> tuple[float, str]:
+    def __call__(self, u_max: float, a_max: float, nu: float | None = None) -> tuple[float, str]:
         """Return the step and the name of the active constraint."""
         if self.dt_fixed > 0:
             return self.dt_fixed, "fixed"
-        lim = self.limits(u_max, a_max)
+        lim = self.limits(u_max, a_max, nu)
         name = min(lim, key=lim.get)
         return self.cfl * lim[name], name
 

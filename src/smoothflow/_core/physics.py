@@ -27,6 +27,8 @@ from .neighbours import min_image
 FLUID, WALL = 0, 1
 TAIT, LINEAR = 0, 1
 VISC_NONE, VISC_STRESS, VISC_MORRIS = 0, 1, 2
+NEWTONIAN, POWER_LAW, CROSS, CARREAU, BINGHAM, HERSCHEL_BULKLEY, MENDES_DUTRA = 0, 1, 2, 3, 4, 5, 6
+PAPANASTASIOU, CAP = 0, 1
 DIFF_NONE, DIFF_MOLTENI, DIFF_FOURTAKAS = 0, 1, 2
 
 
@@ -231,6 +233,78 @@ def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, period, h, k
                     sigma[i, a, b] = mu * (gu[a][b] + gu[b][a]) + (lam * tr if a == b else 0.0)
 
 
+@nb.njit(cache=True, inline="always", fastmath=FAST)
+def apparent_viscosity(gd, model, reg, K, n, mu0, mu_inf, tau0, m, lam_t, mu_max):
+    """Viscosity mu(gamma_dot) of a generalised Newtonian fluid [Pa s].
+
+    - power law: ``K gd^(n-1)``
+    - Cross: ``mu_inf + (mu0 - mu_inf) / (1 + (K gd)^n)`` (K a time [s])
+    - Carreau: ``mu_inf + (mu0 - mu_inf) (1 + (lam_t gd)^2)^((n-1)/2)``
+    - Bingham (K = mu_p, n = 1) and Herschel-Bulkley: ``K gd^(n-1) + tau0 / gd``
+      regularised after Papanastasiou (1987), ``tau0 (1 - exp(-m gd)) / gd``
+      (``reg == PAPANASTASIOU``), or by the cap below alone (``reg == CAP``)
+    - Mendes & Dutra (2004): ``(1 - exp(-mu0 gd / tau0)) (tau0 / gd + K gd^(n-1))``
+
+    capped at ``mu_max`` when it is positive (a shear-thinning fluid at
+    rest would otherwise have an unbounded viscosity). ``gd`` is floored at
+    1e-12 1/s.
+    """
+    gd = max(gd, 1e-12)
+    if model == POWER_LAW:
+        mu = K * gd ** (n - 1.0)
+    elif model == CROSS:
+        mu = mu_inf + (mu0 - mu_inf) / (1.0 + (K * gd) ** n)
+    elif model == CARREAU:
+        mu = mu_inf + (mu0 - mu_inf) * (1.0 + (lam_t * gd) ** 2) ** (0.5 * (n - 1.0))
+    elif model == BINGHAM or model == HERSCHEL_BULKLEY:
+        yield_part = tau0 * -np.expm1(-m * gd) / gd if reg == PAPANASTASIOU else tau0 / gd
+        mu = K * gd ** (n - 1.0) + yield_part
+    elif model == MENDES_DUTRA:
+        mu = -np.expm1(-mu0 * gd / tau0) * (tau0 / gd + K * gd ** (n - 1.0))
+    else:
+        mu = mu0
+    return min(mu, mu_max) if mu_max > 0.0 else mu
+
+
+@nb.njit(cache=True, fastmath=FAST)
+def viscosities(gd, model, reg, K, n, mu0, mu_inf, tau0, m, lam_t, mu_max, out):
+    """:func:`apparent_viscosity` of every shear rate in ``gd``, into ``out``."""
+    for k in range(gd.shape[0]):
+        out[k] = apparent_viscosity(gd[k], model, reg, K, n, mu0, mu_inf, tau0, m, lam_t, mu_max)
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FAST)
+def generalised_stress(grad_v, kind, model, reg, K, n, mu0, mu_inf, tau0, m, lam_t, mu_max, sigma, mu):
+    """Stress of a generalised Newtonian fluid from the velocity gradient
+    of the last :func:`velocity_gradient` pass, for fluid rows::
+
+        D_i = (<grad u>_i + <grad u>_i^T) / 2,   gamma_dot_i = sqrt(2 D_i : D_i)
+        mu_i = mu(gamma_dot_i)                   (:func:`apparent_viscosity`)
+        sigma_i = 2 mu_i D_i - (2 mu_i / dim) tr(D_i) I
+
+    seed eq. (15) with a viscosity that depends on the shear rate (and
+    lambda = -2 mu / dim, no bulk viscosity). Writes ``mu`` (the viscosity
+    the Morris wall term of :func:`momentum` then uses) and ``sigma``.
+    """
+    n_p, dim, _ = grad_v.shape
+    for i in nb.prange(n_p):
+        if kind[i] != FLUID:
+            continue
+        dd = 0.0
+        for a in range(dim):
+            for b in range(dim):
+                d_ab = 0.5 * (grad_v[i, a, b] + grad_v[i, b, a])
+                dd += d_ab * d_ab
+        mu_i = apparent_viscosity(np.sqrt(2.0 * dd), model, reg, K, n, mu0, mu_inf, tau0, m, lam_t, mu_max)
+        mu[i] = mu_i
+        tr = 0.0
+        for a in range(dim):
+            tr += grad_v[i, a, a]
+        for a in range(dim):
+            for b in range(dim):
+                sigma[i, a, b] = mu_i * (grad_v[i, a, b] + grad_v[i, b, a]) - (2.0 * mu_i / dim * tr if a == b else 0.0)
+
+
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
 def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, kid, sigma_k,
              visc, mu, alpha, beta, c0, g, dv_dt):
@@ -244,7 +318,12 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, 
     third law. With ``visc == VISC_MORRIS`` the stress term is replaced by
     the laminar viscosity of Morris, Fox & Zhu (1997, eq. 8)::
 
-        sum_j m_j 2 mu (x_ij . grad_i W_ij) / (rho_i rho_j (r_ij^2 + 0.01 h^2)) u_ij
+        sum_j m_j 2 mu_ij (x_ij . grad_i W_ij) / (rho_i rho_j (r_ij^2 + 0.01 h^2)) u_ij
+
+    with ``mu`` an array of per-particle viscosities (constant for a
+    Newtonian fluid, see :func:`generalised_stress` otherwise) and
+    ``mu_ij = (mu_i + mu_j) / 2`` between fluid particles, ``mu_i`` against
+    a wall particle.
 
     With the stress form the sum over sigma runs over fluid neighbours only:
     a wall particle has no stress of its own (its ghost velocity, a Shepard
@@ -313,7 +392,8 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, 
             elif visc != VISC_NONE:
                 # Morris et al.; with the stress form, the traction of walls
                 uj0, uj1, uj2 = _row3(v_visc, j)
-                c = m[j] * 2.0 * mu * f * r2 / (rho[i] * rho[j] * (r2 + eta2))
+                mu_p = 0.5 * (mu[i] + (mu[j] if kind[j] == FLUID else mu[i]))
+                c = m[j] * 2.0 * mu_p * f * r2 / (rho[i] * rho[j] * (r2 + eta2))
                 a0 += c * (ui0 - uj0)
                 a1 += c * (ui1 - uj1)
                 a2 += c * (ui2 - uj2)

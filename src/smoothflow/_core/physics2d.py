@@ -108,6 +108,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, 
         rhoi = rho[i]
         ri2 = rhoi * rhoi
         pi_ = p[i] / ri2
+        mui = mu[i]
         s00, s01, s10, s11 = sigma[i, 0, 0] / ri2, sigma[i, 0, 1] / ri2, sigma[i, 1, 0] / ri2, sigma[i, 1, 1] / ri2
         a0 = a1 = 0.0
         for k in range(nbr_start[i], nbr_start[i + 1]):
@@ -129,7 +130,9 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, 
             # (sigma_i/rho_i^2 + sigma_j/rho_j^2) . grad_i W_ij
             t0 = (s00 + sigma[j, 0, 0] / rj2) * d0 + (s01 + sigma[j, 0, 1] / rj2) * d1
             t1 = (s10 + sigma[j, 1, 0] / rj2) * d0 + (s11 + sigma[j, 1, 1] / rj2) * d1
-            cm = wm * 2.0 * mu * r2 / (rhoi * rhoj * (r2 + eta2))
+            # pair viscosity: the mean over fluid pairs, the fluid particle's own at a wall
+            mu_p = 0.5 * (mui + (mu[j] if fluid_j else mui))
+            cm = wm * 2.0 * mu_p * r2 / (rhoi * rhoj * (r2 + eta2))
             a0 += mf * (ws * t0 + cm * (ui0 - v_visc[j, 0]))
             a1 += mf * (ws * t1 + cm * (ui1 - v_visc[j, 1]))
         dv_dt[i, 0] = a0 + g[0]

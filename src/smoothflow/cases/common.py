@@ -50,7 +50,7 @@ def scheme_for(params, dx: float, u_ref: float, g: tuple | None = None) -> Schem
         mu=params.mu, lam=params.lam, alpha=params.alpha, beta=params.beta,
         diffusion=params.diffusion, delta=params.delta, wall=params.wall,
         no_slip=params.slip == "no_slip", g=gravity(params) if g is None else g, shifting=params.shifting,
-        dx=dx, u_ref=u_ref,
+        dx=dx, u_ref=u_ref, rheology=params.rheology_model(),
     )
 
 

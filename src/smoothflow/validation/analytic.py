@@ -42,3 +42,63 @@ def couette(y, t, V0: float, nu: float, L: float, terms: int = 400):
     series = (2 * V0 / (n * np.pi) * (-1.0) ** n * np.sin(n * np.pi * y[None] / L)
               * np.exp(-nu * n**2 * np.pi**2 * t / L**2)).sum(0)
     return V0 * y / L + series
+
+
+def power_law_poiseuille(y, G: float, K: float, n: float, L: float):
+    """Steady plane Poiseuille flow of a power-law fluid (tau = K gamma_dot^n)
+    between plates at y = 0 and L, driven by a pressure gradient (or body
+    force rho F) G::
+
+        u(y) = n / (n + 1) (G / K)^(1/n) (b^(1 + 1/n) - |y - b|^(1 + 1/n)),   b = L / 2
+
+    References
+    ----------
+    R. B. Bird, R. C. Armstrong, O. Hassager, Dynamics of Polymeric Liquids
+    vol. 1 (Wiley, 1987), section 4.2.
+    """
+    b = 0.5 * L
+    s = np.abs(np.asarray(y, float) - b)
+    e = 1.0 + 1.0 / n
+    return n / (n + 1.0) * (G / K) ** (1.0 / n) * (b**e - s**e)
+
+
+def bingham_poiseuille(y, G: float, mu_p: float, tau0: float, L: float):
+    """Steady plane Poiseuille flow of a Bingham fluid: a rigid plug where
+    ``|y - b| < y0 = tau0 / G``, and outside it::
+
+        u(y) = G / (2 mu_p) ((b - y0)^2 - (|y - b| - y0)^2),   b = L / 2
+
+    References
+    ----------
+    Bird, Armstrong & Hassager (1987), section 4.2 (and Bird, Dai & Yarusso,
+    Rev. Chem. Eng. 1 (1983) 1).
+    """
+    b = 0.5 * L
+    y0 = tau0 / G
+    s = np.abs(np.asarray(y, float) - b)
+    return G / (2.0 * mu_p) * ((b - y0) ** 2 - np.clip(s - y0, 0.0, None) ** 2)
+
+
+def channel_fd(viscosity, G: float, rho: float, L: float, t: float, cells: int = 100):
+    """Start-up plane Poiseuille flow of a generalised Newtonian fluid by
+    finite differences: the reference for models without a closed form.
+
+    Solves ``rho du/dt = G + d/dy (mu(|du/dy|) du/dy)`` on ``cells`` cells
+    across the channel (u at cell centres, the stress at faces, u = 0 on the
+    walls by antisymmetric ghost cells), from rest, explicit in time with
+    ``dt = 0.2 rho dy^2 / max mu``. ``viscosity(gamma_dot)`` gives mu for
+    an array of shear rates (a :class:`~smoothflow.rheology.Rheology`).
+    Returns the cell centres and u(y, t).
+    """
+    dy = L / cells
+    y = (np.arange(cells) + 0.5) * dy
+    u = np.zeros(cells)
+    time = 0.0
+    while time < t:
+        ext = np.concatenate([[-u[0]], u, [-u[-1]]])
+        shear = np.diff(ext) / dy  # at the cells + 1 faces
+        mu = viscosity(np.abs(shear))
+        dt = min(0.2 * rho * dy**2 / mu.max(), t - time)
+        u = u + dt / rho * (G + np.diff(mu * shear) / dy)
+        time += dt
+    return y, u

@@ -322,6 +322,132 @@ def hydrostatic(quick: bool, out: Path) -> list[Metric]:
     return rows
 
 
+# ---------------------------------------------------------- non-Newtonian
+#: the channel of the Poiseuille cases (L = 1 mm, rho0 = 1000, F = 1e-4 m/s^2):
+#: the driving pressure gradient rho0 F [Pa/m] and the half-width [m]
+RHEO_G, RHEO_B = 0.1, 5e-4
+#: the centre-line speed every model is set up for [m/s] (the Newtonian case's)
+RHEO_U = 1.25e-5
+#: run time [s] and the earlier sample that measures how steady the end is
+RHEO_END, RHEO_EARLIER = 1.5, 1.0
+
+
+def _rheology_run(quick: bool, resolution: int | None = None, **model):
+    """A channel run with a non-Newtonian model: (final profile (y, u),
+    earlier profile, simulation, params, wall seconds)."""
+    res = resolution or (20 if quick else 40)
+    sim, p, wall = _run("channel", flow="poiseuille", viscosity="stress", resolution=res, end_time=RHEO_END,
+                        sample_times=f"{RHEO_EARLIER},{RHEO_END}", **model)
+    prof = sim.recorder.profiles
+    return prof[RHEO_END], prof[RHEO_EARLIER], sim, p, wall
+
+
+def _profile_plot(ax, y, u, yy, exact, scale, label):
+    ax.plot(exact / scale, yy / (2 * RHEO_B), "k-", lw=1)
+    ax.plot(u / scale, y / (2 * RHEO_B), ".", ms=3, label=label)
+
+
+def power_law(quick: bool, out: Path) -> list[Metric]:
+    """Power-law Poiseuille flow, n = 0.5 and 1.5, against the closed form
+    (:func:`~smoothflow.validation.analytic.power_law_poiseuille`), K set
+    for a centre-line speed of 1.25e-5 m/s; n = 0.5 capped at 10 x its wall
+    viscosity (the cap changes the exact profile by < 0.1 % of u_max: it acts
+    where ``|y - b| < 0.1 b``). Target: max error < 2 % of u_max at t = 1.5 s,
+    L/dx = 40; quick (L/dx = 20): 4 %, doubled as for the Newtonian channel."""
+    from .analytic import power_law_poiseuille
+
+    rows, tol = [], 0.04 if quick else 0.02
+    fig, ax = _plt().subplots(figsize=(5, 4), dpi=110)
+    for n in (0.5, 1.5):
+        K = RHEO_G / ((RHEO_U * (n + 1) / n) / RHEO_B ** ((n + 1) / n)) ** n
+        mu_wall = K * (RHEO_G * RHEO_B / K) ** ((n - 1) / n)
+        (y, u), (_, u1), sim, p, wall = _rheology_run(quick, rheology="power_law", K=K, n_index=n,
+                                                       mu_max=10 * mu_wall if n < 1 else 0.0)
+        exact = power_law_poiseuille(y, RHEO_G, K, n, p.L)
+        err = np.abs(u - exact).max() / exact.max()
+        drift = np.abs(u - u1).max() / exact.max()
+        resl = f"L/dx={p.resolution}"
+        rows += [Metric("power_law", f"max|u-u_exact|/u_max, n={n:g}, t={RHEO_END:g}s", err, tol, err < tol, resl, wall),
+                 Metric("power_law", f"max|u(t={RHEO_END:g}) - u(t={RHEO_EARLIER:g})|/u_max, n={n:g}", drift,
+                        np.nan, True, resl, wall)]
+        yy = np.linspace(0, p.L, 200)
+        _profile_plot(ax, y, u, yy, power_law_poiseuille(yy, RHEO_G, K, n, p.L), exact.max(), f"n = {n:g}")
+    _save(fig, ax, out / "power_law.png", "u / u_max", "y / L", "Power-law Poiseuille; lines: closed form")
+    return rows
+
+
+def bingham(quick: bool, out: Path) -> list[Metric]:
+    """Bingham Poiseuille flow against the closed form
+    (:func:`~smoothflow.validation.analytic.bingham_poiseuille`): mu_p =
+    1e-3 Pa s, tau0 = 0.3 G b, so the plug is 30 % of the width;
+    Papanastasiou m = 50 mu_p / tau0 (the plug is 51 times as viscous as
+    the rest; its velocity varies by < 0.4 % of u_max). Targets: max error
+    < 3 % of u_max and the plug edges (particles with mu gamma_dot < tau0)
+    within 2 dx of y0, at t = 1.5 s, L/dx = 20: the viscous step limit of
+    the plug (dt ~ 0.125 h^2 / (51 nu), about 250,000 steps at L/dx = 20)
+    makes finer runs hours long. Quick: L/dx = 10, 6 % and 2 dx."""
+    from .analytic import bingham_poiseuille
+
+    mu_p, tau0 = 1e-3, 0.3 * RHEO_G * RHEO_B
+    res = 10 if quick else 20
+    (y, u), (_, u1), sim, p, wall = _rheology_run(quick, resolution=res, rheology="bingham", K=mu_p, tau0=tau0,
+                                                   m_reg=50 * mu_p / tau0)
+    exact = bingham_poiseuille(y, RHEO_G, mu_p, tau0, p.L)
+    err = np.abs(u - exact).max() / exact.max()
+    drift = np.abs(u - u1).max() / exact.max()
+    # the plug: fluid particles whose stress mu gamma_dot is below the yield stress
+    pa, work = sim.particles, sim.work
+    f = pa.fluid
+    d = 0.5 * (work.grad_v + np.swapaxes(work.grad_v, 1, 2))
+    tau = work.mu * np.sqrt(2.0 * (d * d).sum(axis=(1, 2)))
+    plug = f & (tau < tau0)
+    s = np.abs(pa.x[:, 1] - RHEO_B)
+    dx = p.L / p.resolution
+    edge = s[plug].max() if plug.any() else 0.0
+    off = abs(edge - tau0 / RHEO_G) / dx
+    tol = 0.06 if quick else 0.03
+    resl = f"L/dx={res}"
+    rows = [Metric("bingham", f"max|u-u_exact|/u_max, t={RHEO_END:g}s", err, tol, err < tol, resl, wall),
+            Metric("bingham", "plug edge |y_edge - y0| / dx", off, 2.0, off <= 2.0, resl, wall),
+            Metric("bingham", f"max|u(t={RHEO_END:g}) - u(t={RHEO_EARLIER:g})|/u_max", drift, np.nan, True, resl,
+                   wall)]
+    fig, ax = _plt().subplots(figsize=(5, 4), dpi=110)
+    yy = np.linspace(0, p.L, 400)
+    _profile_plot(ax, y, u, yy, bingham_poiseuille(yy, RHEO_G, mu_p, tau0, p.L), exact.max(), "smoothflow")
+    for sign in (-1, 1):
+        ax.axhline(0.5 + sign * tau0 / RHEO_G / p.L, color="0.5", ls="--", lw=1)
+    _save(fig, ax, out / "bingham.png", "u / u_max", "y / L",
+          f"Bingham Poiseuille, plug 30 % (dashed: yield surfaces), L/dx = {res}")
+    return rows
+
+
+def carreau(quick: bool, out: Path) -> list[Metric]:
+    """Start-up Carreau channel flow (mu0 = 2e-3, mu_inf = 2e-4 Pa s,
+    lambda = 60 s, n = 0.5: shear-thinning by 40 % at the wall) against the
+    finite-difference solution of the same problem
+    (:func:`~smoothflow.validation.analytic.channel_fd`, 400 cells; tested
+    on the Newtonian limit) at t = 1 and 1.5 s. Target 2 % of u_max at
+    L/dx = 40 (quick: 4 % at L/dx = 20), as for the power law."""
+    from ..rheology import Rheology
+    from .analytic import channel_fd
+
+    model = dict(rheology="carreau", mu0=2e-3, mu_inf=2e-4, lambda_t=60.0, n_index=0.5)
+    (y, u), (_, u1), sim, p, wall = _rheology_run(quick, **model)
+    r = Rheology("carreau", mu0=2e-3, mu_inf=2e-4, lambda_t=60.0, n=0.5)
+    rows, tol = [], 0.04 if quick else 0.02
+    fig, ax = _plt().subplots(figsize=(5, 4), dpi=110)
+    for t, uu in ((RHEO_EARLIER, u1), (RHEO_END, u)):
+        yf, uf = channel_fd(r, RHEO_G, p.rho0, p.L, t, cells=400)
+        ref = np.interp(y, yf, uf)
+        err = np.abs(uu - ref).max() / uf.max()
+        rows.append(Metric("carreau", f"max|u-u_fd|/u_max, t={t:g}s", err, tol, err < tol, f"L/dx={p.resolution}",
+                           wall))
+        ax.plot(uf / uf.max(), yf / p.L, "k-", lw=1)
+        ax.plot(uu / uf.max(), y / p.L, ".", ms=3, label=f"t = {t:g} s")
+    _save(fig, ax, out / "carreau.png", "u / u_max", "y / L", "Carreau channel start-up; lines: finite differences")
+    return rows
+
+
 #: steps of the long hydrostatic run (quick: a tenth)
 LONG_STEPS = 100_000
 
@@ -574,6 +700,9 @@ CASES = {
     "taylor_green": taylor_green,
     "hydrostatic": hydrostatic,
     "hydrostatic_long": hydrostatic_long,
+    "power_law": power_law,
+    "bingham": bingham,
+    "carreau": carreau,
     "dam_break": dam_break,
     "buchner": buchner,
     "cavity": cavity,
@@ -607,6 +736,9 @@ CHOICES = {
     "taylor_green": "alpha = 0; particle shifting sun2017; c0 = 20 U (Mach 0.05); Morris judged, stress reported; mu from Re",
     "hydrostatic": "default scheme with c0 = 20 sqrt(2 g H) (Mach 0.05)",
     "hydrostatic_long": "default scheme and c0 (Mach 0.1), blow-up guard on; end time set for the step count",
+    "power_law": "seed stress form with mu(gamma_dot); alpha = 0; the Poiseuille channel; n = 0.5 capped at 10 mu_wall",
+    "bingham": "Papanastasiou m = 50 mu_p / tau0; alpha = 0; the Poiseuille channel",
+    "carreau": "seed stress form with mu(gamma_dot); alpha = 0; reference: 1D finite differences, 400 cells",
     "dam_break": "default scheme; comparison delayed by the stated time shift 0.175 in T",
     "cavity": "alpha = 0 (viscous flow); particle shifting sun2017; mu from Re; mean of the last 20 % of the run",
     "buchner": f"default scheme; probe at {BUCHNER_PROBE} H on the impact wall, +-{BUCHNER_WINDOW * 1e3:g} ms average",
