@@ -31,12 +31,28 @@ def _plt():
 
 
 class _Table:
-    """Rows of floats under a header, kept in memory and in ``out/<name>.csv``."""
+    """Rows of floats under a header, sampled every ``interval`` seconds by
+    ``sample(sim)``, kept in memory and in ``out/<name>.csv``, drawn at the
+    end by ``figure(sim, rows) -> matplotlib figure`` into ``out/<name>.png``."""
 
-    def __init__(self, sim, name: str, header: list[str]):
-        self.sim, self.header = sim, header
+    def __init__(self, sim, name: str, header: list[str], interval: float):
+        self.sim, self.header, self.interval = sim, header, interval
         self.rows: list[list[float]] = []
         self.path = Path(sim.out) / f"{name}.csv" if sim.out is not None else None
+
+    def attach(self) -> None:
+        self.sim.add_callback(self.interval, self.sample)
+        self.sim.finals.append(self.plot)
+
+    def plot(self, sim) -> None:
+        """The CSV, and the PNG of :meth:`figure`."""
+        self.write()
+        if self.path is None or not self.rows:
+            return
+        fig = self.figure(sim, self.array())
+        fig.tight_layout()
+        save_figure(fig, self.path.with_suffix(".png"))
+        _plt().close(fig)
 
     def add(self, row) -> None:
         self.rows.append([float(v) for v in row])
@@ -71,12 +87,7 @@ class Integrals(_Table):
         dim = sim.domain.dim
         super().__init__(sim, "integrals", ["t_s", "step", "n_fluid", "mass_kg", "kinetic_energy_J"]
                          + [f"momentum_{'xyz'[d]}_kg_m_s" for d in range(dim)]
-                         + ["max_density_error", "collisions"])
-        self.interval = interval
-
-    def attach(self) -> None:
-        self.sim.add_callback(self.interval, self.sample)
-        self.sim.finals.append(self.plot)
+                         + ["max_density_error", "collisions"], interval)
 
     def sample(self, sim) -> None:
         pa = sim.particles
@@ -86,13 +97,8 @@ class Integrals(_Table):
         self.add([sim.t, sim.step_count, f.sum(), m.sum(), 0.5 * (m * (v * v).sum(1)).sum(),
                   *(m[:, None] * v).sum(0), err, sim.stats.collisions])
 
-    def plot(self, sim) -> None:
-        self.write()
-        if self.path is None or not self.rows:
-            return
-        a = self.array()
-        plt = _plt()
-        fig, axes = plt.subplots(2, 2, figsize=(10, 6.5), dpi=110, sharex=True)
+    def figure(self, sim, a: np.ndarray):
+        fig, axes = _plt().subplots(2, 2, figsize=(10, 6.5), dpi=110, sharex=True)
         t = a[:, 0]
         axes[0, 0].plot(t, a[:, 4])
         axes[0, 0].set_ylabel("kinetic energy [J]")
@@ -111,9 +117,7 @@ class Integrals(_Table):
         for ax in axes.flat:
             ax.grid(alpha=0.3)
         fig.suptitle(f"{sim.name}: integral quantities")
-        fig.tight_layout()
-        save_figure(fig, self.path.with_suffix(".png"))
-        plt.close(fig)
+        return fig
 
 
 class Probes(_Table):
@@ -139,12 +143,7 @@ class Probes(_Table):
         header = ["t_s"]
         for k in self.names:
             header += [f"{k}_p_Pa"] + [f"{k}_u{'xyz'[d]}_m_s" for d in range(dim)]
-        super().__init__(sim, "probes", header)
-        self.interval = interval
-
-    def attach(self) -> None:
-        self.sim.add_callback(self.interval, self.sample)
-        self.sim.finals.append(self.plot)
+        super().__init__(sim, "probes", header, interval)
 
     def sample(self, sim) -> None:
         pa, sc = sim.particles, sim.scheme
@@ -155,14 +154,9 @@ class Probes(_Table):
             row += [p[k], *u[k]]
         self.add(row)
 
-    def plot(self, sim) -> None:
-        self.write()
-        if self.path is None or not self.rows:
-            return
-        a = self.array()
+    def figure(self, sim, a: np.ndarray):
         dim = sim.domain.dim
-        plt = _plt()
-        fig, (ax_p, ax_u) = plt.subplots(2, 1, figsize=(9, 6), dpi=110, sharex=True)
+        fig, (ax_p, ax_u) = _plt().subplots(2, 1, figsize=(9, 6), dpi=110, sharex=True)
         for k, name in enumerate(self.names):
             col = 1 + k * (1 + dim)
             ax_p.plot(a[:, 0], a[:, col], label=name)
@@ -174,9 +168,7 @@ class Probes(_Table):
             ax.grid(alpha=0.3)
             ax.legend(fontsize=8)
         fig.suptitle(f"{sim.name}: probes (Shepard-normalised kernel interpolation)")
-        fig.tight_layout()
-        save_figure(fig, self.path.with_suffix(".png"))
-        plt.close(fig)
+        return fig
 
 
 class Gauges(_Table):
@@ -194,12 +186,7 @@ class Gauges(_Table):
     def __init__(self, sim, lines: dict[str, tuple[list[float], list[float]]], interval: float):
         self.names = list(lines)
         self.lines = [(np.array(a, float), np.array(b, float)) for a, b in (lines[k] for k in self.names)]
-        super().__init__(sim, "gauges", ["t_s"] + [f"{k}_level_m" for k in self.names])
-        self.interval = interval
-
-    def attach(self) -> None:
-        self.sim.add_callback(self.interval, self.sample)
-        self.sim.finals.append(self.plot)
+        super().__init__(sim, "gauges", ["t_s"] + [f"{k}_level_m" for k in self.names], interval)
 
     def level(self, sim, start: np.ndarray, end: np.ndarray) -> float:
         pa, sc = sim.particles, sim.scheme
@@ -219,18 +206,11 @@ class Gauges(_Table):
     def sample(self, sim) -> None:
         self.add([sim.t] + [self.level(sim, a, b) for a, b in self.lines])
 
-    def plot(self, sim) -> None:
-        self.write()
-        if self.path is None or not self.rows:
-            return
-        a = self.array()
-        plt = _plt()
-        fig, ax = plt.subplots(figsize=(9, 4), dpi=110)
+    def figure(self, sim, a: np.ndarray):
+        fig, ax = _plt().subplots(figsize=(9, 4), dpi=110)
         for k, name in enumerate(self.names):
             ax.plot(a[:, 0], a[:, 1 + k], label=name)
         ax.set(xlabel="t [s]", ylabel="water level along the gauge [m]", title=f"{sim.name}: gauges")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-        fig.tight_layout()
-        save_figure(fig, self.path.with_suffix(".png"))
-        plt.close(fig)
+        return fig
