@@ -85,3 +85,28 @@ def test_mendes_dutra_jump_number_round_trip():
     p = make(CASES["channel"][1], {"rheology": "mendes_dutra", "tau0": 2.0, "K": 0.5, "n_index": 0.6,
                                    "jump_number": 50.0})
     assert p.rheology_model().mu0 == pytest.approx(r.mu0)
+
+
+def test_implicit_viscous_step_matches_the_explicit_morris_term():
+    """For a small step, (u_new - u) / dt of the backward-Euler solve equals
+    the explicit Morris acceleration of the same state (within 1e-3: the
+    O(dt) difference of backward Euler); for a large one it damps a mode by
+    about 1 / (1 + lambda dt) instead of amplifying it."""
+    module, cls = CASES["channel"]
+    sim = module.build(make(cls, {"flow": "poiseuille", "viscosity": "morris", "resolution": 20}))
+    pa = sim.particles
+    f = pa.fluid
+    pa.v[f, 0] = 1e-5 * np.sin(np.pi * pa.x[f, 1] / 1e-3)
+    sim.integrator.rates = sim.rhs()
+    a = sim.work.dv_dt[:, 0] - 1e-4  # minus the body force
+    W = sim.scheme.W
+    for dt, tol in ((1e-6, 1e-3), (1e-2, 0.12)):
+        v = pa.v.copy()
+        it, res = core.implicit_viscosity(pa.x, pa.m, pa.rho, pa.kind, sim.neighbours.nbr_start, sim.neighbours.nbr_j,
+                                          sim.period, sim.scheme.h, W.id, W.sigma, sim.work.mu, sim.work.v_visc, dt,
+                                          pa.v.copy(), v, 1e-10, 2000)
+        assert res < 1e-10
+        rate = (v[f, 0] - pa.v[f, 0]) / dt
+        assert np.abs(rate - a[f]).max() / np.abs(a[f]).max() < tol
+    # lambda dt ~ 0.1 for the sine mode (nu pi^2 / L^2 = 9.9 1/s): decays, by about 9 %
+    assert 0.85 < np.abs(v[f, 0]).max() / np.abs(pa.v[f, 0]).max() < 0.95

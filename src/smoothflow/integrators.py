@@ -65,13 +65,23 @@ class KickDriftKick(_Integrator):
 
     name = "kdk"
 
+    #: ``fn(dt_kick, before)`` called after each kick with the kicked field's
+    #: values before it (the implicit viscous step hooks in here)
+    after_kick = None
+
+    def _kick(self, state, dt: float, everyone) -> None:
+        for f, r in self.kicked.items():
+            before = getattr(state, f).copy() if self.after_kick is not None else None
+            axpy(getattr(state, f), dt, self.rates[r], everyone)
+            if self.after_kick is not None:
+                self.after_kick(dt, before)
+
     def step(self, state, rhs, constrain, dt: float) -> None:
         drift, density = self._split(state)
         everyone = self._everyone(state)
         if self.rates is None:
             self.rates = rhs(tuple(self.kicked.values()))
-        for f, r in self.kicked.items():
-            axpy(getattr(state, f), 0.5 * dt, self.rates[r], everyone)
+        self._kick(state, 0.5 * dt, everyone)
         for f, r in drift.items():
             axpy(getattr(state, f), dt, getattr(state, r), state.fluid)
         constrain()
@@ -79,8 +89,7 @@ class KickDriftKick(_Integrator):
         for f, r in density.items():
             axpy(getattr(state, f), dt, rates[r], everyone)
         self.rates = rhs(tuple(self.kicked.values()))
-        for f, r in self.kicked.items():
-            axpy(getattr(state, f), 0.5 * dt, self.rates[r], everyone)
+        self._kick(state, 0.5 * dt, everyone)
 
 
 class PredictorCorrector(_Integrator):

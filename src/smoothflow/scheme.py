@@ -26,7 +26,12 @@ PASSES = {2: physics2d, 3: physics3d}
 NO_CLOCK = Stopwatch()
 
 EOS = {"tait": core.TAIT, "linear": core.LINEAR}
-VISCOSITY = {"stress": core.VISC_STRESS, "morris": core.VISC_MORRIS, "none": core.VISC_NONE}
+#: viscous term -> what the explicit passes compute (``implicit``: none; the
+#: Morris term is solved after each step instead, :meth:`Scheme.viscous_step`)
+VISCOSITY = {"stress": core.VISC_STRESS, "morris": core.VISC_MORRIS, "implicit": core.VISC_NONE,
+             "none": core.VISC_NONE}
+#: tolerance (relative residual) and iteration cap of the implicit viscous solve
+IMPLICIT_TOL, IMPLICIT_MAX_ITER = 1e-8, 2000
 DIFFUSION = {"none": core.DIFF_NONE, "molteni": core.DIFF_MOLTENI, "fourtakas": core.DIFF_FOURTAKAS}
 WALLS = ("adami", "dynamic")
 SHIFTING = ("none", "sun2017")
@@ -202,6 +207,26 @@ class Scheme:
                 period, self.h, W.id, W.sigma, VISCOSITY[self.viscosity], work.mu, self.alpha, self.beta,
                 self.c0, self.g3, work.dv_dt,
             )
+
+    def viscous_step(self, pa: Particles, nbrs, period: np.ndarray, work: "Workspace", dt: float,
+                     v_before: np.ndarray) -> tuple:
+        """``viscosity = implicit``: advance the fluid velocities by the
+        viscous term over ``dt``, backward Euler
+        (:func:`~smoothflow._core.physics.implicit_viscosity`), with the
+        viscosities of the last evaluation; needs a neighbour list valid for
+        ``pa.x``. The walls' ghost velocities come from the velocities at
+        the start of the step, ``v_before``: those of the last evaluation
+        (at the half step) lead the solution by F dt / 2 and would leave a
+        channel's steady profile off by as much; from ``v_before`` the
+        steady state is exact. Returns (CG iterations, residual)."""
+        W = self.W
+        v_star = pa.v
+        pa.v = v_before
+        self._pressure_and_walls(pa, nbrs, period, work)
+        pa.v = v_star
+        return core.implicit_viscosity(pa.x, pa.m, pa.rho, pa.kind, nbrs.nbr_start, nbrs.nbr_j, period, self.h, W.id,
+                                       W.sigma, work.mu, work.v_visc, dt, v_star.copy(), pa.v, IMPLICIT_TOL,
+                                       IMPLICIT_MAX_ITER)
 
     def shift(self, pa: Particles, nbrs, period: np.ndarray, work: "Workspace") -> None:
         """Particle shifting (``shifting = sun2017``): writes ``work.dr``;

@@ -66,6 +66,8 @@ class Stats:
     max_density_error: float = 0.0
     collisions: int = 0
     rhs_evaluations: int = 0
+    #: conjugate-gradient iterations of the implicit viscous solves (viscosity = implicit)
+    cg_iterations: int = 0
     dt_min: float = np.inf
     dt_max: float = 0.0
     limit_counts: dict = field(default_factory=dict)
@@ -134,6 +136,10 @@ class Simulation:
         self.t_end = float(t_end)
         self.policy = policy
         self.integrator = INTEGRATORS[integrator](scheme.evolved, scheme.kicked)
+        if scheme.viscosity == "implicit":
+            if integrator != "kdk":
+                raise ValueError("viscosity = 'implicit' needs integrator = 'kdk' (the solve follows each kick)")
+            self.integrator.after_kick = self._implicit_viscosity
         self.walls = walls
         self.out = Path(out) if out is not None else None
         self.output_interval = output_interval
@@ -408,13 +414,23 @@ class Simulation:
         self.stats.max_density_error = max(self.stats.max_density_error, err)
         return u, a
 
+    def _implicit_viscosity(self, dt: float, v_before: np.ndarray) -> None:
+        """The viscous part of a kick of ``dt``, solved implicitly
+        (:meth:`Scheme.viscous_step`): the kick of the other forces comes
+        first, so that the drift sees velocities near the viscous balance."""
+        with self.clock("implicit_viscosity"):
+            self.neighbours.update(self.particles.x)
+            it, _ = self.scheme.viscous_step(self.particles, self.neighbours, self.period, self.work, dt, v_before)
+            self.stats.cg_iterations += it
+
     def _nu_max(self) -> float | None:
         """The kinematic viscosity of the viscous step limit: for a
         non-Newtonian fluid the largest of its particles', but at least the
         policy's (``mu``, which then stands for the viscosity expected: a
         shear-thickening fluid at rest has almost none, and its first steps
         would be unbounded); None for a Newtonian fluid (the policy's)."""
-        if self.scheme.rheology.model == "newtonian" or not self.particles.fluid.any():
+        if (self.scheme.rheology.model == "newtonian" or self.scheme.viscosity == "implicit"
+                or not self.particles.fluid.any()):
             return None
         return max(self.policy.nu, float(self.work.mu[self.particles.fluid].max()) / self.scheme.rho0)
 

@@ -442,3 +442,113 @@ def shifting(x, m, rho, kind, nbr_start, nbr_j, period, h, kid, sigma_k, w_dx, c
             dr[i, 1] = s1 * clip
         if dim > 2:
             dr[i, 2] = s2 * clip
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FAST)
+def _viscous_matvec(nbr_start, nbr_j, coef, diag, fluid, u, out):
+    """out = A u over fluid rows: A_ii = diag_i, A_ij = coef_k (fluid j)."""
+    for i in nb.prange(u.shape[0]):
+        if not fluid[i]:
+            out[i] = 0.0
+            continue
+        s = diag[i] * u[i]
+        for k in range(nbr_start[i], nbr_start[i + 1]):
+            s += coef[k] * u[nbr_j[k]]
+        out[i] = s
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FAST)
+def _weighted_dot(a, b, w):
+    s = 0.0
+    for i in nb.prange(a.shape[0]):
+        s += w[i] * a[i] * b[i]
+    return s
+
+
+@nb.njit(cache=True, fastmath=FAST)
+def implicit_viscosity(x, m, rho, kind, nbr_start, nbr_j, period, h, kid, sigma_k, mu, v_visc, dt, v_star, v, tol,
+                       max_iter):
+    """Backward-Euler viscous step of the fluid velocities, solved by
+    conjugate gradients::
+
+        u_i - dt sum_j k_ij (u_i - u_j) = v*_i,   k_ij = m_j 2 mu_ij F_ij r_ij^2 / (rho_i rho_j (r_ij^2 + 0.01 h^2))
+
+    the Morris, Fox & Zhu (1997) viscous term of :func:`momentum` taken at
+    the new velocities (``F_ij r_ij^2 = x_ij . grad_i W_ij < 0``, so the
+    operator is dissipative). Wall neighbours enter with their ghost
+    velocities ``v_visc`` (known, moved to the right-hand side). Rows
+    multiplied by m_i make the matrix symmetric positive definite (mu_ij and
+    F_ij are symmetric), so plain CG with a Jacobi preconditioner converges;
+    each velocity component is one solve, started from ``v``. Writes the
+    new fluid velocities into ``v``; returns the largest iteration count and the final relative
+    residual. No step-size limit from viscosity remains (Weiler et al. 2018
+    solve the same kind of system).
+
+    References
+    ----------
+    M. Weiler, D. Koschier, M. Brand, J. Bender, Comput. Graph. Forum 37 (2018) 145.
+    """
+    n, dim = x.shape
+    eta2 = 0.01 * h * h
+    nnz = nbr_j.shape[0]
+    coef = np.zeros(nnz)
+    diag = np.ones(n)
+    fluid = kind == FLUID
+    b = np.zeros((n, dim))
+    for i in nb.prange(n):
+        if not fluid[i]:
+            continue
+        for d in range(dim):
+            b[i, d] = v_star[i, d]
+        for k in range(nbr_start[i], nbr_start[i + 1]):
+            j = nbr_j[k]
+            d0, d1, d2, r2 = separation(x, i, j, period)
+            _, f = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
+            fj = kind[j] == FLUID
+            mu_p = 0.5 * (mu[i] + (mu[j] if fj else mu[i]))
+            kij = m[j] * 2.0 * mu_p * f * r2 / (rho[i] * rho[j] * (r2 + eta2))
+            diag[i] -= dt * kij
+            if fj:
+                coef[k] = dt * kij
+            else:
+                for d in range(dim):
+                    b[i, d] -= dt * kij * v_visc[j, d]
+    w = np.where(fluid, m, 0.0)  # the row weights that make the system symmetric
+    most, worst = 0, 0.0
+    r = np.zeros(n)
+    z = np.zeros(n)
+    p = np.zeros(n)
+    q = np.zeros(n)
+    u = np.zeros(n)
+    for d in range(dim):
+        for i in range(n):
+            u[i] = v[i, d] if fluid[i] else 0.0
+        _viscous_matvec(nbr_start, nbr_j, coef, diag, fluid, u, q)
+        for i in range(n):
+            r[i] = b[i, d] - q[i] if fluid[i] else 0.0
+            z[i] = r[i] / diag[i]
+            p[i] = z[i]
+        norm_b = np.sqrt(_weighted_dot(b[:, d].copy(), b[:, d].copy(), w)) + 1e-300
+        rz = _weighted_dot(r, z, w)
+        it = 0
+        res = np.sqrt(_weighted_dot(r, r, w)) / norm_b
+        while res > tol and it < max_iter:
+            _viscous_matvec(nbr_start, nbr_j, coef, diag, fluid, p, q)
+            alpha = rz / _weighted_dot(p, q, w)
+            for i in range(n):
+                u[i] += alpha * p[i]
+                r[i] -= alpha * q[i]
+                z[i] = r[i] / diag[i]
+            rz_new = _weighted_dot(r, z, w)
+            beta = rz_new / rz
+            rz = rz_new
+            for i in range(n):
+                p[i] = z[i] + beta * p[i]
+            res = np.sqrt(_weighted_dot(r, r, w)) / norm_b
+            it += 1
+        for i in range(n):
+            if fluid[i]:
+                v[i, d] = u[i]
+        most = max(most, it)
+        worst = max(worst, res)
+    return most, worst

@@ -91,7 +91,7 @@ def simulation_for(params, particles: Particles, domain: Domain, scheme: Scheme,
     """The run the numerical parameters describe: time-step policy (with the
     viscous limit unless the viscous term is off), integrator, outputs and
     neighbour-list settings."""
-    nu = params.mu / params.rho0 if params.viscosity != "none" else 0.0
+    nu = params.mu / params.rho0 if params.viscosity not in ("none", "implicit") else 0.0
     policy = TimeStepPolicy(h=scheme.h, c0=scheme.c0, nu=nu, cfl=params.cfl, dt_fixed=params.dt)
     guard = Guard(density=params.guard_density, energy_jump=params.guard_energy_jump,
                   dt_floor=params.guard_dt_floor)

@@ -333,13 +333,16 @@ RHEO_END, RHEO_EARLIER = 1.5, 1.0
 
 
 def _rheology_run(quick: bool, resolution: int | None = None, **model):
-    """A channel run with a non-Newtonian model: (final profile (y, u),
-    earlier profile, simulation, params, wall seconds)."""
+    """A channel run with a non-Newtonian model: (final profile (y, u), the
+    earlier profile's u at the same y, simulation, params, wall seconds)."""
     res = resolution or (20 if quick else 40)
     sim, p, wall = _run("channel", flow="poiseuille", viscosity="stress", resolution=res, end_time=RHEO_END,
                         sample_times=f"{RHEO_EARLIER},{RHEO_END}", **model)
     prof = sim.recorder.profiles
-    return prof[RHEO_END], prof[RHEO_EARLIER], sim, p, wall
+    y1, u1 = prof[RHEO_EARLIER]  # particles may have been reordered in between: match by height
+    order = np.argsort(y1)
+    y, u = prof[RHEO_END]
+    return (y, u), (y, np.interp(y, y1[order], u1[order])), sim, p, wall
 
 
 def _profile_plot(ax, y, u, yy, exact, scale, label):
@@ -445,6 +448,54 @@ def carreau(quick: bool, out: Path) -> list[Metric]:
         ax.plot(uf / uf.max(), yf / p.L, "k-", lw=1)
         ax.plot(uu / uf.max(), y / p.L, ".", ms=3, label=f"t = {t:g} s")
     _save(fig, ax, out / "carreau.png", "u / u_max", "y / L", "Carreau channel start-up; lines: finite differences")
+    return rows
+
+
+def implicit_viscosity(quick: bool, out: Path) -> list[Metric]:
+    """``viscosity = implicit`` on the Poiseuille channel (Morris et al.
+    1997) with water's viscosity and with 1e4 times it (mu = 10 Pa s, F
+    raised 1e4-fold for the same u_max), against the series solution at
+    t = 1 s (steady). Target (water): 1 % of u_max, the explicit Poiseuille
+    target, at L/dx = 40 (quick: 2 % at L/dx = 20). The 1e4 case is
+    reported: its profile creeps above the solution with time (+1.4 % at
+    t = 0.2 s, +2.8 % at 1 s, L/dx = 20, whatever the step), not understood
+    yet; it runs with Molteni's density diffusion, since Fourtakas'
+    correction takes the body force for one balanced by pressure, which a
+    driving force of 1 m/s^2 is not (it made the run unstable). Reported
+    too: the time step against the explicit viscous limit 0.125 h^2 / nu,
+    CG iterations, and the wall time per step against the explicit Morris
+    run of the water case."""
+    res = 20 if quick else 40
+    tol = 0.02 if quick else 0.01
+    rows = []
+    fig, ax = _plt().subplots(figsize=(5, 4), dpi=110)
+    explicit = None
+    for mu, label, diffusion in ((1e-3, "water", "fourtakas"), (10.0, "1e4 x water", "molteni")):
+        F = 8 * (mu / 1000.0) * 1.25e-5 / 1e-6
+        sim, p, wall = _run("channel", flow="poiseuille", viscosity="implicit", resolution=res, mu=mu, F=F,
+                            sample_times="1.0", diffusion=diffusion)
+        err = sim.recorder.errors()[1.0]
+        h = p.h_factor * p.L / res
+        gain = sim.stats.dt_max / (0.125 * h * h / (mu / p.rho0))
+        resl = f"L/dx={res}, {sim.stats.steps} steps"
+        judged = mu == 1e-3
+        rows += [Metric("implicit_viscosity", f"max|u-u_exact|/u_max steady, {label}", err, tol if judged else np.nan,
+                        err < tol or not judged, resl, wall),
+                 Metric("implicit_viscosity", f"dt / explicit viscous limit, {label}", gain, np.nan, True, resl, wall),
+                 Metric("implicit_viscosity", f"CG iterations per step, {label}",
+                        sim.stats.cg_iterations / sim.stats.steps, np.nan, True, resl, wall)]
+        if explicit is None:
+            ref, _, ref_wall = _run("channel", flow="poiseuille", viscosity="morris", resolution=res, mu=mu, F=F,
+                                    sample_times="1.0")
+            explicit = ref_wall / ref.stats.steps
+            rows.append(Metric("implicit_viscosity", "wall time per step, implicit / explicit Morris (water)",
+                               (wall / sim.stats.steps) / explicit, np.nan, True, resl, wall))
+        y, u = sim.recorder.profiles[1.0]
+        U = F * p.L**2 / (8 * mu / p.rho0)
+        ax.plot(u / U, y / p.L, ".", ms=3, label=f"{label}, {sim.stats.steps} steps")
+    yy = np.linspace(0, p.L, 200)
+    ax.plot(4 * yy / p.L * (1 - yy / p.L), yy / p.L, "k-", lw=1, label="steady solution")
+    _save(fig, ax, out / "implicit_viscosity.png", "u / u_max", "y / L", f"Implicit viscosity, Poiseuille L/dx = {res}")
     return rows
 
 
@@ -703,6 +754,7 @@ CASES = {
     "power_law": power_law,
     "bingham": bingham,
     "carreau": carreau,
+    "implicit_viscosity": implicit_viscosity,
     "dam_break": dam_break,
     "buchner": buchner,
     "cavity": cavity,
@@ -739,6 +791,7 @@ CHOICES = {
     "power_law": "seed stress form with mu(gamma_dot); alpha = 0; the Poiseuille channel; n = 0.5 capped at 10 mu_wall",
     "bingham": "Papanastasiou m = 50 mu_p / tau0; alpha = 0; the Poiseuille channel",
     "carreau": "seed stress form with mu(gamma_dot); alpha = 0; reference: 1D finite differences, 400 cells",
+    "implicit_viscosity": "viscosity = implicit (Morris term, backward Euler, CG); alpha = 0; acoustic CFL 0.25 only",
     "dam_break": "default scheme; comparison delayed by the stated time shift 0.175 in T",
     "cavity": "alpha = 0 (viscous flow); particle shifting sun2017; mu from Re; mean of the last 20 % of the run",
     "buchner": f"default scheme; probe at {BUCHNER_PROBE} H on the impact wall, +-{BUCHNER_WINDOW * 1e3:g} ms average",
