@@ -1,7 +1,6 @@
 """Reliability: pre-run checks, the blow-up guard, checkpoints and restarts,
 interruption and kills (tier 3: real runs, output read back)."""
 
-import os
 import signal
 import subprocess
 import sys
@@ -105,7 +104,7 @@ def test_fluid_overlapping_a_wall_is_reported():
     fluid = np.flatnonzero(pa.fluid)
     pa.x[fluid[0]] = pa.x[~pa.fluid][0] + 0.01 * 0.1  # onto a wall particle
     found = preflight.warnings(sim)
-    assert any(f"fluid particles lie closer than dx/2" in w and str(pa.id[fluid[0]]) in w for w in found), found
+    assert any("fluid particles lie closer than dx/2" in w and str(pa.id[fluid[0]]) in w for w in found), found
     assert any("start beyond a wall plane" in w for w in found), found
 
 
