@@ -499,6 +499,67 @@ def implicit_viscosity(quick: bool, out: Path) -> list[Metric]:
     return rows
 
 
+#: yield stresses of the column collapse [Pa] (rho g H = 981 Pa), and the one
+#: whose shallow deposit is compared with the perfectly plastic profile
+COLLAPSE_TAU0, COLLAPSE_SHALLOW = (20.0, 50.0, 100.0), 20.0
+
+
+def column_collapse(quick: bool, out: Path) -> list[Metric]:
+    """A Bingham column (0.1 m x 0.1 m, mu_p = 1 Pa s, Papanastasiou m =
+    100 s) slumps along a floor against a wall, for tau0 = 20, 50, 100 Pa,
+    with ``viscosity = implicit`` (its plug, about 2,000 to 10,000 Pa s,
+    would need explicit steps some 1e5 times smaller). To t = 2 s at a/dx =
+    20 (quick: 10). Targets: the motion dies out (max speed at the end below
+    2 % of its peak) and the run-out decreases with tau0. Reported: for tau0
+    = 20 Pa (deposit about 10 times longer than high), the mean distance of
+    the free surface from the perfectly plastic profile h(x) = sqrt(2 tau0
+    (x_f - x) / (rho g)) of Nye (1951) with the run-out x_f of the run, over
+    x in [0.1, 0.9] x_f, relative to h(0); and x_f against the plastic
+    limit's own, from the area: x_f = (3 A / (2 sqrt(2 tau0 / (rho g))))^(2/3)."""
+    res = 10 if quick else 20
+    a, rows, runouts = 0.1, [], []
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 3.5), dpi=110)
+    for tau0 in COLLAPSE_TAU0:
+        sim, p = _build("dam_break", a=a, column_ratio=1.0, tank_length=6.0, tank_height=1.5, resolution=res,
+                           rheology="bingham", viscosity="implicit", K=1.0, tau0=tau0, m_reg=100.0, end_time=2.0)
+        peak = []
+        sim.add_callback(0.02, lambda s: peak.append(np.linalg.norm(s.particles.v[s.particles.fluid], axis=1).max()))
+        wall = _timed(sim)
+        pa = sim.particles
+        xf_pts = pa.x[pa.fluid]
+        dx = a / res
+        x_f = xf_pts[:, 0].max() + 0.5 * dx
+        runouts.append(x_f)
+        rest = peak[-1] / max(peak)
+        resl = f"a/dx={res}, tau0={tau0:g} Pa"
+        rows.append(Metric("column_collapse", f"max speed at end / peak, tau0={tau0:g} Pa", rest, 0.02, rest < 0.02,
+                           resl, wall))
+        edges = np.arange(0.0, x_f + dx, 2 * dx)
+        idx = np.digitize(xf_pts[:, 0], edges) - 1
+        top = np.array([xf_pts[idx == k, 1].max() + 0.5 * dx if (idx == k).any() else 0.0 for k in range(len(edges) - 1)])
+        xc = 0.5 * (edges[:-1] + edges[1:])
+        ax.plot(xc / a, top / a, "-", label=f"tau0 = {tau0:g} Pa")
+        if tau0 == COLLAPSE_SHALLOW:
+            k = np.sqrt(2 * tau0 / (p.rho0 * p.g))
+            nye = k * np.sqrt(np.clip(x_f - xc, 0.0, None))
+            sel = (xc > 0.1 * x_f) & (xc < 0.9 * x_f)
+            err = np.abs(top[sel] - nye[sel]).mean() / (k * np.sqrt(x_f))
+            x_nye = (3 * a * a / (2 * k)) ** (2 / 3)
+            xx = np.linspace(0, x_nye, 200)
+            ax.plot(xx / a, k * np.sqrt(x_nye - xx) / a, "k--", lw=1, label=f"Nye (1951), tau0 = {tau0:g} Pa")
+            rows += [Metric("column_collapse", f"mean |h - h_Nye| / h_Nye(0), tau0={tau0:g} Pa", err, np.nan, True,
+                            resl, wall),
+                     Metric("column_collapse", f"run-out x_f / x_f,Nye, tau0={tau0:g} Pa", x_f / x_nye, np.nan, True,
+                            resl, wall)]
+    shrinks = all(b < c for c, b in zip(runouts, runouts[1:]))
+    rows.append(Metric("column_collapse", "run-out decreases with tau0 (1 = yes)", float(shrinks), 1.0, shrinks,
+                       f"a/dx={res}, x_f/a = " + ", ".join(f"{x / a:.2f}" for x in runouts), 0.0))
+    ax.set_aspect("equal")
+    _save(fig, ax, out / "column_collapse.png", "x / a", "h / a", "Bingham column collapse, deposits at t = 2 s")
+    return rows
+
+
 #: steps of the long hydrostatic run (quick: a tenth)
 LONG_STEPS = 100_000
 
@@ -755,6 +816,7 @@ CASES = {
     "bingham": bingham,
     "carreau": carreau,
     "implicit_viscosity": implicit_viscosity,
+    "column_collapse": column_collapse,
     "dam_break": dam_break,
     "buchner": buchner,
     "cavity": cavity,
@@ -792,6 +854,7 @@ CHOICES = {
     "bingham": "Papanastasiou m = 50 mu_p / tau0; alpha = 0; the Poiseuille channel",
     "carreau": "seed stress form with mu(gamma_dot); alpha = 0; reference: 1D finite differences, 400 cells",
     "implicit_viscosity": "viscosity = implicit (Morris term, backward Euler, CG); alpha = 0; acoustic CFL 0.25 only",
+    "column_collapse": "the dam-break case with a = 0.1 m, a square column, Bingham rheology, viscosity = implicit",
     "dam_break": "default scheme; comparison delayed by the stated time shift 0.175 in T",
     "cavity": "alpha = 0 (viscous flow); particle shifting sun2017; mu from Re; mean of the last 20 % of the run",
     "buchner": f"default scheme; probe at {BUCHNER_PROBE} H on the impact wall, +-{BUCHNER_WINDOW * 1e3:g} ms average",
