@@ -419,8 +419,7 @@ def bingham(quick: bool, out: Path) -> list[Metric]:
     _profile_plot(ax, y, u, yy, bingham_poiseuille(yy, RHEO_G, mu_p, tau0, p.L), exact.max(), "smoothflow")
     for sign in (-1, 1):
         ax.axhline(0.5 + sign * tau0 / RHEO_G / p.L, color="0.5", ls="--", lw=1)
-    _save(fig, ax, out / "bingham.png", "u / u_max", "y / L",
-          f"Bingham Poiseuille, plug 30 % (dashed: yield surfaces), L/dx = {res}")
+    _save(fig, ax, out / "bingham.png", "u / u_max", "y / L", f"Bingham, L/dx = {res}; dashed: yield surfaces")
     return rows
 
 
