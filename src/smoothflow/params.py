@@ -105,8 +105,9 @@ class NumericsParams:
             out.append("retries = 0: on_blowup = 'rollback' needs at least one")
         if self.rheology != "newtonian":
             out += self.rheology_model().problems()
-            if self.viscosity == "none":
-                out.append(f"viscosity = 'none': rheology = {self.rheology!r} needs stress or morris")
+            if self.viscosity not in ("stress", "implicit"):
+                out.append(f"viscosity = {self.viscosity!r}: rheology = {self.rheology!r} needs stress or implicit "
+                           f"(the explicit Morris form would pair unequal viscosities unsymmetrically)")
             if self.lam is not None:
                 out.append(f"lam = {self.lam!r}: a non-Newtonian fluid takes lambda = -2 mu / dim; leave lam unset")
         return out

@@ -130,8 +130,8 @@ class Scheme:
         problems = self.rheology.problems()
         if problems:
             raise ValueError("; ".join(problems))
-        if self.rheology.model != "newtonian" and self.viscosity == "none":
-            raise ValueError(f"rheology {self.rheology.model!r} needs a viscous term (viscosity = stress or morris)")
+        if self.rheology.model != "newtonian" and self.viscosity not in ("stress", "implicit"):
+            raise ValueError(f"rheology {self.rheology.model!r} needs viscosity = stress or implicit")
 
     @property
     def W(self) -> Kernel:

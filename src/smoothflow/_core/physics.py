@@ -320,10 +320,12 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, 
 
         sum_j m_j 2 mu_ij (x_ij . grad_i W_ij) / (rho_i rho_j (r_ij^2 + 0.01 h^2)) u_ij
 
-    with ``mu`` an array of per-particle viscosities (constant for a
-    Newtonian fluid, see :func:`generalised_stress` otherwise) and
-    ``mu_ij = (mu_i + mu_j) / 2`` between fluid particles, ``mu_i`` against
-    a wall particle.
+    with ``mu_ij = mu_i`` from the array ``mu`` of per-particle viscosities:
+    constant for a Newtonian fluid (the Morris form then obeys Newton's
+    third law), the fluid particle's own against a wall for a generalised
+    Newtonian one (:func:`generalised_stress`; such fluids take the stress
+    form, whose fluid pairs are symmetric through sigma, or the implicit
+    solve, which uses the pair mean).
 
     With the stress form the sum over sigma runs over fluid neighbours only:
     a wall particle has no stress of its own (its ghost velocity, a Shepard
@@ -392,8 +394,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, 
             elif visc != VISC_NONE:
                 # Morris et al.; with the stress form, the traction of walls
                 uj0, uj1, uj2 = _row3(v_visc, j)
-                mu_p = 0.5 * (mu[i] + (mu[j] if kind[j] == FLUID else mu[i]))
-                c = m[j] * 2.0 * mu_p * f * r2 / (rho[i] * rho[j] * (r2 + eta2))
+                c = m[j] * 2.0 * mu[i] * f * r2 / (rho[i] * rho[j] * (r2 + eta2))
                 a0 += c * (ui0 - uj0)
                 a1 += c * (ui1 - uj1)
                 a2 += c * (ui2 - uj2)

@@ -130,9 +130,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, 
             # (sigma_i/rho_i^2 + sigma_j/rho_j^2) . grad_i W_ij
             t0 = (s00 + sigma[j, 0, 0] / rj2) * d0 + (s01 + sigma[j, 0, 1] / rj2) * d1
             t1 = (s10 + sigma[j, 1, 0] / rj2) * d0 + (s11 + sigma[j, 1, 1] / rj2) * d1
-            # pair viscosity: the mean over fluid pairs, the fluid particle's own at a wall
-            mu_p = 0.5 * (mui + (mu[j] if fluid_j else mui))
-            cm = wm * 2.0 * mu_p * r2 / (rhoi * rhoj * (r2 + eta2))
+            cm = wm * 2.0 * mui * r2 / (rhoi * rhoj * (r2 + eta2))
             a0 += mf * (ws * t0 + cm * (ui0 - v_visc[j, 0]))
             a1 += mf * (ws * t1 + cm * (ui1 - v_visc[j, 1]))
         dv_dt[i, 0] = a0 + g[0]

@@ -139,9 +139,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, 
             t0 = (s00 + sigma[j, 0, 0] / rj2) * d0 + (s01 + sigma[j, 0, 1] / rj2) * d1 + (s02 + sigma[j, 0, 2] / rj2) * d2
             t1 = (s10 + sigma[j, 1, 0] / rj2) * d0 + (s11 + sigma[j, 1, 1] / rj2) * d1 + (s12 + sigma[j, 1, 2] / rj2) * d2
             t2 = (s20 + sigma[j, 2, 0] / rj2) * d0 + (s21 + sigma[j, 2, 1] / rj2) * d1 + (s22 + sigma[j, 2, 2] / rj2) * d2
-            # pair viscosity: the mean over fluid pairs, the fluid particle's own at a wall
-            mu_p = 0.5 * (mui + (mu[j] if fluid_j else mui))
-            cm = wm * 2.0 * mu_p * r2 / (rhoi * rhoj * (r2 + eta2))
+            cm = wm * 2.0 * mui * r2 / (rhoi * rhoj * (r2 + eta2))
             a0 += mf * (ws * t0 + cm * (ui0 - v_visc[j, 0]))
             a1 += mf * (ws * t1 + cm * (ui1 - v_visc[j, 1]))
             a2 += mf * (ws * t2 + cm * (ui2 - v_visc[j, 2]))
