@@ -42,7 +42,7 @@ class NumericsParams:
     c0: float = param(0.0, "sound speed; 0 derives it from the expected maximum speed at Mach 0.1", "m/s", lo=0.0)
     rho0: float = param(1000.0, "reference density", "kg/m^3", lo=0.0, lo_open=True)
     viscosity: str = param("stress", "viscous term: the seed's Newtonian stress (eq. 15-16), Morris 1997 "
-                           "laminar viscosity, the Morris term solved implicitly after each step (no viscous "
+                           "laminar viscosity, the Morris term solved implicitly after each kick (no viscous "
                            "time-step limit), or none", choices=tuple(VISCOSITY))
     mu: float = param(1.0e-3, "dynamic viscosity", "Pa s", lo=0.0)
     lam: float | None = param(None, "second viscosity lambda; none means -2 mu / dim (zero bulk viscosity)", "Pa s")

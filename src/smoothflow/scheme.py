@@ -27,7 +27,7 @@ NO_CLOCK = Stopwatch()
 
 EOS = {"tait": core.TAIT, "linear": core.LINEAR}
 #: viscous term -> what the explicit passes compute (``implicit``: none; the
-#: Morris term is solved after each step instead, :meth:`Scheme.viscous_step`)
+#: Morris term is solved after each kick instead, :meth:`Scheme.viscous_step`)
 VISCOSITY = {"stress": core.VISC_STRESS, "morris": core.VISC_MORRIS, "implicit": core.VISC_NONE,
              "none": core.VISC_NONE}
 #: tolerance (relative residual) and iteration cap of the implicit viscous solve
@@ -214,11 +214,11 @@ class Scheme:
         viscous term over ``dt``, backward Euler
         (:func:`~smoothflow._core.physics.implicit_viscosity`), with the
         viscosities of the last evaluation; needs a neighbour list valid for
-        ``pa.x``. The walls' ghost velocities come from the velocities at
-        the start of the step, ``v_before``: those of the last evaluation
-        (at the half step) lead the solution by F dt / 2 and would leave a
-        channel's steady profile off by as much; from ``v_before`` the
-        steady state is exact. Returns (CG iterations, residual)."""
+        ``pa.x``. The walls' ghost velocities come from the velocities
+        before the kick, ``v_before``: from the kicked ones they would lead
+        the solution by the kick (F dt) and leave a channel's steady profile
+        off by as much (16 % low, measured); from ``v_before`` the steady
+        state is exact. Returns (CG iterations, residual)."""
         W = self.W
         v_star = pa.v
         pa.v = v_before

@@ -496,7 +496,7 @@ def implicit_viscosity(x, m, rho, kind, nbr_start, nbr_j, period, h, kid, sigma_
     diag = np.ones(n)
     fluid = kind == FLUID
     b = np.zeros((n, dim))
-    for i in nb.prange(n):
+    for i in range(n):
         if not fluid[i]:
             continue
         for d in range(dim):
