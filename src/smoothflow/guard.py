@@ -93,7 +93,7 @@ class Guard:
         e_ref = 0.5 * pa.m[pa.fluid].sum() * (0.1 * sim.scheme.c0) ** 2  # only now: it costs a pass
         if gain > self.energy_jump * max(ke_before, e_ref):
             speed = np.linalg.norm(pa.v, axis=1)
-            fast = pa.fluid & (speed >= np.sort(speed[pa.fluid])[-min(5, int(pa.fluid.sum()))])
+            fast = _largest(speed, pa.fluid)
             raise sim.blow_up("energy jump", f"kinetic energy {ke_before:.4g} -> {ke:.4g} J in one step "
                               f"(allowed gain {self.energy_jump:g} x {max(ke_before, e_ref):.4g} J)",
                               fast, speed, "|u| [m/s]")
@@ -103,9 +103,14 @@ class Guard:
         if self.dt_floor > 0 and dt < self.dt_floor * dt_first:
             pa = sim.particles
             acc = np.linalg.norm(sim.work.dv_dt, axis=1)
-            worst = pa.fluid & (acc >= np.sort(acc[pa.fluid])[-min(5, int(pa.fluid.sum()))])
+            worst = _largest(acc, pa.fluid)
             raise sim.blow_up("dt floor", f"dt = {dt:.3g} s < {self.dt_floor:g} x the first step {dt_first:.3g} s",
                               worst, acc, "|a| [m/s^2]")
+
+
+def _largest(value: np.ndarray, mask: np.ndarray, k: int = 5) -> np.ndarray:
+    """Mask of the (about) ``k`` rows of ``mask`` with the largest ``value``."""
+    return mask & (value >= np.sort(value[mask])[-min(k, int(mask.sum()))])
 
 
 def describe(check: str, what: str, sim, bad: np.ndarray, value: np.ndarray | None, label: str) -> BlowUp:

@@ -3,7 +3,8 @@ water-level gauges, each written as CSV as it goes and plotted at the end.
 
 Every recorder has ``attach()`` (register its callbacks), ``state()`` and
 ``restore(arrays)`` (its samples in checkpoints) and ``write()`` (the CSV,
-rewritten atomically; also called at the end with the PNG).
+rewritten atomically; also called at the end with the PNG). :class:`Table`
+is their shared base, also that of the dam break's surge-front recorder.
 """
 
 from __future__ import annotations
@@ -21,7 +22,8 @@ from .particles import FLUID, WALL
 WRITE_EVERY = 10
 
 
-def _plt():
+def pyplot():
+    """matplotlib.pyplot on the Agg backend (no display needed)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -30,7 +32,7 @@ def _plt():
     return plt
 
 
-class _Table:
+class Table:
     """Rows of floats under a header, sampled every ``interval`` seconds by
     ``sample(sim)``, kept in memory and in ``out/<name>.csv``, drawn at the
     end by ``figure(sim, rows) -> matplotlib figure`` into ``out/<name>.png``."""
@@ -52,7 +54,7 @@ class _Table:
         fig = self.figure(sim, self.array())
         fig.tight_layout()
         save_figure(fig, self.path.with_suffix(".png"))
-        _plt().close(fig)
+        pyplot().close(fig)
 
     def add(self, row) -> None:
         self.rows.append([float(v) for v in row])
@@ -78,7 +80,7 @@ class _Table:
         self.write()
 
 
-class Integrals(_Table):
+class Integrals(Table):
     """At every output time: number of fluid particles, fluid mass, kinetic
     energy ``sum m |u|^2 / 2``, momentum ``sum m u``, ``max |rho/rho0 - 1|``
     and the wall collisions so far. ``integrals.csv`` and ``integrals.png``."""
@@ -98,7 +100,7 @@ class Integrals(_Table):
                   *(m[:, None] * v).sum(0), err, sim.stats.collisions])
 
     def figure(self, sim, a: np.ndarray):
-        fig, axes = _plt().subplots(2, 2, figsize=(10, 6.5), dpi=110, sharex=True)
+        fig, axes = pyplot().subplots(2, 2, figsize=(10, 6.5), dpi=110, sharex=True)
         t = a[:, 0]
         axes[0, 0].plot(t, a[:, 4])
         axes[0, 0].set_ylabel("kinetic energy [J]")
@@ -120,7 +122,7 @@ class Integrals(_Table):
         return fig
 
 
-class Probes(_Table):
+class Probes(Table):
     """Pressure and velocity at fixed points, by Shepard-normalised kernel
     interpolation (:func:`~smoothflow.diagnostics.interpolate`: sum_j f_j W_j
     V_j / sum_j W_j V_j): the pressure over fluid and wall particles (walls
@@ -156,7 +158,7 @@ class Probes(_Table):
 
     def figure(self, sim, a: np.ndarray):
         dim = sim.domain.dim
-        fig, (ax_p, ax_u) = _plt().subplots(2, 1, figsize=(9, 6), dpi=110, sharex=True)
+        fig, (ax_p, ax_u) = pyplot().subplots(2, 1, figsize=(9, 6), dpi=110, sharex=True)
         for k, name in enumerate(self.names):
             col = 1 + k * (1 + dim)
             ax_p.plot(a[:, 0], a[:, col], label=name)
@@ -171,7 +173,7 @@ class Probes(_Table):
         return fig
 
 
-class Gauges(_Table):
+class Gauges(Table):
     """Water level along lines: the line from ``start`` to ``end`` is sampled
     every dx / 4, and the level is the distance from ``start`` of the last
     sample where the fluid's kernel sum sum_j W_j V_j (1 inside the fluid,
@@ -207,7 +209,7 @@ class Gauges(_Table):
         self.add([sim.t] + [self.level(sim, a, b) for a, b in self.lines])
 
     def figure(self, sim, a: np.ndarray):
-        fig, ax = _plt().subplots(figsize=(9, 4), dpi=110)
+        fig, ax = pyplot().subplots(figsize=(9, 4), dpi=110)
         for k, name in enumerate(self.names):
             ax.plot(a[:, 0], a[:, 1 + k], label=name)
         ax.set(xlabel="t [s]", ylabel="water level along the gauge [m]", title=f"{sim.name}: gauges")

@@ -13,15 +13,13 @@ show the curve shifted by the same amount in T, always beside the raw one.
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from ..diagnostics import front_position
 from ..geometry import lattice
-from ..output import atomic, save_figure
+from ..measure import Table, pyplot
 from ..params import NumericsParams, param
 from ..reference import martin_moyce
 from .common import tank_run
@@ -68,61 +66,27 @@ def build(p: Params, out=None):
     return sim
 
 
-class FrontRecorder:
-    """Samples the surge front, appends it to ``front.csv`` as it goes, and
-    plots it against Martin & Moyce at the end."""
+class FrontRecorder(Table):
+    """Samples the surge front into ``front.csv`` (t, x, and the
+    dimensionless T = t sqrt(2g/a), Z = x/a) and plots it against Martin &
+    Moyce at the end."""
 
     def __init__(self, sim, p: Params):
-        self.sim, self.p = sim, p
-        self.rows: list[tuple[float, float]] = []
-        self.path = Path(sim.out) / "front.csv" if sim.out is not None else None
-
-    def attach(self) -> None:
-        self._write_csv()
-        self.sim.add_callback(self.p.front_interval, self.sample)
-        self.sim.finals.append(self.plot)
-
-    def _write_csv(self) -> None:
-        """Rewrite ``front.csv`` with every sample so far (atomically: a
-        killed run leaves a complete file)."""
-        if self.path is None:
-            return
-        k = np.sqrt(2 * self.p.g / self.p.a)
-        with atomic(self.path) as f:
-            w = csv.writer(f)
-            w.writerow(["t_s", "front_x_m", "T", "Z"])
-            for t, x in self.rows:
-                w.writerow([f"{t:.6g}", f"{x:.6g}", f"{t * k:.6g}", f"{x / self.p.a:.6g}"])
+        super().__init__(sim, "front", ["t_s", "front_x_m", "T", "Z"], p.front_interval)
+        self.p = p
 
     def sample(self, sim) -> None:
         sim.neighbours.update(sim.particles.x)
-        self.rows.append((sim.t, front_position(sim.particles, sim.neighbours)))
-        self._write_csv()
-
-    def state(self) -> dict[str, np.ndarray]:
-        """The samples so far, for checkpoints."""
-        return {"rows": np.array(self.rows, float).reshape(-1, 2)}
-
-    def restore(self, state: dict) -> None:
-        """Take the samples of a checkpoint (and rewrite ``front.csv``)."""
-        self.rows = [tuple(r) for r in state["rows"].tolist()]
-        self._write_csv()
+        x = front_position(sim.particles, sim.neighbours)
+        self.add([sim.t, x, sim.t * np.sqrt(2 * self.p.g / self.p.a), x / self.p.a])
 
     def TZ(self) -> np.ndarray:
         """Rows (T, Z) of the samples so far."""
-        r = np.array(self.rows)
-        return np.column_stack([r[:, 0] * np.sqrt(2 * self.p.g / self.p.a), r[:, 1] / self.p.a])
+        return self.array()[:, 2:4]
 
-    def plot(self, sim) -> None:
-        if self.path is None:
-            return
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        TZ = self.TZ()
-        fig, ax = plt.subplots(figsize=(6, 4.5), dpi=120)
+    def figure(self, sim, rows: np.ndarray):
+        TZ = rows[:, 2:4]
+        fig, ax = pyplot().subplots(figsize=(6, 4.5), dpi=120)
         ax.plot(TZ[:, 0], TZ[:, 1], "-", label=f"smoothflow, a/dx = {self.p.resolution}")
         ax.plot(TZ[:, 0] + TIME_SHIFT, TZ[:, 1], "--", label=f"same, shifted by $\\Delta T$ = {TIME_SHIFT}")
         for which, mk in (("pysph", "o"), ("lethe", "s")):
@@ -135,9 +99,7 @@ class FrontRecorder:
         ax.set_title("Dam break surge front")
         ax.grid(alpha=0.3)
         ax.legend()
-        fig.tight_layout()
-        save_figure(fig, self.path.with_suffix(".png"))
-        plt.close(fig)
+        return fig
 
 
 def front_error(TZ: np.ndarray, which: str, T_range=(0.5, 2.5), shift: float = 0.0) -> np.ndarray:
