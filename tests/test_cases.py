@@ -25,6 +25,7 @@ SMOKE = {
     "channel": dict(resolution=8, end_time=0.005, output_interval=0.0025, sample_times="0.005"),
     "taylor_green": dict(resolution=12, end_time=0.01, output_interval=0.005),
     "cavity": dict(resolution=10, end_time=0.02, output_interval=0.01),
+    "melting": dict(resolution=6, end_time=0.02, output_interval=0.01),
 }
 
 

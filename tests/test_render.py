@@ -122,7 +122,7 @@ def test_vorticity_in_chunks_matches_one_pass():
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--field", "temperature"], "--field 'temperature' is not known; allowed: speed, pressure, density, vorticity"),
+    (["--field", "colour"], "--field 'colour' is not known; allowed: speed, pressure, density, vorticity, temperature"),
     (["--format", "avi"], "--format 'avi' is not known; allowed: mp4, gif, png"),
     (["--fps", "0"], "--fps 0: must be at least 1"),
 ])

@@ -44,7 +44,7 @@ def test_generalised_stress_of_a_simple_shear():
     kind = np.array([0, 0, 0, 1], np.int8)
     sigma, mu = np.zeros((4, 2, 2)), np.zeros(4)
     r = Rheology("power_law", K=2.0, n=1.5)
-    core.generalised_stress(grad_v, kind, *r.args(), sigma, mu)
+    core.generalised_stress(grad_v, kind, *r.args(), np.zeros(0), 0.0, 0.0, sigma, mu)
     assert mu[:3] == pytest.approx(2.0 * gamma**0.5)
     assert sigma[0, 0, 1] == sigma[0, 1, 0] == pytest.approx(2.0 * gamma**1.5)
     assert sigma[0, 0, 0] == 0.0 and sigma[0, 1, 1] == 0.0

@@ -304,7 +304,7 @@ def main(argv=None) -> int:
     bench.add_argument("--json", metavar="FILE", help="also write the results as a JSON list")
     rend = sub.add_parser("render", help="movie or pictures of a run's snapshots")
     rend.add_argument("run_dir", metavar="RUN_DIR", help="run folder written by 'smoothflow run'")
-    rend.add_argument("--field", default="speed", help="speed (default), pressure, density or vorticity")
+    rend.add_argument("--field", default="speed", help="speed (default), pressure, density, vorticity or temperature")
     rend.add_argument("--format", default="mp4", help="mp4 (default; a GIF if ffmpeg is missing), gif, or png "
                       "(one picture per snapshot in a folder)")
     rend.add_argument("--fps", type=int, default=10, help="frames per second of a movie (default 10)")

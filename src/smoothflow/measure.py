@@ -83,21 +83,28 @@ class Table:
 class Integrals(Table):
     """At every output time: number of fluid particles, fluid mass, kinetic
     energy ``sum m |u|^2 / 2``, momentum ``sum m u``, ``max |rho/rho0 - 1|``
-    and the wall collisions so far. ``integrals.csv`` and ``integrals.png``."""
+    and the wall collisions so far; with heat conduction also the fluid's
+    heat ``sum m c_p T`` and its mean temperature. ``integrals.csv`` and
+    ``integrals.png``."""
 
     def __init__(self, sim, interval: float):
         dim = sim.domain.dim
+        self.heat = sim.scheme.heat
         super().__init__(sim, "integrals", ["t_s", "step", "n_fluid", "mass_kg", "kinetic_energy_J"]
                          + [f"momentum_{'xyz'[d]}_kg_m_s" for d in range(dim)]
-                         + ["max_density_error", "collisions"], interval)
+                         + ["max_density_error", "collisions"]
+                         + (["heat_J", "mean_T_K"] if self.heat is not None else []), interval)
 
     def sample(self, sim) -> None:
         pa = sim.particles
         f = pa.fluid
         m, v = pa.m[f], pa.v[f]
         err = np.abs(pa.rho[f] / sim.scheme.rho0 - 1.0).max() if f.any() else 0.0
+        heat = []
+        if self.heat is not None:
+            heat = [self.heat.c_p * (m * pa.T[f]).sum(), (m * pa.T[f]).sum() / m.sum()]
         self.add([sim.t, sim.step_count, f.sum(), m.sum(), 0.5 * (m * (v * v).sum(1)).sum(),
-                  *(m[:, None] * v).sum(0), err, sim.stats.collisions])
+                  *(m[:, None] * v).sum(0), err, sim.stats.collisions, *heat])
 
     def figure(self, sim, a: np.ndarray):
         fig, axes = pyplot().subplots(2, 2, figsize=(10, 6.5), dpi=110, sharex=True)
@@ -111,8 +118,10 @@ class Integrals(Table):
         m0 = a[0, 3] if a[0, 3] else 1.0
         axes[1, 0].plot(t, a[:, 3] / m0 - 1.0, label="mass / initial - 1")
         axes[1, 0].plot(t, a[:, 2] / a[0, 2] - 1.0, "--", label="fluid particles / initial - 1")
+        if self.heat is not None:
+            axes[1, 0].plot(t, a[:, -2] / a[0, -2] - 1.0, ":", label="heat / initial - 1")
         axes[1, 0].legend(fontsize=8)
-        axes[1, 1].plot(t, 100 * a[:, -2])
+        axes[1, 1].plot(t, 100 * a[:, 5 + sim.domain.dim])
         axes[1, 1].set_ylabel("max |rho/rho0 - 1| [%]")
         for ax in axes[1]:
             ax.set_xlabel("t [s]")

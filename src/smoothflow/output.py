@@ -44,7 +44,7 @@ def remove_partial(out: Path) -> int:
 FIELDS = {
     "x": ("position", "m"), "v": ("velocity", "m/s"), "m": ("mass", "kg (per unit depth in 2D: kg/m)"),
     "rho": ("density", "kg/m^3"), "kind": ("kind", "0 fluid, 1 wall"), "id": ("id", ""), "p": ("pressure", "Pa"),
-    "speed": ("speed", "m/s"),
+    "speed": ("speed", "m/s"), "T": ("temperature", "K"), "k": ("conductivity", "W/(m K)"),
 }
 
 

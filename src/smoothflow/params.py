@@ -10,10 +10,15 @@ import types
 import typing
 from dataclasses import MISSING, dataclass, field, fields, replace
 
+from .heat import Heat
 from .integrators import INTEGRATORS
 from .kernels import KERNELS
 from .rheology import MODELS, REGULARISATIONS, Rheology
 from .scheme import DIFFUSION, EOS, SHIFTING, VISCOSITY, WALLS
+
+
+#: heat conduction models (``heat`` key)
+HEAT = ("none", "cleary_monaghan")
 
 
 class ConfigError(ValueError):
@@ -63,6 +68,17 @@ class NumericsParams:
                           "regularisation = cap)", "Pa s", lo=0.0)
     regularisation: str = param("papanastasiou", "of the yield stress: Papanastasiou (1987) or the mu_max cap",
                                 choices=tuple(REGULARISATIONS))
+    heat: str = param("none", "heat conduction: none, or the SPH heat equation of Cleary & Monaghan 1999 "
+                      "(the particles then carry a temperature)", choices=HEAT)
+    conductivity: float = param(0.6, "thermal conductivity k of the fluid (heat = cleary_monaghan)", "W/(m K)",
+                                lo=0.0, lo_open=True)
+    heat_capacity: float = param(4186.0, "specific heat capacity c_p (heat = cleary_monaghan)", "J/(kg K)",
+                                 lo=0.0, lo_open=True)
+    T0: float = param(293.15, "initial temperature of the fluid (and of insulating walls)", "K", lo=0.0)
+    beta_T: float = param(0.0, "temperature coefficient of the viscosity: mu(T) = exp(-beta_T (T - T_ref)) "
+                          "mu(T_ref), for every viscosity parameter and the yield stress (0: none)", "1/K",
+                          lo=-1.0, hi=1.0)
+    T_ref: float = param(293.15, "temperature at which the viscosity parameters hold", "K", lo=0.0)
     alpha: float = param(0.02, "Monaghan artificial viscosity alpha (0: off)", lo=0.0, hi=2.0)
     beta: float = param(0.0, "Monaghan artificial viscosity beta", lo=0.0, hi=4.0)
     diffusion: str = param("fourtakas", "density diffusion (delta-SPH)", choices=tuple(DIFFUSION))
@@ -103,6 +119,15 @@ class NumericsParams:
             out.append(f"dt = {self.dt!r} s: must be smaller than end_time = {self.end_time!r} s")
         if self.on_blowup == "rollback" and self.retries == 0:
             out.append("retries = 0: on_blowup = 'rollback' needs at least one")
+        if self.beta_T != 0.0:
+            if self.heat == "none":
+                out.append(f"beta_T = {self.beta_T!r}: a temperature-dependent viscosity needs heat = cleary_monaghan")
+            elif self.viscosity not in ("stress", "implicit"):
+                out.append(f"viscosity = {self.viscosity!r}: a temperature-dependent viscosity (beta_T != 0) needs "
+                           f"stress or implicit")
+            if self.lam is not None:
+                out.append(f"lam = {self.lam!r}: a temperature-dependent viscosity takes lambda = -2 mu / dim; "
+                           f"leave lam unset")
         if self.rheology != "newtonian":
             out += self.rheology_model().problems()
             if self.viscosity not in ("stress", "implicit"):
@@ -111,6 +136,12 @@ class NumericsParams:
             if self.lam is not None:
                 out.append(f"lam = {self.lam!r}: a non-Newtonian fluid takes lambda = -2 mu / dim; leave lam unset")
         return out
+
+    def heat_model(self) -> Heat | None:
+        """The heat conduction these parameters describe, or None."""
+        if self.heat == "none":
+            return None
+        return Heat(self.conductivity, self.heat_capacity, self.beta_T, self.T_ref)
 
     def rheology_model(self) -> Rheology:
         """The viscosity model these parameters describe."""

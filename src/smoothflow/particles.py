@@ -29,6 +29,11 @@ class Particles:
         Permanent particle number, unchanged by reordering.
     p : (N,) float64
         Pressure [Pa], from the equation of state (derived each step).
+    T : (N,) float64 or None
+        Temperature [K] (runs with heat conduction, :mod:`smoothflow.heat`).
+    k : (N,) float64 or None
+        Thermal conductivity [W/(m K)]; a wall particle with k > 0 holds its
+        temperature, with k = 0 it insulates.
     """
 
     x: np.ndarray
@@ -38,6 +43,8 @@ class Particles:
     kind: np.ndarray
     id: np.ndarray = field(default=None)
     p: np.ndarray = field(default=None)
+    T: np.ndarray = field(default=None)
+    k: np.ndarray = field(default=None)
 
     def __post_init__(self):
         self.x = np.array(self.x, dtype=np.float64)
@@ -50,6 +57,11 @@ class Particles:
         self.kind = np.array(np.broadcast_to(self.kind, (n,)), dtype=np.int8)
         self.id = np.arange(n, dtype=np.int64) if self.id is None else np.asarray(self.id, np.int64)
         self.p = np.zeros(n) if self.p is None else np.asarray(self.p, np.float64)
+        if (self.T is None) != (self.k is None):
+            raise ValueError("T and k go together: give both (heat conduction) or neither")
+        if self.T is not None:
+            self.T = np.array(np.broadcast_to(self.T, (n,)), dtype=np.float64)
+            self.k = np.array(np.broadcast_to(self.k, (n,)), dtype=np.float64)
         self._fluid = None
 
     @property
@@ -69,8 +81,8 @@ class Particles:
         return self._fluid
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """Every per-particle field by name."""
-        return {f.name: getattr(self, f.name) for f in fields(self)}
+        """Every per-particle field by name (T and k only with heat conduction)."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if getattr(self, f.name) is not None}
 
     def permute(self, order: np.ndarray) -> None:
         """Reorder every array by ``order`` (e.g. a cell sort, for locality)."""
@@ -80,11 +92,17 @@ class Particles:
 
     @classmethod
     def concat(cls, *parts: "Particles") -> "Particles":
-        """Join particle sets (ids renumbered from 0)."""
+        """Join particle sets (ids renumbered from 0). If some carry a
+        temperature, the others get T = 0 K and k = 0 (insulating)."""
+        heat = {}
+        if any(q.T is not None for q in parts):
+            heat = {f: np.concatenate([getattr(q, f) if q.T is not None else np.zeros(q.n) for q in parts])
+                    for f in ("T", "k")}
         return cls(
             x=np.concatenate([q.x for q in parts]),
             v=np.concatenate([q.v for q in parts]),
             m=np.concatenate([q.m for q in parts]),
             rho=np.concatenate([q.rho for q in parts]),
             kind=np.concatenate([q.kind for q in parts]),
+            **heat,
         )

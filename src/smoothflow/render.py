@@ -31,6 +31,7 @@ FIELDS = {
     "pressure": ("Pa", "plasma", "plasma"),
     "density": ("kg/m^3", "berlin", "coolwarm"),
     "vorticity": ("1/s", "berlin", "coolwarm"),
+    "temperature": ("K", "inferno", "inferno"),
 }
 FORMATS = ("mp4", "gif", "png")
 WALL_COLOUR = "0.82"
@@ -55,6 +56,12 @@ def problems(run_dir, field: str, fmt: str, fps: int) -> list[str]:
         out.append(f"run folder {run_dir}: no snapshots (expected h5/snap_00000.h5, ... written by 'smoothflow run')")
     if field not in FIELDS:
         out.append(f"--field {field!r} is not known; allowed: {', '.join(FIELDS)}")
+    elif field == "temperature" and not out:
+        import h5py
+
+        with h5py.File(snapshots(run_dir)[0], "r") as f:
+            if "T" not in f:
+                out.append(f"--field temperature: the run {run_dir} has no temperature (it ran with heat = none)")
     if fmt not in FORMATS:
         out.append(f"--format {fmt!r} is not known; allowed: {', '.join(FORMATS)}")
     if fps < 1:
@@ -137,6 +144,8 @@ def field_values(fields: dict, attrs: dict, field: str) -> np.ndarray:
         return fields["p"][fluid]
     if field == "density":
         return fields["rho"][fluid]
+    if field == "temperature":
+        return fields["T"][fluid]
     domain = Domain(attrs["lo"], attrs["hi"], attrs["periodic"]) if "periodic" in attrs else None
     return vorticity(fields["x"][fluid], fields["v"][fluid], fields["m"][fluid], fields["rho"][fluid],
                      float(attrs["h"]), str(attrs["kernel"]), domain=domain)
@@ -145,10 +154,13 @@ def field_values(fields: dict, attrs: dict, field: str) -> np.ndarray:
 def colour_limits(field: str, values: np.ndarray, rho0: float) -> tuple[float, float]:
     """Robust colour range of ``values`` (all frames together): 0 to the
     99th percentile of speed, 1st to 99th percentile of pressure, symmetric
-    about 0 for vorticity and about ``rho0`` for density."""
+    about 0 for vorticity and about ``rho0`` for density, the whole range
+    of temperature."""
     if values.size == 0:
         return 0.0, 1.0
-    if field == "vorticity":
+    if field == "temperature":
+        lo, hi = values.min(), values.max()
+    elif field == "vorticity":
         half = np.percentile(np.abs(values), 99)
         lo, hi = -half, half
     elif field == "density":

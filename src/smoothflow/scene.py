@@ -25,6 +25,8 @@ domain, so that no fluid particle overlaps a wall particle::
 
     [[wall]]                       # box | circle | sphere | polygon | polyline | plane; optional velocity
     polyline = { points = [[0, 1], [0, 0], [2, 0], [2, 1]] }    # a U-shaped container
+    temperature = 350.0            # optional, with [material] heat = "cleary_monaghan": a wall held at
+                                   # this temperature [K]; walls without one insulate
     velocity = [0.0, 0.0]          # a wall velocity: its particles carry it and stay in place (a lid),
     moving = false                 # or, with moving = true, move with it (a piston)
 
@@ -47,7 +49,10 @@ right-hand side of the line walked from its first point: list a
 container's inner contour counter-clockwise and the fluid is on the left),
 ``plane = {point, normal, thickness}`` (a wall slab behind the plane, the
 fluid side being the one the normal points to; the plane also stops
-particles as a collision wall). Fluid takes the lattice points inside a
+particles as a collision wall). With ``heat = "cleary_monaghan"`` in
+``[material]`` (and its ``conductivity``, ``heat_capacity``, ``T0``,
+``beta_T``, ``T_ref``), a fluid shape may set its own initial
+``temperature`` and a wall shape the temperature it is held at. Fluid takes the lattice points inside a
 fluid shape and not inside a wall. With gravity, the fluid starts at
 hydrostatic pressure below the top of its shape in the same lattice column.
 
@@ -75,7 +80,8 @@ from .walls import Planes
 
 TOP = ("name", "dim", "dx", "u_ref", "gravity", "domain", "material", "numerics", "fluid", "wall", "probe",
        "gauge", "measure")
-MATERIAL = ("rho0", "mu", "lam", "viscosity", "eos", "gamma", "c0")
+MATERIAL = ("rho0", "mu", "lam", "viscosity", "eos", "gamma", "c0", "heat", "conductivity", "heat_capacity", "T0",
+            "beta_T", "T_ref")
 FLUID_SHAPES = ("box", "circle", "sphere", "polygon")
 WALL_SHAPES = FLUID_SHAPES + ("polyline", "plane")
 #: keys ``--set`` changes at the top of a scene; the others go to [numerics]
@@ -134,6 +140,7 @@ class Shape:
     spec: dict
     velocity: np.ndarray
     moving: bool = False
+    temperature: float | None = None
 
     def contains(self, x: np.ndarray, dx: float) -> np.ndarray:
         s = self.spec
@@ -192,8 +199,12 @@ class Scene:
 
 def _shape(check: _Check, key: str, table: dict, allowed: tuple, dim: int, layers_dx: float) -> Shape | None:
     present = [k for k in allowed if k in table]
-    check.keys(key, table, allowed + (("velocity",) if allowed == FLUID_SHAPES else ("velocity", "moving")))
+    check.keys(key, table, allowed + (("velocity", "temperature") if allowed == FLUID_SHAPES
+                                      else ("velocity", "moving", "temperature")))
     moving = table.get("moving", False)
+    temperature = check.number(f"{key}.temperature", table["temperature"]) if "temperature" in table else None
+    if temperature is not None and temperature < 0:
+        check.bad(f"{key}.temperature", temperature, "must be >= 0 (kelvin)")
     if not isinstance(moving, bool):
         check.bad(f"{key}.moving", moving, "expected true or false")
     if len(present) != 1:
@@ -239,7 +250,7 @@ def _shape(check: _Check, key: str, table: dict, allowed: tuple, dim: int, layer
                 spec["normal"] = spec["normal"] / norm
     if velocity is None or any(v is None for v in spec.values()):
         return None
-    return Shape(kind, spec, velocity, moving is True)
+    return Shape(kind, spec, velocity, moving is True, temperature)
 
 
 def load(source, sets: list[str] | tuple = ()) -> Scene:
@@ -333,6 +344,10 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
             else:
                 target[name] = (check.vector(f"{key}.start", t.get("start"), dim),
                                 check.vector(f"{key}.end", t.get("end"), dim))
+    if params is not None and params.heat == "none":
+        for shape, key in [(sh, f"{g}[{k}]") for g in ("fluid", "wall") for k, sh in enumerate(shapes[g])]:
+            if shape is not None and shape.temperature is not None:
+                check.bad(f"{key}.temperature", shape.temperature, "needs heat = 'cleary_monaghan' in [material]")
     measure = check.keys("measure", data.get("measure", {}), ("interval",))
     interval = check.number("measure.interval", measure["interval"], positive=True) if "interval" in measure else None
     if check.problems:
@@ -355,11 +370,15 @@ def build(scene: Scene, out=None):
     in_wall = np.zeros(len(grid), bool)
     moves = np.zeros(len(grid), bool)
     v = np.zeros_like(grid)
+    T = np.full(len(grid), p.T0)
+    k = np.zeros(len(grid))  # walls insulate unless held at a temperature
     for shape in scene.walls:
         inside = shape.contains(grid, dx)
         in_wall |= inside
         moves[inside] = shape.moving
         v[inside] = shape.velocity
+        if shape.temperature is not None:
+            T[inside], k[inside] = shape.temperature, p.conductivity
     in_fluid = np.zeros(len(grid), bool)
     top = np.full(len(grid), -np.inf)  # the fluid surface above each point, for the hydrostatic start
     column = np.unique(np.rint(np.delete(grid, 1, axis=1) / dx), axis=0, return_inverse=True)[1].ravel()
@@ -367,6 +386,9 @@ def build(scene: Scene, out=None):
         inside = shape.contains(grid, dx) & ~in_wall
         in_fluid |= inside
         v[inside] = shape.velocity
+        k[inside] = p.conductivity
+        if shape.temperature is not None:
+            T[inside] = shape.temperature
         surface = np.full(column.max() + 1, -np.inf)
         np.maximum.at(surface, column[inside], grid[inside, 1] + 0.5 * dx)
         top[inside] = surface[column[inside]]
@@ -384,8 +406,12 @@ def build(scene: Scene, out=None):
     rho = np.full(len(xf), p.rho0)
     if g[1] < 0:
         rho = density_from_pressure(scheme, p.rho0 * -g[1] * (top[in_fluid] - xf[:, 1]))
-    pa = Particles.concat(Particles(x=xf, v=v[in_fluid], m=mass, rho=rho, kind=FLUID),
-                          Particles(x=grid[in_wall], v=v[in_wall], m=mass, rho=p.rho0, kind=WALL))
+
+    def heat(sel):
+        return dict(T=T[sel], k=k[sel]) if scheme.heat is not None else {}
+
+    pa = Particles.concat(Particles(x=xf, v=v[in_fluid], m=mass, rho=rho, kind=FLUID, **heat(in_fluid)),
+                          Particles(x=grid[in_wall], v=v[in_wall], m=mass, rho=p.rho0, kind=WALL, **heat(in_wall)))
     planes = [s.spec for s in scene.walls if s.kind == "plane"]
     walls = Planes([s["point"] for s in planes], [s["normal"] for s in planes], p.restitution) if planes else None
     moving = pa.id[xf.shape[0]:][moves[in_wall]]  # walls follow the fluid in the particle set

@@ -14,6 +14,7 @@ import numpy as np
 
 from ._core import physics as core
 from ._core import physics2d, physics3d
+from .heat import Heat
 from .kernels import Kernel
 from .particles import Particles
 from .rheology import Rheology
@@ -24,6 +25,8 @@ PASSES = {2: physics2d, 3: physics3d}
 
 #: the default clock of the stage methods: times into a dict nobody reads
 NO_CLOCK = Stopwatch()
+#: the temperatures passed to the core when there are none
+NO_T = np.zeros(0)
 
 EOS = {"tait": core.TAIT, "linear": core.LINEAR}
 #: viscous term -> what the explicit passes compute (``implicit``: none; the
@@ -89,6 +92,9 @@ class Scheme:
     rheology : Rheology
         The viscosity model; Newtonian (``mu``) by default, otherwise
         ``mu(gamma_dot)`` per particle with lambda = -2 mu / dim.
+    heat : Heat or None
+        Heat conduction (the particles then carry ``T`` and ``k``) and the
+        temperature dependence of the viscosity; None: no temperature.
     """
 
     dim: int
@@ -113,6 +119,7 @@ class Scheme:
     dx: float = 0.0
     u_ref: float = 0.0
     rheology: Rheology = Rheology()
+    heat: Heat | None = None
 
     def __post_init__(self):
         for key, value, allowed in (
@@ -130,8 +137,16 @@ class Scheme:
         problems = self.rheology.problems()
         if problems:
             raise ValueError("; ".join(problems))
-        if self.rheology.model != "newtonian" and self.viscosity not in ("stress", "implicit"):
-            raise ValueError(f"rheology {self.rheology.model!r} needs viscosity = stress or implicit")
+        if self.variable_mu and self.viscosity not in ("stress", "implicit"):
+            what = (f"rheology {self.rheology.model!r}" if self.rheology.model != "newtonian"
+                    else "a temperature-dependent viscosity (beta_T != 0)")
+            raise ValueError(f"{what} needs viscosity = stress or implicit")
+
+    @property
+    def variable_mu(self) -> bool:
+        """Whether the viscosity differs between particles (a non-Newtonian
+        fluid, or one whose viscosity depends on the temperature)."""
+        return self.rheology.model != "newtonian" or (self.heat is not None and self.heat.beta_T != 0.0)
 
     @property
     def W(self) -> Kernel:
@@ -152,8 +167,16 @@ class Scheme:
         out[: self.dim] = self.g
         return out
 
-    #: state field <- its rate; a rate naming a particle field is a drift
-    evolved = {"x": "v", "rho": "drho_dt", "v": "dv_dt"}
+    @property
+    def evolved(self) -> dict:
+        """State field <- its rate; a rate naming a particle field is a
+        drift. With heat conduction the temperature is advanced like the
+        density."""
+        out = {"x": "v", "rho": "drho_dt", "v": "dv_dt"}
+        if self.heat is not None:
+            out["T"] = "dT_dt"
+        return out
+
     #: fields advanced by kicks (their rates depend on the positions and on
     #: the drift-type fields); the others are drift-type
     kicked = ("v",)
@@ -176,8 +199,9 @@ class Scheme:
             work.v_visc[:] = pa.v
 
     def density_rate(self, pa: Particles, nbrs, period: np.ndarray, work: "Workspace", clock=NO_CLOCK) -> None:
-        """Stages EOS, wall model, velocity gradient: writes ``drho_dt``,
-        ``grad_v`` and ``sigma`` (seed eqs. 12, 13, 15). ``clock`` (a
+        """Stages EOS, wall model, velocity gradient (and heat conduction):
+        writes ``drho_dt``, ``grad_v``, ``sigma`` (seed eqs. 12, 13, 15),
+        ``mu`` and ``dT_dt``. ``clock`` (a
         :class:`~smoothflow.timing.Stopwatch`) times each stage."""
         with clock("eos_walls"):
             self._pressure_and_walls(pa, nbrs, period, work)
@@ -189,11 +213,21 @@ class Scheme:
                 self.delta, self.c0, self.rho0, self.g3, self.wall == "dynamic", work.grad_v, work.sigma,
                 work.drho_dt,
             )
-            if self.rheology.model != "newtonian":
-                core.generalised_stress(work.grad_v, pa.kind, *self.rheology.args(), work.sigma, work.mu)
+            if self.variable_mu:
+                rheology = self.rheology if self.rheology.model != "newtonian" else Rheology(mu0=self.mu)
+                heat = self.heat or Heat()
+                core.generalised_stress(work.grad_v, pa.kind, *rheology.args(), pa.T if self.heat else NO_T,
+                                        heat.beta_T, heat.T_ref, work.sigma, work.mu)
             elif work.mu_value != self.mu:
                 work.mu[:] = self.mu
                 work.mu_value = self.mu
+        if self.heat is not None:
+            with clock("heat"):
+                args = (pa.x, pa.m, pa.rho)
+                core.wall_temperature(*args, pa.T, pa.k, pa.kind, nbrs.nbr_start, nbrs.nbr_j, period, self.h, W.id,
+                                      W.sigma, work.T_seen)
+                core.heat_conduction(*args, work.T_seen, pa.k, pa.kind, nbrs.nbr_start, nbrs.nbr_j, period, self.h,
+                                     W.id, W.sigma, self.heat.c_p, work.dT_dt)
 
     def acceleration(self, pa: Particles, nbrs, period: np.ndarray, work: "Workspace", clock=NO_CLOCK) -> None:
         """Stages EOS, wall model, momentum: writes ``dv_dt`` (seed eq. 16),
@@ -253,6 +287,9 @@ class Workspace:
                        list build ``near_fluid_build`` (list id, build count)
     mu : (N,)          viscosity of each fluid particle [Pa s] (the constant
                        ``mu_value`` for a Newtonian fluid)
+    dT_dt : (N,)       temperature rate [K/s] (heat conduction)
+    T_seen : (N,)      temperature the heat equation sees (ghost values on
+                       walls held at a temperature) [K]
     """
 
     def __init__(self, n: int, dim: int):
@@ -266,10 +303,12 @@ class Workspace:
         self.near_fluid_build = None
         self.mu = np.zeros(n)
         self.mu_value = None
+        self.dT_dt = np.zeros(n)
+        self.T_seen = np.zeros(n)
 
     def rates(self) -> dict[str, np.ndarray]:
         """The rate arrays by the names used in :attr:`Scheme.evolved`."""
-        return {"dv_dt": self.dv_dt, "drho_dt": self.drho_dt}
+        return {"dv_dt": self.dv_dt, "drho_dt": self.drho_dt, "dT_dt": self.dT_dt}
 
     def permute(self, order: np.ndarray) -> None:
         for name, a in vars(self).items():

@@ -130,6 +130,9 @@ class Simulation:
             raise ValueError(f"on_blowup = {on_blowup!r}: allowed: stop, rollback")
         if particles.dim != domain.dim or scheme.dim != domain.dim:
             raise ValueError(f"dimensions differ: particles {particles.dim}, domain {domain.dim}, scheme {scheme.dim}")
+        if scheme.heat is not None and particles.T is None:
+            raise ValueError("the scheme conducts heat (scheme.heat) but the particles carry no temperature: "
+                             "give Particles T and k")
         self.particles = particles
         self.domain = domain
         self.scheme = scheme
@@ -404,6 +407,8 @@ class Simulation:
         if not finite:
             raise self.blow_up("non-finite", "non-finite velocity, acceleration or density",
                                ~np.isfinite(self._extremes[:, :3]).all(1))
+        if pa.T is not None and not np.isfinite(pa.T).all():
+            raise self.blow_up("non-finite", "non-finite temperature", ~np.isfinite(pa.T))
         if outside:
             raise self.blow_up("outside domain", f"{outside} fluid particles left the domain "
                                f"{self.domain.lo}..{self.domain.hi}", self._extremes[:, 3] > 0,
@@ -425,12 +430,12 @@ class Simulation:
 
     def _nu_max(self) -> float | None:
         """The kinematic viscosity of the viscous step limit: for a
-        non-Newtonian fluid the largest of its particles', but at least the
+        non-Newtonian or temperature-dependent viscosity the largest of the
+        particles', but at least the
         policy's (``mu``, which then stands for the viscosity expected: a
         shear-thickening fluid at rest has almost none, and its first steps
         would be unbounded); None for a Newtonian fluid (the policy's)."""
-        if (self.scheme.rheology.model == "newtonian" or self.scheme.viscosity == "implicit"
-                or not self.particles.fluid.any()):
+        if not self.scheme.variable_mu or self.scheme.viscosity == "implicit" or not self.particles.fluid.any():
             return None
         return max(self.policy.nu, float(self.work.mu[self.particles.fluid].max()) / self.scheme.rho0)
 

@@ -1,4 +1,4 @@
-"""Adaptive time step: acoustic, body-force and viscous limits."""
+"""Adaptive time step: acoustic, body-force, viscous and thermal limits."""
 
 from __future__ import annotations
 
@@ -9,10 +9,12 @@ import numpy as np
 
 @dataclass(frozen=True)
 class TimeStepPolicy:
-    """``dt = C min(h / (c0 + |u|max), sqrt(h / |a|max), 0.125 h^2 / nu)``.
+    """``dt = C min(h / (c0 + |u|max), sqrt(h / |a|max), 0.125 h^2 / nu, 0.125 h^2 / chi)``.
 
-    The acoustic (CFL) limit of Monaghan (1992), the force limit and the
-    viscous limit of Morris et al. (1997).
+    The acoustic (CFL) limit of Monaghan (1992), the force limit, the
+    viscous limit of Morris et al. (1997) and the same diffusion limit for
+    the heat equation (Cleary & Monaghan 1999), with the thermal
+    diffusivity ``chi = k / (rho c_p)``.
 
     Parameters
     ----------
@@ -22,6 +24,8 @@ class TimeStepPolicy:
         Sound speed [m/s].
     nu : float
         Kinematic viscosity [m^2/s] (0: no viscous limit).
+    chi : float
+        Largest thermal diffusivity [m^2/s] (0: no heat equation).
     cfl : float
         Safety factor C.
     dt_fixed : float
@@ -31,6 +35,7 @@ class TimeStepPolicy:
     h: float
     c0: float
     nu: float
+    chi: float = 0.0
     cfl: float = 0.25
     dt_fixed: float = 0.0
 
@@ -41,6 +46,7 @@ class TimeStepPolicy:
         out = {"acoustic": self.h / (self.c0 + u_max)}
         out["force"] = np.sqrt(self.h / a_max) if a_max > 0 else np.inf
         out["viscous"] = 0.125 * self.h**2 / nu if nu > 0 else np.inf
+        out["thermal"] = 0.125 * self.h**2 / self.chi if self.chi > 0 else np.inf
         return out
 
     def __call__(self, u_max: float, a_max: float, nu: float | None = None) -> tuple[float, str]:

@@ -274,17 +274,21 @@ def viscosities(gd, model, reg, K, n, mu0, mu_inf, tau0, m, lam_t, mu_max, out):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def generalised_stress(grad_v, kind, model, reg, K, n, mu0, mu_inf, tau0, m, lam_t, mu_max, sigma, mu):
+def generalised_stress(grad_v, kind, model, reg, K, n, mu0, mu_inf, tau0, m, lam_t, mu_max, T, beta_T, T_ref,
+                       sigma, mu):
     """Stress of a generalised Newtonian fluid from the velocity gradient
     of the last :func:`velocity_gradient` pass, for fluid rows::
 
         D_i = (<grad u>_i + <grad u>_i^T) / 2,   gamma_dot_i = sqrt(2 D_i : D_i)
-        mu_i = mu(gamma_dot_i)                   (:func:`apparent_viscosity`)
+        mu_i = exp(-beta_T (T_i - T_ref)) mu(gamma_dot_i)      (:func:`apparent_viscosity`)
         sigma_i = 2 mu_i D_i - (2 mu_i / dim) tr(D_i) I
 
     seed eq. (15) with a viscosity that depends on the shear rate (and
-    lambda = -2 mu / dim, no bulk viscosity). Writes ``mu`` (the viscosity
-    the Morris wall term of :func:`momentum` then uses) and ``sigma``.
+    lambda = -2 mu / dim, no bulk viscosity) and on the temperature ``T``:
+    the exponential factor scales every viscosity and the yield stress
+    alike (``beta_T = 0``, or an empty ``T``: no temperature dependence).
+    Writes ``mu`` (the viscosity the Morris wall term of :func:`momentum`
+    and the implicit solve then use) and ``sigma``.
     """
     n_p, dim, _ = grad_v.shape
     for i in nb.prange(n_p):
@@ -296,6 +300,8 @@ def generalised_stress(grad_v, kind, model, reg, K, n, mu0, mu_inf, tau0, m, lam
                 d_ab = 0.5 * (grad_v[i, a, b] + grad_v[i, b, a])
                 dd += d_ab * d_ab
         mu_i = apparent_viscosity(np.sqrt(2.0 * dd), model, reg, K, n, mu0, mu_inf, tau0, m, lam_t, mu_max)
+        if beta_T != 0.0 and T.shape[0] > 0:
+            mu_i *= np.exp(-beta_T * (T[i] - T_ref))
         mu[i] = mu_i
         tr = 0.0
         for a in range(dim):
@@ -443,6 +449,75 @@ def shifting(x, m, rho, kind, nbr_start, nbr_j, period, h, kid, sigma_k, w_dx, c
             dr[i, 1] = s1 * clip
         if dim > 2:
             dr[i, 2] = s2 * clip
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FAST)
+def wall_temperature(x, m, rho, T, k, kind, nbr_start, nbr_j, period, h, kid, sigma_k, T_seen):
+    """The temperature the heat equation sees on each particle: its own
+    for fluid and insulating walls; for a wall held at ``T_w = T_j`` (k > 0)
+    the mirror of the fluid about it::
+
+        T_seen_j = 2 T_w - sum_i T_i W_ij V_i / sum_i W_ij V_i     (fluid i, V_i = m_i / rho_i)
+
+    the ghost construction Adami, Hu & Adams (2012) use for the no-slip
+    velocity, which puts the fixed temperature on the wall surface rather
+    than on the first layer of wall particles (that would move the wall
+    half a particle spacing into it). A wall particle without fluid
+    neighbours sees ``T_w``.
+    """
+    n, dim = x.shape
+    for j in nb.prange(n):
+        T_seen[j] = T[j]
+        if kind[j] == FLUID or k[j] <= 0.0:
+            continue
+        num = den = 0.0
+        for q in range(nbr_start[j], nbr_start[j + 1]):
+            i = nbr_j[q]
+            if kind[i] != FLUID:
+                continue
+            _, _, _, r2 = separation(x, j, i, period)
+            w, _ = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
+            wv = w * m[i] / rho[i]
+            num += wv * T[i]
+            den += wv
+        if den > 0.0:
+            T_seen[j] = 2.0 * T[j] - num / den
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FAST)
+def heat_conduction(x, m, rho, T, k, kind, nbr_start, nbr_j, period, h, kid, sigma_k, c_p, dT_dt):
+    """Heat equation ``rho c_p dT/dt = div(k grad T)`` with the SPH
+    Laplacian of Cleary & Monaghan (1999), for fluid rows::
+
+        dT_i/dt = 1/c_p sum_j 4 m_j k_i k_j / (rho_i rho_j (k_i + k_j)) (T_i - T_j) x_ij . dW_ij / (r_ij^2 + eta^2)
+
+    with ``eta^2 = 0.01 h^2``. The harmonic mean of the conductivities
+    keeps the heat flux continuous across a jump of ``k``; a particle with
+    ``k = 0`` exchanges no heat (an insulating wall). ``T`` is the
+    temperature seen (:func:`wall_temperature`: on walls held at a
+    temperature, the ghost value); wall rows get 0. The pair terms are
+    antisymmetric, so between fluid particles of one mass heat is
+    conserved to round-off.
+
+    References
+    ----------
+    P. W. Cleary, J. J. Monaghan, "Conduction modelling using smoothed
+    particle hydrodynamics", J. Comput. Phys. 148 (1999) 227.
+    """
+    n, dim = x.shape
+    eta2 = 0.01 * h * h
+    for i in nb.prange(n):
+        s = 0.0
+        if kind[i] == FLUID and k[i] > 0.0:
+            for q in range(nbr_start[i], nbr_start[i + 1]):
+                j = nbr_j[q]
+                if k[j] <= 0.0:
+                    continue
+                d0, d1, d2, r2 = separation(x, i, j, period)
+                _, f = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
+                s += m[j] * k[i] * k[j] / ((k[i] + k[j]) * rho[j]) * (T[i] - T[j]) * f * r2 / (r2 + eta2)
+            s *= 4.0 / (rho[i] * c_p)
+        dT_dt[i] = s
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)

@@ -2,7 +2,7 @@
 ``build(params, out)`` returning a :class:`~smoothflow.simulation.Simulation`,
 and a one-line ``SUMMARY``."""
 
-from . import cavity, channel, dam_break, hydrostatic, taylor_green
+from . import cavity, channel, dam_break, hydrostatic, melting, taylor_green
 
 #: case name -> (module, Params class)
 CASES = {
@@ -13,4 +13,5 @@ CASES = {
     "channel": (channel, channel.Params),
     "taylor_green": (taylor_green, taylor_green.Params),
     "cavity": (cavity, cavity.Params),
+    "melting": (melting, melting.Params),
 }

@@ -50,7 +50,7 @@ def scheme_for(params, dx: float, u_ref: float, g: tuple | None = None) -> Schem
         mu=params.mu, lam=params.lam, alpha=params.alpha, beta=params.beta,
         diffusion=params.diffusion, delta=params.delta, wall=params.wall,
         no_slip=params.slip == "no_slip", g=gravity(params) if g is None else g, shifting=params.shifting,
-        dx=dx, u_ref=u_ref, rheology=params.rheology_model(),
+        dx=dx, u_ref=u_ref, rheology=params.rheology_model(), heat=params.heat_model(),
     )
 
 
@@ -90,9 +90,15 @@ def simulation_for(params, particles: Particles, domain: Domain, scheme: Scheme,
                    walls: Planes | None = None, moving=None) -> Simulation:
     """The run the numerical parameters describe: time-step policy (with the
     viscous limit unless the viscous term is off), integrator, outputs and
-    neighbour-list settings."""
+    neighbour-list settings. With heat conduction, particles without a
+    temperature get ``T0`` (fluid with the fluid's conductivity, walls
+    insulating)."""
+    if scheme.heat is not None and particles.T is None:
+        particles.T = np.full(particles.n, params.T0)
+        particles.k = np.where(particles.kind == FLUID, params.conductivity, 0.0)
     nu = params.mu / params.rho0 if params.viscosity not in ("none", "implicit") else 0.0
-    policy = TimeStepPolicy(h=scheme.h, c0=scheme.c0, nu=nu, cfl=params.cfl, dt_fixed=params.dt)
+    chi = scheme.heat.diffusivity(params.rho0) if scheme.heat is not None else 0.0
+    policy = TimeStepPolicy(h=scheme.h, c0=scheme.c0, nu=nu, chi=chi, cfl=params.cfl, dt_fixed=params.dt)
     guard = Guard(density=params.guard_density, energy_jump=params.guard_energy_jump,
                   dt_floor=params.guard_dt_floor)
     return Simulation(particles, domain, scheme, params.end_time, policy, integrator=params.integrator,

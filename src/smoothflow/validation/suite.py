@@ -498,6 +498,155 @@ def implicit_viscosity(quick: bool, out: Path) -> list[Metric]:
     return rows
 
 
+def _heat_scene(res: int, periodic_y: bool, end_time: float) -> dict:
+    """A fluid at rest (no gravity, no viscosity) 1 m high and 0.4 m wide,
+    periodic in x; periodic in y too, or between a floor held at 350 K
+    and an insulating lid. Thermal diffusivity k / (rho c_p) = 1e-3 m^2/s."""
+    dx = 1.0 / res
+    pad = 0.0 if periodic_y else 4 * dx
+    walls = [] if periodic_y else [{"box": {"lo": [0.0, -pad], "hi": [0.4, 0.0]}, "temperature": HEAT_T_WALL},
+                                   {"box": {"lo": [0.0, 1.0], "hi": [0.4, 1.0 + pad]}}]
+    return {"dim": 2, "dx": dx, "u_ref": 0.1, "gravity": [0.0, 0.0], "name": "heat conduction",
+            "domain": {"lo": [0.0, -pad], "hi": [0.4, 1.0 + pad], "periodic": [True, periodic_y]},
+            "material": {"heat": "cleary_monaghan", "conductivity": 1.0, "heat_capacity": 1.0, "T0": HEAT_T0,
+                         "viscosity": "none"},
+            "numerics": {"end_time": end_time, "output_interval": 0.0, "diffusion": "none", "alpha": 0.0},
+            "fluid": [{"box": {"lo": [0.0, 0.0], "hi": [0.4, 1.0]}}], "wall": walls}
+
+
+#: initial fluid temperature and floor temperature of the heat conduction case [K]
+HEAT_T0, HEAT_T_WALL = 300.0, 350.0
+
+
+def heat_conduction(quick: bool, out: Path) -> list[Metric]:
+    """The heat equation (Cleary & Monaghan 1999) against two analytic
+    solutions, thermal diffusivity chi = 1e-3 m^2/s, fluid at rest.
+    (a) A temperature wave T = 300 + 10 sin(2 pi y) K, periodic: its
+    amplitude decays as exp(-chi (2 pi)^2 t); error of the amplitude at one
+    e-folding time (t = 25.3 s) relative to the initial amplitude, and the
+    fluid's heat, which the pair form conserves exactly. (b) A floor held
+    at 350 K under fluid at 300 K: T = 350 - 50 erf(y / (2 sqrt(chi t))),
+    the semi-infinite solution (penetration sqrt(chi t) = 0.16 m of the
+    1 m depth at t = 25 s), max error over the fluid relative to the 50 K
+    jump; this tests the ghost temperatures of
+    :func:`~smoothflow._core.physics.wall_temperature` (without them the
+    floor sits on the first wall layer, half a spacing low, and the error
+    is 9.6 % at 1 m / dx = 20). Targets 1 % (the SPH Laplacian's error
+    falls as dx: 0.65 % and 0.33 % for the wave, 0.61 % and 0.27 % for the
+    floor, at 1 m / dx = 20 and 40); quick: 1 m / dx = 20, full: 40."""
+    from scipy.special import erf
+
+    from .. import scene
+
+    res = 20 if quick else 40
+    chi, k_wave = 1e-3, 2 * np.pi
+    t_wave = 1.0 / (chi * k_wave**2)
+    rows = []
+    fig, (ax_a, ax_b) = _plt().subplots(1, 2, figsize=(10, 4), dpi=110)
+    sim = scene.build(scene.load(_heat_scene(res, True, t_wave)))
+    pa = sim.particles
+    pa.T[:] = HEAT_T0 + 10.0 * np.sin(k_wave * pa.x[:, 1])
+    heat0 = pa.T.sum()
+    samples = []
+    sim.add_callback(t_wave / 20, lambda s: samples.append(
+        (s.t, 2 * np.mean((s.particles.T - HEAT_T0) * np.sin(k_wave * s.particles.x[:, 1])))))
+    wall = _timed(sim)
+    t, amp = np.array(samples).T
+    err = abs(amp[-1] - 10.0 * np.exp(-1.0)) / 10.0
+    drift = abs(sim.particles.T.sum() / heat0 - 1.0)
+    resl = f"1 m/dx={res}, {sim.stats.steps} steps"
+    rows += [Metric("heat_conduction", "wave amplitude error at t = 1/(chi k^2), / initial amplitude", err, 0.01,
+                    err < 0.01, resl, wall),
+             Metric("heat_conduction", "wave: change of the fluid's heat, relative", drift, 1e-12, drift < 1e-12,
+                    resl, wall)]
+    tt = np.linspace(0, t_wave, 100)
+    ax_a.plot(t, amp, "o", mfc="none", label=f"smoothflow, 1 m/dx = {res}")
+    ax_a.plot(tt, 10.0 * np.exp(-chi * k_wave**2 * tt), "k-", lw=1, label="10 exp(-chi k^2 t)")
+    ax_a.set_xlabel("t [s]")
+    ax_a.set_ylabel("amplitude [K]")
+    ax_a.set_title("(a) decaying temperature wave")
+    ax_a.legend(fontsize=8)
+    sim = scene.build(scene.load(_heat_scene(res, False, 25.0)))
+    wall = _timed(sim)
+    pa = sim.particles
+    f = pa.fluid
+    y = pa.x[f, 1]
+    exact = HEAT_T_WALL - (HEAT_T_WALL - HEAT_T0) * erf(y / (2 * np.sqrt(chi * sim.t)))
+    err = np.abs(pa.T[f] - exact).max() / (HEAT_T_WALL - HEAT_T0)
+    rows.append(Metric("heat_conduction", "heated floor: max|T - T_erf| / (T_wall - T0), t = 25 s", err, 0.01,
+                       err < 0.01, f"1 m/dx={res}, {sim.stats.steps} steps", wall))
+    order = np.argsort(y)
+    ax_b.plot(pa.T[f][order], y[order], ".", ms=2, label=f"smoothflow, 1 m/dx = {res}")
+    yy = np.linspace(0, 0.6, 200)
+    ax_b.plot(HEAT_T_WALL - (HEAT_T_WALL - HEAT_T0) * erf(yy / (2 * np.sqrt(chi * sim.t))), yy, "k-", lw=1,
+              label="350 - 50 erf(y / 2 sqrt(chi t))")
+    ax_b.set_ylim(0, 0.6)
+    _save(fig, ax_b, out / "heat_conduction.png", "T [K]", "y [m]", "(b) floor held at 350 K, t = 25 s")
+    return rows
+
+
+#: times of the melting case's pictures [s]
+MELT_FRAMES = (0.0, 1.0, 2.0, 3.0)
+
+
+def melting(quick: bool, out: Path) -> list[Metric]:
+    """The melting demonstration (case ``melting``, a/dx = 20, quick 10, to
+    t = 3 s): a Mendes-Dutra block (tau0 = 1000 Pa, K = 10 Pa s, J = 1e4,
+    so mu0 = 1e5 Pa s, at 273 K) on a floor held at 373 K, its viscosity
+    and yield stress falling as exp(-0.05 (T - 273 K)) (a factor 150 at
+    the floor's temperature). Targets, each of which a broken coupling
+    fails: the same block without heat holds its shape (height after 1 s
+    >= 98 % of a: it is the heat that melts it); heated, it slumps (height
+    at the end < 70 % of a); the temperature stays within the initial and
+    the floor's (maximum principle, 1 % of the 100 K range). Reported: the
+    final height and spread, the mean temperature gained, the time step
+    against the explicit viscous limit of the cold plug."""
+    res = 10 if quick else 20
+    plt = _plt()
+    cold, p, cold_wall = _run("melting", resolution=res, heat="none", beta_T=0.0, end_time=1.0, output_interval=0.0)
+    h_cold = cold.recorder.array()[-1, 1] / p.a
+    rows = [Metric("melting", "without heat: height after 1 s / a", h_cold, 0.98, h_cold >= 0.98,
+                   f"a/dx={res}", cold_wall)]
+    sim, p = _build("melting", resolution=res, end_time=MELT_FRAMES[-1])
+    frames = []
+    for t in MELT_FRAMES:
+        sim.add_callback(np.inf, lambda s: frames.append((s.t, s.particles.x.copy(), s.particles.T.copy(),
+                                                          s.particles.fluid.copy())), start=t)
+    wall = _timed(sim)
+    shape = sim.recorder.array()
+    T = sim.particles.T[sim.particles.fluid]
+    span = p.T_floor - p.T0
+    over = max(T.max() - p.T_floor, p.T0 - T.min(), 0.0) / span
+    h, spread = shape[-1, 1] / p.a, shape[-1, 2] / p.a
+    resl = f"a/dx={res}, {sim.stats.steps} steps"
+    dx = p.a / res
+    mu0 = sim.scheme.rheology.mu0
+    gain = sim.stats.dt_max / (0.125 * dx * dx / (mu0 / p.rho0))
+    rows += [Metric("melting", "heated: height at t = 3 s / a", h, 0.7, h < 0.7, resl, wall),
+             Metric("melting", "temperature outside [T0, T_floor], / (T_floor - T0)", over, 0.01, over < 0.01, resl,
+                    wall),
+             Metric("melting", "heated: spread at t = 3 s / a", spread, np.nan, True, resl, wall),
+             Metric("melting", "mean temperature gained [K]", shape[-1, 3] - p.T0, np.nan, True, resl, wall),
+             Metric("melting", "dt / explicit viscous limit of the cold plug (mu0)", gain, np.nan, True, resl, wall)]
+    fig, axes = plt.subplots(len(frames), 1, figsize=(8, 1.6 * len(frames)), dpi=110, sharex=True)
+    for ax, (t, x, Tk, fl) in zip(axes, frames):
+        size = 12.0 * (10 / res) ** 2
+        ax.scatter(x[~fl, 0] / p.a, x[~fl, 1] / p.a, s=size, c="0.8", marker="s", linewidths=0)
+        sc = ax.scatter(x[fl, 0] / p.a, x[fl, 1] / p.a, s=size, c=Tk[fl], cmap="inferno", vmin=p.T0, vmax=p.T_floor,
+                        linewidths=0)
+        ax.set_aspect("equal")
+        ax.set_xlim(0.0, p.floor_length)
+        ax.set_ylim(-0.3, 1.1)
+        ax.set_ylabel("y / a")
+        ax.text(0.01, 0.8, f"t = {t:.1f} s", transform=ax.transAxes)
+    fig.colorbar(sc, ax=axes, label="T [K]", shrink=0.8)
+    axes[0].set_title(f"Melting block on a floor at {p.T_floor:g} K, a/dx = {res}")
+    axes[-1].set_xlabel("x / a")
+    fig.savefig(out / "melting.png")
+    plt.close(fig)
+    return rows
+
+
 #: yield stresses of the column collapse [Pa] (rho g H = 981 Pa), and the one
 #: whose shallow deposit is compared with the perfectly plastic profile
 COLLAPSE_TAU0, COLLAPSE_SHALLOW = (20.0, 50.0, 100.0), 20.0
@@ -816,6 +965,8 @@ CASES = {
     "carreau": carreau,
     "implicit_viscosity": implicit_viscosity,
     "column_collapse": column_collapse,
+    "heat_conduction": heat_conduction,
+    "melting": melting,
     "dam_break": dam_break,
     "buchner": buchner,
     "cavity": cavity,
@@ -854,6 +1005,9 @@ CHOICES = {
     "carreau": "seed stress form with mu(gamma_dot); alpha = 0; reference: 1D finite differences, 400 cells",
     "implicit_viscosity": "viscosity = implicit (Morris term, backward Euler, CG); alpha = 0; acoustic CFL 0.25 only",
     "column_collapse": "the dam-break case with a = 0.1 m, a square column, Bingham rheology, viscosity = implicit",
+    "heat_conduction": "a scene at rest: no gravity, viscosity = none, heat = cleary_monaghan, chi = 1e-3 m^2/s",
+    "melting": "the melting case: Mendes-Dutra block, viscosity = implicit, alpha = 0, heat = cleary_monaghan, "
+               "beta_T = 0.05 1/K",
     "dam_break": "default scheme; comparison delayed by the stated time shift 0.175 in T",
     "cavity": "alpha = 0 (viscous flow); particle shifting sun2017; mu from Re; mean of the last 20 % of the run",
     "buchner": f"default scheme; probe at {BUCHNER_PROBE} H on the impact wall, +-{BUCHNER_WINDOW * 1e3:g} ms average",
