@@ -210,3 +210,15 @@ def test_written_out_passes_equal_the_generic_ones(dim, visc):
     _close(work.drho_dt, drho)
     _close(work.grad_v[fluid], grad_v[fluid])
     _close(work.dv_dt, dv)
+
+
+def test_pressure_balances_the_body_force_only_along_walled_axes():
+    """A force along a periodic axis (a channel's drive) is not balanced by
+    pressure: the wall pressure and Fourtakas' correction see only the
+    components along non-periodic axes; momentum keeps the whole force."""
+    from smoothflow.scheme import Scheme
+
+    sc = Scheme(dim=2, h=0.01, c0=10.0, g=(1.0, -9.81))
+    np.testing.assert_array_equal(sc.hydrostatic_g(np.array([0.5, 0.0, 0.0])), [0.0, -9.81, 0.0])
+    np.testing.assert_array_equal(sc.hydrostatic_g(np.zeros(3)), [1.0, -9.81, 0.0])
+    np.testing.assert_array_equal(sc.g3, [1.0, -9.81, 0.0])

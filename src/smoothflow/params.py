@@ -35,6 +35,14 @@ def param(default, help: str, unit: str = "", choices=None, lo=None, hi=None, lo
                                                 lo_open=lo_open))
 
 
+def default(base, name: str, value, **metadata):
+    """The field ``name`` of the parameter class ``base`` with another
+    default: a case that changes a shared default keeps its help, unit and
+    allowed values (``metadata`` replaces some of them)."""
+    f = {f.name: f for f in fields(base)}[name]
+    return field(default=value, metadata={**f.metadata, **metadata})
+
+
 @dataclass(frozen=True)
 class NumericsParams:
     """The numerical method and run control, shared by every case."""

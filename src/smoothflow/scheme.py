@@ -177,6 +177,18 @@ class Scheme:
             out["T"] = "dT_dt"
         return out
 
+    def hydrostatic_g(self, period: np.ndarray) -> np.ndarray:
+        """The part of the body force a pressure gradient balances at rest:
+        ``g`` without its components along periodic axes. A periodic
+        pressure has no mean gradient, so a force along a periodic axis (a
+        channel's driving force) is balanced by viscous stresses; the wall
+        pressure of Adami et al. and the hydrostatic correction of
+        Fourtakas et al., which assume the balance ``grad p = rho g``, take
+        only this part (with the whole force, a channel's walls get
+        pressures ``rho F dx`` that are far above ``rho0 c0^2`` at low
+        Mach number, and wrong wall volumes)."""
+        return np.where(np.asarray(period)[:3] > 0, 0.0, self.g3)
+
     #: fields advanced by kicks (their rates depend on the positions and on
     #: the drift-type fields); the others are drift-type
     kicked = ("v",)
@@ -192,7 +204,7 @@ class Scheme:
                 work.near_fluid_build = (id(nbrs), nbrs.builds)
             core.adami_wall(
                 pa.x, pa.v, pa.m, pa.rho, pa.kind, nbrs.nbr_start, nbrs.nbr_j, period, self.h, W.id,
-                W.sigma, self.g3, self.no_slip, eos, self.rho0, self.c0, self.gamma, pa.p, pa.rho,
+                W.sigma, self.hydrostatic_g(period), self.no_slip, eos, self.rho0, self.c0, self.gamma, pa.p, pa.rho,
                 work.v_visc, work.near_fluid,
             )
         else:
@@ -210,14 +222,13 @@ class Scheme:
             PASSES.get(self.dim, core).velocity_gradient(
                 pa.x, pa.v, work.v_visc, pa.m, pa.rho, pa.kind, nbrs.nbr_start, nbrs.nbr_j, period, self.h,
                 W.id, W.sigma, VISCOSITY[self.viscosity], self.mu, self.lam_value, DIFFUSION[self.diffusion],
-                self.delta, self.c0, self.rho0, self.g3, self.wall == "dynamic", work.grad_v, work.sigma,
-                work.drho_dt,
+                self.delta, self.c0, self.rho0, self.hydrostatic_g(period), self.wall == "dynamic", work.grad_v,
+                work.sigma, work.drho_dt,
             )
             if self.variable_mu:
                 rheology = self.rheology if self.rheology.model != "newtonian" else Rheology(mu0=self.mu)
-                heat = self.heat or Heat()
-                core.generalised_stress(work.grad_v, pa.kind, *rheology.args(), pa.T if self.heat else NO_T,
-                                        heat.beta_T, heat.T_ref, work.sigma, work.mu)
+                T, beta_T, T_ref = (pa.T, self.heat.beta_T, self.heat.T_ref) if self.heat else (NO_T, 0.0, 0.0)
+                core.generalised_stress(work.grad_v, pa.kind, *rheology.args(), T, beta_T, T_ref, work.sigma, work.mu)
             elif work.mu_value != self.mu:
                 work.mu[:] = self.mu
                 work.mu_value = self.mu

@@ -24,7 +24,7 @@ from ..diagnostics import interpolate
 from ..domain import Domain
 from ..geometry import lattice
 from ..output import atomic
-from ..params import param
+from ..params import default, param
 from ..particles import FLUID, WALL, Particles
 from ..walls import Planes
 from .common import ViscousFlowParams, scheme_for, simulation_for
@@ -38,8 +38,8 @@ class Params(ViscousFlowParams):
     U: float = param(1.0, "lid velocity", "m/s", lo=0.0, lo_open=True)
     L: float = param(1.0, "side of the cavity", "m", lo=0.0, lo_open=True)
     resolution: int = param(100, "particles along each side, L / dx", lo=8, hi=4000)
-    end_time: float = param(15.0, "simulated time", "s", lo=0.0, lo_open=True)
-    output_interval: float = param(1.0, "interval between snapshots; 0 writes first and last only", "s", lo=0.0)
+    end_time: float = default(ViscousFlowParams, "end_time", 15.0)
+    output_interval: float = default(ViscousFlowParams, "output_interval", 1.0)
 
 
 def build(p: Params, out=None):

@@ -23,7 +23,7 @@ import numpy as np
 from ..domain import Domain
 from ..geometry import lattice
 from ..output import atomic
-from ..params import NumericsParams, param
+from ..params import NumericsParams, default, param
 from ..particles import FLUID, WALL, Particles
 from ..walls import Planes
 from .common import scheme_for, simulation_for
@@ -41,11 +41,11 @@ class Params(NumericsParams):
     length: int = param(12, "periodic length of the channel in particle spacings", lo=4, hi=10000)
     F: float = param(1.0e-4, "body force per unit mass along x (Poiseuille)", "m/s^2", lo=0.0)
     V0: float = param(1.25e-5, "velocity of the upper plate (Couette)", "m/s", lo=0.0)
-    mu: float = param(1.0e-3, "dynamic viscosity", "Pa s", lo=0.0, lo_open=True)
-    alpha: float = param(0.0, "Monaghan artificial viscosity alpha (0: off)", lo=0.0, hi=2.0)
-    g: float = param(0.0, "gravity magnitude, along -y", "m/s^2", lo=0.0)
-    end_time: float = param(1.0, "simulated time", "s", lo=0.0, lo_open=True)
-    output_interval: float = param(0.25, "interval between snapshots; 0 writes first and last only", "s", lo=0.0)
+    mu: float = default(NumericsParams, "mu", 1.0e-3, lo_open=True)
+    alpha: float = default(NumericsParams, "alpha", 0.0)
+    g: float = default(NumericsParams, "g", 0.0)
+    end_time: float = default(NumericsParams, "end_time", 1.0)
+    output_interval: float = default(NumericsParams, "output_interval", 0.25)
     sample_times: str = param("0.0225,0.045,0.1125,1.0", "comma-separated times of the velocity profiles", "s")
 
 

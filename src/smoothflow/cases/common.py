@@ -9,9 +9,9 @@ import numpy as np
 from ..domain import Domain
 from ..geometry import tank_walls
 from ..guard import Guard
-from ..params import NumericsParams, param
+from ..params import NumericsParams, default, param
 from ..particles import FLUID, WALL, Particles
-from ..scheme import SHIFTING, Scheme
+from ..scheme import Scheme
 from ..simulation import Simulation
 from ..timestep import TimeStepPolicy
 from ..walls import Planes
@@ -24,10 +24,9 @@ class ViscousFlowParams(NumericsParams):
     surface to keep)."""
 
     Re: float = param(100.0, "Reynolds number U L / nu", lo=0.0, lo_open=True)
-    alpha: float = param(0.0, "Monaghan artificial viscosity alpha (0: off)", lo=0.0, hi=2.0)
-    g: float = param(0.0, "gravity magnitude, along -y", "m/s^2", lo=0.0)
-    shifting: str = param("sun2017", "particle shifting after each step (Sun et al. 2017; no free surface)",
-                          choices=SHIFTING)
+    alpha: float = default(NumericsParams, "alpha", 0.0)
+    g: float = default(NumericsParams, "g", 0.0)
+    shifting: str = default(NumericsParams, "shifting", "sun2017")
 
 
 def sound_speed(params, u_ref: float) -> float:

@@ -20,7 +20,7 @@ import numpy as np
 from ..diagnostics import front_position
 from ..geometry import lattice
 from ..measure import Table, pyplot
-from ..params import NumericsParams, param
+from ..params import NumericsParams, default, param
 from ..reference import martin_moyce
 from .common import tank_run
 
@@ -40,11 +40,11 @@ class Params(NumericsParams):
 
 @dataclass(frozen=True)
 class Params3D(Params):
-    dim: int = param(3, "spatial dimension", choices=(2, 3))
-    resolution: int = param(20, "particles across the column width, a / dx", lo=4, hi=2000)
-    tank_height: float = param(2.0, "height of the tank walls / a", lo=0.1, hi=100.0)
-    end_time: float = param(0.5, "simulated time", "s", lo=0.0, lo_open=True)
-    output_interval: float = param(0.1, "interval between snapshots; 0 writes first and last only", "s", lo=0.0)
+    dim: int = default(Params, "dim", 3)
+    resolution: int = default(Params, "resolution", 20)
+    tank_height: float = default(Params, "tank_height", 2.0)
+    end_time: float = default(Params, "end_time", 0.5)
+    output_interval: float = default(Params, "output_interval", 0.1)
 
 
 #: time shift in T = t sqrt(2g/a) applied to the shifted comparison (stated wherever used)

@@ -15,7 +15,7 @@ import numpy as np
 from ..diagnostics import interpolate
 from ..geometry import lattice
 from ..output import atomic, save_figure
-from ..params import NumericsParams, param
+from ..params import NumericsParams, default, param
 from ..particles import FLUID, WALL
 from .common import tank_run
 
@@ -30,15 +30,15 @@ class Params(NumericsParams):
     resolution: int = param(40, "particles across the depth, H / dx", lo=4, hi=2000)
     width: float = param(1.0, "tank width / H", lo=0.1, hi=100.0)
     tank_height: float = param(1.2, "height of the tank walls / H", lo=1.0, hi=100.0)
-    end_time: float = param(2.0, "simulated time", "s", lo=0.0, lo_open=True)
-    output_interval: float = param(0.5, "interval between snapshots; 0 writes first and last only", "s", lo=0.0)
+    end_time: float = default(NumericsParams, "end_time", 2.0)
+    output_interval: float = default(NumericsParams, "output_interval", 0.5)
 
 
 @dataclass(frozen=True)
 class Params3D(Params):
-    dim: int = param(3, "spatial dimension", choices=(2, 3))
-    resolution: int = param(16, "particles across the depth, H / dx", lo=4, hi=2000)
-    end_time: float = param(1.0, "simulated time", "s", lo=0.0, lo_open=True)
+    dim: int = default(Params, "dim", 3)
+    resolution: int = default(Params, "resolution", 16)
+    end_time: float = default(Params, "end_time", 1.0)
 
 
 def build(p: Params, out=None):

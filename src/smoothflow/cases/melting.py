@@ -23,10 +23,8 @@ import numpy as np
 
 from ..geometry import lattice
 from ..measure import Table, pyplot
-from ..params import HEAT, NumericsParams, param
+from ..params import NumericsParams, default, param
 from ..particles import WALL
-from ..rheology import MODELS
-from ..scheme import VISCOSITY
 from .common import tank_run
 
 SUMMARY = "a stiff viscoplastic block melting on a heated floor (heat conduction, viscosity falling with T)"
@@ -39,31 +37,20 @@ class Params(NumericsParams):
     resolution: int = param(20, "particles across the block, a / dx", lo=4, hi=1000)
     floor_length: float = param(8.0, "floor length / a (the block stands in the middle)", lo=1.0, hi=100.0)
     T_floor: float = param(373.15, "temperature the floor is held at", "K", lo=0.0)
-    heat: str = param("cleary_monaghan", "heat conduction: none, or the SPH heat equation of Cleary & Monaghan "
-                      "1999 (the particles then carry a temperature)", choices=HEAT)
-    conductivity: float = param(500.0, "thermal conductivity k of the fluid (heat = cleary_monaghan)", "W/(m K)",
-                                lo=0.0, lo_open=True)
-    heat_capacity: float = param(1000.0, "specific heat capacity c_p (heat = cleary_monaghan)", "J/(kg K)",
-                                 lo=0.0, lo_open=True)
-    T0: float = param(273.15, "initial temperature of the block (and of insulating walls)", "K", lo=0.0)
-    T_ref: float = param(273.15, "temperature at which the viscosity parameters hold", "K", lo=0.0)
-    beta_T: float = param(0.05, "temperature coefficient of the viscosity: mu(T) = exp(-beta_T (T - T_ref)) "
-                          "mu(T_ref), for every viscosity parameter and the yield stress (0: none)", "1/K",
-                          lo=-1.0, hi=1.0)
-    rheology: str = param("mendes_dutra", "viscosity model: newtonian (mu), or mu(shear rate) of a generalised "
-                          "Newtonian fluid (mu then sets a floor to the viscous time-step limit)",
-                          choices=tuple(MODELS))
-    tau0: float = param(1000.0, "yield stress (Bingham, Herschel-Bulkley, Mendes-Dutra)", "Pa", lo=0.0)
-    K: float = param(10.0, "consistency (power law, Herschel-Bulkley, Mendes-Dutra; Pa s^n), plastic viscosity "
-                     "(Bingham; Pa s) or time constant (Cross; s)", lo=0.0)
-    jump_number: float = param(1e4, "Mendes-Dutra jump number J; > 0 sets mu0 = (J + 1) tau0 / (tau0 / K)^(1/n)",
-                               lo=0.0)
-    viscosity: str = param("implicit", "viscous term: the seed's Newtonian stress (eq. 15-16), Morris 1997 "
-                           "laminar viscosity, the Morris term solved implicitly after each kick (no viscous "
-                           "time-step limit), or none", choices=tuple(VISCOSITY))
-    alpha: float = param(0.0, "Monaghan artificial viscosity alpha (0: off)", lo=0.0, hi=2.0)
-    end_time: float = param(3.0, "simulated time", "s", lo=0.0, lo_open=True)
-    output_interval: float = param(0.05, "interval between snapshots; 0 writes first and last only", "s", lo=0.0)
+    heat: str = default(NumericsParams, "heat", "cleary_monaghan")
+    conductivity: float = default(NumericsParams, "conductivity", 500.0)
+    heat_capacity: float = default(NumericsParams, "heat_capacity", 1000.0)
+    T0: float = default(NumericsParams, "T0", 273.15, help="initial temperature of the block (and of insulating walls)")
+    T_ref: float = default(NumericsParams, "T_ref", 273.15)
+    beta_T: float = default(NumericsParams, "beta_T", 0.05)
+    rheology: str = default(NumericsParams, "rheology", "mendes_dutra")
+    tau0: float = default(NumericsParams, "tau0", 1000.0)
+    K: float = default(NumericsParams, "K", 10.0)
+    jump_number: float = default(NumericsParams, "jump_number", 1e4)
+    viscosity: str = default(NumericsParams, "viscosity", "implicit")
+    alpha: float = default(NumericsParams, "alpha", 0.0)
+    end_time: float = default(NumericsParams, "end_time", 3.0)
+    output_interval: float = default(NumericsParams, "output_interval", 0.05)
     shape_interval: float = param(0.02, "sampling interval of the block's height and spread", "s", lo=0.0,
                                   lo_open=True)
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..domain import Domain
 from ..geometry import lattice
-from ..params import param
+from ..params import default, param
 from ..particles import FLUID, Particles
 from .common import ViscousFlowParams, density_from_pressure, scheme_for, simulation_for
 
@@ -26,8 +26,8 @@ EXPECTED_RUNTIME = {"taylor_green": "about 1 min on 2 cores (100 x 100 to t = 1)
 class Params(ViscousFlowParams):
     U: float = param(1.0, "velocity amplitude", "m/s", lo=0.0, lo_open=True)
     resolution: int = param(100, "particles along each side of the unit box", lo=8, hi=4000)
-    end_time: float = param(1.0, "simulated time", "s", lo=0.0, lo_open=True)
-    output_interval: float = param(0.25, "interval between snapshots; 0 writes first and last only", "s", lo=0.0)
+    end_time: float = default(ViscousFlowParams, "end_time", 1.0)
+    output_interval: float = default(ViscousFlowParams, "output_interval", 0.25)
 
 
 def exact_velocity(x: np.ndarray, t: float, U: float, Re: float) -> np.ndarray:

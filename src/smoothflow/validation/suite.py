@@ -454,13 +454,15 @@ def implicit_viscosity(quick: bool, out: Path) -> list[Metric]:
     """``viscosity = implicit`` on the Poiseuille channel (Morris et al.
     1997) with water's viscosity and with 1e4 times it (mu = 10 Pa s, F
     raised 1e4-fold for the same u_max), against the series solution at
-    t = 1 s (steady). Target (water): 1 % of u_max, the explicit Poiseuille
-    target, at L/dx = 40 (quick: 2 % at L/dx = 20). The 1e4 case is
-    reported: its profile creeps above the solution with time (+1.4 % at
-    t = 0.2 s, +2.8 % at 1 s, L/dx = 20, whatever the step), not understood
-    yet; it runs with Molteni's density diffusion, since Fourtakas'
-    correction takes the body force for one balanced by pressure, which a
-    driving force of 1 m/s^2 is not (it made the run unstable). Reported
+    t = 1 s (steady). Target, both: 1 % of u_max, the explicit Poiseuille
+    target, at L/dx = 40 (quick: 2 % at L/dx = 20). (The 1e4 case crept
+    above the solution, 2.8 % at 1 s, while the wall pressure of Adami et
+    al. took the driving force for one balanced by pressure:
+    :meth:`~smoothflow.scheme.Scheme.hydrostatic_g`.) Its profile settles
+    over some 500 steps (1 s at L/dx = 20), not in the viscous time L^2 /
+    nu = 1e-4 s: the walls' ghost velocities lag one solve behind (solving
+    three times per kick with updated ghosts settles about three times
+    sooner, to the same profile, measured). Reported
     too: the time step against the explicit viscous limit 0.125 h^2 / nu,
     CG iterations, and the wall time per step against the explicit Morris
     run of the water case."""
@@ -469,17 +471,15 @@ def implicit_viscosity(quick: bool, out: Path) -> list[Metric]:
     rows = []
     fig, ax = _plt().subplots(figsize=(5, 4), dpi=110)
     explicit = None
-    for mu, label, diffusion in ((1e-3, "water", "fourtakas"), (10.0, "1e4 x water", "molteni")):
+    for mu, label in ((1e-3, "water"), (10.0, "1e4 x water")):
         F = 8 * (mu / 1000.0) * 1.25e-5 / 1e-6
         sim, p, wall = _run("channel", flow="poiseuille", viscosity="implicit", resolution=res, mu=mu, F=F,
-                            sample_times="1.0", diffusion=diffusion)
+                            sample_times="1.0")
         err = sim.recorder.errors()[1.0]
         h = p.h_factor * p.L / res
         gain = sim.stats.dt_max / (0.125 * h * h / (mu / p.rho0))
         resl = f"L/dx={res}, {sim.stats.steps} steps"
-        judged = mu == 1e-3
-        rows += [Metric("implicit_viscosity", f"max|u-u_exact|/u_max steady, {label}", err, tol if judged else np.nan,
-                        err < tol or not judged, resl, wall),
+        rows += [Metric("implicit_viscosity", f"max|u-u_exact|/u_max steady, {label}", err, tol, err < tol, resl, wall),
                  Metric("implicit_viscosity", f"dt / explicit viscous limit, {label}", gain, np.nan, True, resl, wall),
                  Metric("implicit_viscosity", f"CG iterations per step, {label}",
                         sim.stats.cg_iterations / sim.stats.steps, np.nan, True, resl, wall)]
