@@ -79,17 +79,23 @@ def bingham_poiseuille(y, G: float, mu_p: float, tau0: float, L: float):
     return G / (2.0 * mu_p) * ((b - y0) ** 2 - np.clip(s - y0, 0.0, None) ** 2)
 
 
-def channel_fd(viscosity, G: float, rho: float, L: float, t: float, cells: int = 100):
+def channel_fd(viscosity, G: float, rho: float, L: float, t: float, cells: int = 100, steps: int = 0):
     """Start-up plane Poiseuille flow of a generalised Newtonian fluid by
     finite differences: the reference for models without a closed form.
 
     Solves ``rho du/dt = G + d/dy (mu(|du/dy|) du/dy)`` on ``cells`` cells
     across the channel (u at cell centres, the stress at faces, u = 0 on the
-    walls by antisymmetric ghost cells), from rest, explicit in time with
-    ``dt = 0.2 rho dy^2 / max mu``. ``viscosity(gamma_dot)`` gives mu for
-    an array of shear rates (a :class:`~smoothflow.rheology.Rheology`).
-    Returns the cell centres and u(y, t).
+    walls by antisymmetric ghost cells), from rest. ``steps = 0``: explicit
+    in time with ``dt = 0.2 rho dy^2 / max mu``; ``steps > 0``: that many
+    equal backward-Euler steps with the viscosity of the previous step (a
+    tridiagonal solve each; for stiff models such as a viscosity plateau at
+    rest, whose explicit step would be tiny, and for steady states).
+    ``viscosity(gamma_dot)`` gives mu for an array of shear rates (a
+    :class:`~smoothflow.rheology.Rheology`). Returns the cell centres and
+    u(y, t).
     """
+    from scipy.linalg import solve_banded
+
     dy = L / cells
     y = (np.arange(cells) + 0.5) * dy
     u = np.zeros(cells)
@@ -98,7 +104,18 @@ def channel_fd(viscosity, G: float, rho: float, L: float, t: float, cells: int =
         ext = np.concatenate([[-u[0]], u, [-u[-1]]])
         shear = np.diff(ext) / dy  # at the cells + 1 faces
         mu = viscosity(np.abs(shear))
-        dt = min(0.2 * rho * dy**2 / mu.max(), t - time)
-        u = u + dt / rho * (G + np.diff(mu * shear) / dy)
+        if steps == 0:
+            dt = min(0.2 * rho * dy**2 / mu.max(), t - time)
+            u = u + dt / rho * (G + np.diff(mu * shear) / dy)
+        else:
+            dt = t / steps
+            c = dt / (rho * dy * dy) * mu  # face coefficients
+            bands = np.zeros((3, cells))
+            bands[0, 1:] = -c[1:-1]
+            bands[2, :-1] = -c[1:-1]
+            bands[1] = 1.0 + c[:-1] + c[1:]
+            bands[1, 0] += c[0]  # the ghost cells: u_ghost = -u
+            bands[1, -1] += c[-1]
+            u = solve_banded((1, 1), bands, u + dt * G / rho)
         time += dt
     return y, u

@@ -450,6 +450,36 @@ def carreau(quick: bool, out: Path) -> list[Metric]:
     return rows
 
 
+def mendes_dutra(quick: bool, out: Path) -> list[Metric]:
+    """Mendes-Dutra Poiseuille flow with ``viscosity = implicit`` against
+    the backward-Euler finite-difference solution of the same problem
+    (:func:`~smoothflow.validation.analytic.channel_fd`, 400 cells, 3000
+    steps; its profile changes by 3e-8 of u_max when the steps are halved;
+    tested on the Newtonian limit): tau0 = 0.3 G b and K = 1e-3 Pa s, n = 1,
+    as in the Bingham case, with the jump number J = 50 (a plateau mu0 =
+    51 K at rest, the Bingham case's rest viscosity), at t = 1.5 s. Target
+    3 % of u_max at L/dx = 40, as for Bingham (measured 0.51 %, and 0.55 %
+    at t = 6 s: steady); quick: 6 % at L/dx = 20 (measured 3.4 %, 3.0 % at
+    6 s: the plug, 30 % of the width, is 6 particles across)."""
+    from ..rheology import Rheology
+    from .analytic import channel_fd
+
+    tau0, K, J = 0.3 * RHEO_G * RHEO_B, 1e-3, 50.0
+    res, tol = (20, 0.06) if quick else (40, 0.03)
+    sim, p, wall = _run("channel", flow="poiseuille", viscosity="implicit", resolution=res, end_time=RHEO_END,
+                        sample_times=f"{RHEO_END}", rheology="mendes_dutra", K=K, tau0=tau0, jump_number=J,
+                        n_index=1.0)
+    y, u = sim.recorder.profiles[RHEO_END]
+    yf, uf = channel_fd(Rheology.mendes_dutra(tau0, K, 1.0, J), RHEO_G, p.rho0, p.L, RHEO_END, cells=400, steps=3000)
+    err = np.abs(u - np.interp(y, yf, uf)).max() / uf.max()
+    resl = f"L/dx={res}, {sim.stats.steps} steps"
+    fig, ax = _plt().subplots(figsize=(5, 4), dpi=110)
+    ax.plot(uf / uf.max(), yf / p.L, "k-", lw=1, label="finite differences")
+    ax.plot(u / uf.max(), y / p.L, ".", ms=3, label=f"smoothflow, implicit, L/dx = {res}")
+    _save(fig, ax, out / "mendes_dutra.png", "u / u_max", "y / L", f"Mendes-Dutra channel (J = {J:g}), t = {RHEO_END:g} s")
+    return [Metric("mendes_dutra", f"max|u-u_fd|/u_max, t={RHEO_END:g}s", err, tol, err < tol, resl, wall)]
+
+
 def implicit_viscosity(quick: bool, out: Path) -> list[Metric]:
     """``viscosity = implicit`` on the Poiseuille channel (Morris et al.
     1997) with water's viscosity and with 1e4 times it (mu = 10 Pa s, F
@@ -963,6 +993,7 @@ CASES = {
     "power_law": power_law,
     "bingham": bingham,
     "carreau": carreau,
+    "mendes_dutra": mendes_dutra,
     "implicit_viscosity": implicit_viscosity,
     "column_collapse": column_collapse,
     "heat_conduction": heat_conduction,
@@ -1003,6 +1034,7 @@ CHOICES = {
     "power_law": "seed stress form with mu(gamma_dot); alpha = 0; the Poiseuille channel; n = 0.5 capped at 10 mu_wall",
     "bingham": "Papanastasiou m = 50 mu_p / tau0; alpha = 0; the Poiseuille channel",
     "carreau": "seed stress form with mu(gamma_dot); alpha = 0; reference: 1D finite differences, 400 cells",
+    "mendes_dutra": "viscosity = implicit; alpha = 0; the channel of the Bingham case",
     "implicit_viscosity": "viscosity = implicit (Morris term, backward Euler, CG); alpha = 0; acoustic CFL 0.25 only",
     "column_collapse": "the dam-break case with a = 0.1 m, a square column, Bingham rheology, viscosity = implicit",
     "heat_conduction": "a scene at rest: no gravity, viscosity = none, heat = cleary_monaghan, chi = 1e-3 m^2/s",
