@@ -7,10 +7,15 @@ from scipy.special import erf
 from smoothflow import scene
 from smoothflow._core import physics as core
 from smoothflow.cli import main
+from smoothflow.domain import Domain
+from smoothflow.geometry import lattice
 from smoothflow.heat import Heat
 from smoothflow.params import ConfigError, NumericsParams, make
 from smoothflow.particles import FLUID, WALL, Particles
 from smoothflow.rheology import Rheology
+from smoothflow.scheme import Scheme
+from smoothflow.simulation import Simulation
+from smoothflow.timestep import TimeStepPolicy
 from smoothflow.validation.suite import _heat_scene
 
 
@@ -55,6 +60,27 @@ def test_heat_is_conserved_and_a_wave_decays_at_the_analytic_rate():
     assert sim.stats.limit_counts.keys() == {"acoustic"}
 
 
+def test_heat_conduction_in_3d():
+    """A wave along z in a periodic 3D box, 10 particles per wavelength:
+    after one e-folding time its amplitude is within 3 % of the initial one
+    from 10 exp(-1) (measured 1.8 %, 0.8 % at 16 per wavelength: first
+    order, as in 2D), and the heat is conserved."""
+    dx, heat = 0.1, Heat(k=1.0, c_p=1.0)
+    x = lattice([0.0] * 3, [1.0] * 3, dx)
+    pa = Particles(x=x, v=0.0, m=1000 * dx**3, rho=1000.0, kind=FLUID, T=300 + 10 * np.sin(2 * np.pi * x[:, 2]), k=1.0)
+    scheme = Scheme(dim=3, h=dx, c0=1.0, kernel="quintic", viscosity="none", g=(0.0, 0.0, 0.0), diffusion="none",
+                    heat=heat, dx=dx)
+    chi = heat.diffusivity(1000.0)
+    sim = Simulation(pa, Domain([0.0] * 3, [1.0] * 3, [True] * 3), scheme, 1 / (chi * (2 * np.pi) ** 2),
+                     TimeStepPolicy(h=dx, c0=1.0, nu=0.0, chi=chi))
+    heat0 = pa.T.sum()
+    sim.run()
+    pa = sim.particles
+    amp = 2 * np.mean((pa.T - 300.0) * np.sin(2 * np.pi * pa.x[:, 2]))
+    assert abs(amp - 10.0 * np.exp(-1.0)) < 0.3
+    assert pa.T.sum() == pytest.approx(heat0, rel=1e-13)
+
+
 def test_a_wall_at_fixed_temperature_sits_on_the_wall_surface():
     """Floor at 350 K under fluid at 300 K: the erf solution of the
     semi-infinite solid within 1 % of the jump after 25 s, when the heat
@@ -79,7 +105,7 @@ def test_a_wall_at_fixed_temperature_sits_on_the_wall_surface():
 def test_the_thermal_time_step_limit_binds_when_conduction_is_fast():
     sim = _wave(20)
     k = 20.0  # chi = 0.02 m^2/s: 0.125 h^2 / chi = 3.1e-4 s, below the acoustic 0.05 / 1 s
-    sim.policy = type(sim.policy)(h=sim.policy.h, c0=sim.policy.c0, nu=0.0, chi=k / 1000.0, cfl=0.25)
+    sim.policy = TimeStepPolicy(h=sim.policy.h, c0=sim.policy.c0, nu=0.0, chi=k / 1000.0, cfl=0.25)
     sim.particles.k[:] = k
     sim.t_end = 0.01
     sim.run()
