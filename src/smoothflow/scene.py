@@ -49,12 +49,13 @@ right-hand side of the line walked from its first point: list a
 container's inner contour counter-clockwise and the fluid is on the left),
 ``plane = {point, normal, thickness}`` (a wall slab behind the plane, the
 fluid side being the one the normal points to; the plane also stops
-particles as a collision wall). With ``heat = "cleary_monaghan"`` in
-``[material]`` (and its ``conductivity``, ``heat_capacity``, ``T0``,
-``beta_T``, ``T_ref``), a fluid shape may set its own initial
-``temperature`` and a wall shape the temperature it is held at. Fluid takes the lattice points inside a
+particles as a collision wall). Fluid takes the lattice points inside a
 fluid shape and not inside a wall. With gravity, the fluid starts at
 hydrostatic pressure below the top of its shape in the same lattice column.
+With ``heat = "cleary_monaghan"`` in ``[material]`` (and its
+``conductivity``, ``heat_capacity``, ``T0``, ``beta_T``, ``T_ref``), a
+fluid shape may set its own initial ``temperature`` and a wall shape the
+temperature it is held at.
 
 Every problem of a scene is reported at once, each naming its key
 (``fluid[2].circle.radius``), before anything is built.

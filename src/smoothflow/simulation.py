@@ -431,10 +431,10 @@ class Simulation:
     def _nu_max(self) -> float | None:
         """The kinematic viscosity of the viscous step limit: for a
         non-Newtonian or temperature-dependent viscosity the largest of the
-        particles', but at least the
-        policy's (``mu``, which then stands for the viscosity expected: a
-        shear-thickening fluid at rest has almost none, and its first steps
-        would be unbounded); None for a Newtonian fluid (the policy's)."""
+        particles', but at least the policy's (``mu``, which then stands
+        for the viscosity expected: a shear-thickening fluid at rest has
+        almost none, and its first steps would be unbounded); None for one
+        viscosity (the policy's) and for the implicit solve (no limit)."""
         if not self.scheme.variable_mu or self.scheme.viscosity == "implicit" or not self.particles.fluid.any():
             return None
         return max(self.policy.nu, float(self.work.mu[self.particles.fluid].max()) / self.scheme.rho0)

@@ -495,8 +495,8 @@ def heat_conduction(x, m, rho, T, k, kind, nbr_start, nbr_j, period, h, kid, sig
     keeps the heat flux continuous across a jump of ``k``; a particle with
     ``k = 0`` exchanges no heat (an insulating wall). ``T`` is the
     temperature seen (:func:`wall_temperature`: on walls held at a
-    temperature, the ghost value); wall rows get 0. The pair terms are
-    antisymmetric, so between fluid particles of one mass heat is
+    temperature, the ghost value); wall rows get 0. The pair terms times
+    m_i are antisymmetric, so the fluid's heat ``sum m c_p T`` is
     conserved to round-off.
 
     References
@@ -513,7 +513,7 @@ def heat_conduction(x, m, rho, T, k, kind, nbr_start, nbr_j, period, h, kid, sig
                 j = nbr_j[q]
                 if k[j] <= 0.0:
                     continue
-                d0, d1, d2, r2 = separation(x, i, j, period)
+                _, _, _, r2 = separation(x, i, j, period)
                 _, f = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
                 s += m[j] * k[i] * k[j] / ((k[i] + k[j]) * rho[j]) * (T[i] - T[j]) * f * r2 / (r2 + eta2)
             s *= 4.0 / (rho[i] * c_p)

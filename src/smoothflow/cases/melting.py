@@ -11,8 +11,9 @@ is integrated with ``viscosity = implicit``. Writes ``slump.csv`` and
 ``slump.png`` (height, spread and mean temperature against time); render
 the movie with ``smoothflow render RUN_DIR --field temperature``.
 
-The thermal diffusivity is chosen for a demonstration (about 10^4 times a
-real wax's), so the block warms in seconds of simulated time.
+The thermal diffusivity, 5e-4 m^2/s, is chosen for a demonstration (some
+5,000 times a paraffin wax's, about 1e-7 m^2/s), so the block warms in
+seconds of simulated time.
 """
 
 from __future__ import annotations
@@ -40,7 +41,8 @@ class Params(NumericsParams):
     heat: str = default(NumericsParams, "heat", "cleary_monaghan")
     conductivity: float = default(NumericsParams, "conductivity", 500.0)
     heat_capacity: float = default(NumericsParams, "heat_capacity", 1000.0)
-    T0: float = default(NumericsParams, "T0", 273.15, help="initial temperature of the block (and of insulating walls)")
+    T0: float = default(NumericsParams, "T0", 273.15,
+                        help="initial temperature of the block (and of insulating walls)")
     T_ref: float = default(NumericsParams, "T_ref", 273.15)
     beta_T: float = default(NumericsParams, "beta_T", 0.05)
     rheology: str = default(NumericsParams, "rheology", "mendes_dutra")

@@ -476,7 +476,8 @@ def mendes_dutra(quick: bool, out: Path) -> list[Metric]:
     fig, ax = _plt().subplots(figsize=(5, 4), dpi=110)
     ax.plot(uf / uf.max(), yf / p.L, "k-", lw=1, label="finite differences")
     ax.plot(u / uf.max(), y / p.L, ".", ms=3, label=f"smoothflow, implicit, L/dx = {res}")
-    _save(fig, ax, out / "mendes_dutra.png", "u / u_max", "y / L", f"Mendes-Dutra channel (J = {J:g}), t = {RHEO_END:g} s")
+    _save(fig, ax, out / "mendes_dutra.png", "u / u_max", "y / L",
+          f"Mendes-Dutra channel (J = {J:g}), t = {RHEO_END:g} s")
     return [Metric("mendes_dutra", f"max|u-u_fd|/u_max, t={RHEO_END:g}s", err, tol, err < tol, resl, wall)]
 
 
