@@ -134,6 +134,22 @@ def test_scene_errors_from_python():
         scene.load("dim = = 2\n")
 
 
+def test_set_changes_a_material_key_and_the_resolved_config_keeps_it(tmp_path):
+    """``--set`` wins over the scene's [material] as over its [numerics]
+    (it was once silently overridden by [material]), and the config.toml of
+    the run holds the value set; a key in both tables is an error."""
+    text = TANK.replace("[numerics]", "[material]\nmu = 0.5\n[numerics]")
+    sc = scene.load(text, ["mu=0.25", "alpha=0.1"])
+    assert sc.params.mu == 0.25 and sc.params.alpha == 0.1
+    path = tmp_path / "tank.toml"
+    path.write_text(text)
+    run = tmp_path / "run"
+    assert main(["run", str(path), "--quiet", "--out", str(run), "--set", "mu=0.25"]) == 0
+    assert scene.load((run / "config.toml").read_text()).params.mu == 0.25
+    with pytest.raises(ConfigError, match=r"mu: given in both \[material\] and \[numerics\]; keep one"):
+        scene.load(text.replace("end_time = 0.02", "end_time = 0.02\nmu = 0.1"))
+
+
 def test_scene_run_restarts(tmp_path, capsys):
     path = tmp_path / "tank.toml"
     path.write_text(TANK)

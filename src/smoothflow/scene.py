@@ -274,6 +274,7 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
     data = {k: v for k, v in data.items() if k != "case"}
     check = _Check()
     numerics = dict(data.get("numerics", {})) if isinstance(data.get("numerics", {}), dict) else {}
+    material = dict(data.get("material", {})) if isinstance(data.get("material", {}), dict) else None
     for item in sets:
         key, sep, value = item.partition("=")
         if not sep:
@@ -282,10 +283,14 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
         key, value = key.strip(), value.strip()
         if key in TOP_SCALARS:
             data[key] = value if key == "name" else _number(value)
+        elif material is not None and key in material:  # replaces the scene's own value, where it is
+            material[key] = value
         else:
             numerics[key] = value
     if numerics:
         data["numerics"] = numerics
+    if material:
+        data["material"] = material
     check.keys("", data, TOP)
     dim = data.get("dim", 2)
     if dim not in (2, 3):
@@ -295,6 +300,8 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
     u_ref = check.number("u_ref", data["u_ref"], positive=True) if "u_ref" in data else None
     gravity = check.vector("gravity", data["gravity"], dim) if "gravity" in data else None
     material = check.keys("material", data.get("material", {}), MATERIAL)
+    for key in sorted(set(material) & set(numerics)):
+        check.problems.append(f"{key}: given in both [material] and [numerics]; keep one")
     values = {**numerics, **material, "dim": dim}
     try:
         params = make(NumericsParams, values)

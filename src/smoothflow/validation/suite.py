@@ -694,7 +694,11 @@ def column_collapse(quick: bool, out: Path) -> list[Metric]:
     the free surface from the perfectly plastic profile h(x) = sqrt(2 tau0
     (x_f - x) / (rho g)) of Nye (1951) with the run-out x_f of the run, over
     x in [0.1, 0.9] x_f, relative to h(0); and x_f against the plastic
-    limit's own, from the area: x_f = (3 A / (2 sqrt(2 tau0 / (rho g))))^(2/3)."""
+    limit's own, from the area: x_f = (3 A / (2 sqrt(2 tau0 / (rho g))))^(2/3).
+    At a/dx = 10, 20 and 40 (the last run once, 45,431 steps, 8.5 min on
+    one core) the profile error is 15.2, 10.9 and 9.7 % and x_f / x_f,Nye
+    0.89, 0.92 and 0.93: both improve but level off, so resolution is not
+    the whole difference."""
     res = 10 if quick else 20
     a, rows, runouts = 0.1, [], []
     plt = _plt()
