@@ -10,8 +10,10 @@ from smoothflow.cli import main
 from smoothflow.domain import Domain
 from smoothflow.geometry import lattice
 from smoothflow.heat import Heat
+from smoothflow.output import read_h5
 from smoothflow.params import ConfigError, NumericsParams, make
 from smoothflow.particles import FLUID, WALL, Particles
+from smoothflow.render import snapshots
 from smoothflow.rheology import Rheology
 from smoothflow.scheme import Scheme
 from smoothflow.simulation import Simulation
@@ -155,15 +157,12 @@ def test_scene_temperatures_are_checked_and_placed():
 def test_melting_run_writes_temperature_restarts_and_renders(tmp_path):
     """A short melting run through the CLI: snapshots carry the
     temperature (VTU name with its unit), the heat integrals are written,
-    a restart from the checkpoint of an interrupted run continues with the
-    same temperatures, and the temperature movie renders."""
-    out = tmp_path / "melt"
-    args = ["run", "melting", "--quiet", "--out", str(out), "--set", "resolution=6", "--set", "end_time=0.02",
-            "--set", "output_interval=0.01"]
-    assert main(args) == 0
-    from smoothflow.output import read_h5
-    from smoothflow.render import snapshots
-
+    the temperature movie renders, and a run extended by ``--restart``
+    ends with the very temperatures and positions of one run straight
+    through."""
+    sets = ["--set", "resolution=6", "--set", "output_interval=0.01"]
+    out, straight = tmp_path / "melt", tmp_path / "straight"
+    assert main(["run", "melting", "--quiet", "--out", str(out), "--set", "end_time=0.02", *sets]) == 0
     fields, _ = read_h5(snapshots(out)[-1])
     assert fields["T"].max() == pytest.approx(373.15) and fields["T"][fields["kind"] == 0].min() >= 273.15 - 1e-9
     assert "temperature [K]" in (out / "vtk" / "particles_00002.vtu").read_text(errors="ignore")
@@ -171,6 +170,14 @@ def test_melting_run_writes_temperature_restarts_and_renders(tmp_path):
     assert header.endswith("heat_J,mean_T_K")
     assert main(["render", str(out), "--field", "temperature", "--format", "png"]) == 0
     assert len(list((out / "render" / "temperature").glob("*.png"))) == 3
+    assert main(["run", "--restart", str(out), "--quiet", "--set", "end_time=0.03"]) == 0
+    assert main(["run", "melting", "--quiet", "--out", str(straight), "--set", "end_time=0.03", *sets]) == 0
+    a, _ = read_h5(snapshots(out)[-1])
+    b, attrs = read_h5(snapshots(straight)[-1])
+    assert attrs["t"] == pytest.approx(0.03)
+    np.testing.assert_array_equal(a["T"], b["T"])
+    np.testing.assert_array_equal(a["x"], b["x"])
+    assert not np.array_equal(a["T"], fields["T"])  # the heat went on conducting after the restart
     dry = tmp_path / "dry"
     assert main(["run", "dam_break", "--quiet", "--out", str(dry), "--set", "resolution=6", "--set",
                  "end_time=0.01"]) == 0

@@ -299,16 +299,17 @@ class Simulation:
     # ------------------------------------------------------------- state
     def state(self) -> tuple[dict, dict]:
         """A copy of everything the run needs to continue bit for bit:
-        groups of arrays (particle fields, the kept acceleration, the
-        neighbour list's reference positions, the schedules, the snapshot
-        series, the recorder's samples) and scalars (time, step, time-step
-        state, counters, configuration)."""
+        groups of arrays (particle fields, the kept acceleration and
+        viscosities, the neighbour list's reference positions, the
+        schedules, the snapshot series, the recorder's samples) and scalars
+        (time, step, time-step state, counters, configuration)."""
         pa = self.particles
         groups = {"particles": {k: a.copy() for k, a in pa.arrays().items()},
                   "schedule": {"next_t": np.array([c.next_t for c in self.callbacks], float)},
                   "neighbours": self.neighbours.state()}
         if self.integrator.rates is not None:
-            groups["rates"] = {"dv_dt": self.work.dv_dt.copy()}
+            # the viscosities too: the implicit viscous solve after the next kick uses them
+            groups["rates"] = {"dv_dt": self.work.dv_dt.copy(), "mu": self.work.mu.copy()}
         if self.vtu is not None:
             groups["series"] = {"t": np.array([t for t, _ in self.vtu.entries], float)}
         for k, rec in enumerate(self._measures()):
@@ -340,6 +341,8 @@ class Simulation:
         self.integrator.invalidate()
         if "rates" in groups:
             self.work.dv_dt[:] = groups["rates"]["dv_dt"]
+            if "mu" in groups["rates"]:
+                self.work.mu[:] = groups["rates"]["mu"]
             self.integrator.rates = self.work.rates()
         self.neighbours.restore(groups.get("neighbours", {}), pa.x)
         self.t, self.step_count = float(attrs["t"]), int(attrs["step"])
