@@ -237,7 +237,7 @@ def cmd_info(args) -> int:
     import h5py
 
     print(f"python {sys.version.split()[0]}, h5py {h5py.__version__}, matplotlib {_version('matplotlib')}, "
-          f"pyevtk {_version('pyevtk')}")
+          f"pyevtk {_version('pyevtk')}, scipy {_version('scipy')}")
     return 0
 
 
