@@ -15,21 +15,11 @@ from pathlib import Path
 import numpy as np
 
 from .diagnostics import interpolate
-from .output import atomic, save_figure
+from .output import atomic, pyplot, save_figure
 from .particles import FLUID, WALL
 
 #: rewrite a recorder's CSV every this many samples (and at the end)
 WRITE_EVERY = 10
-
-
-def pyplot():
-    """matplotlib.pyplot on the Agg backend (no display needed)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 class Table:

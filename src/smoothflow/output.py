@@ -126,12 +126,20 @@ def read_h5(path: Path) -> tuple[dict[str, np.ndarray], dict]:
         return {k: f[k][()] for k in f}, dict(f.attrs)
 
 
-def plot_state(path: Path, pa, t: float, title: str = "") -> None:
-    """PNG of the particles coloured by speed (2D; 3D shows an x-y projection)."""
+def pyplot():
+    """matplotlib.pyplot on the Agg backend (no display needed), imported
+    only when a figure is drawn."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_state(path: Path, pa, t: float, title: str = "") -> None:
+    """PNG of the particles coloured by speed (2D; 3D shows an x-y projection)."""
+    plt = pyplot()
 
     speed = np.linalg.norm(pa.v, axis=1)
     fluid = pa.kind == 0

@@ -127,22 +127,18 @@ class NumericsParams:
             out.append(f"dt = {self.dt!r} s: must be smaller than end_time = {self.end_time!r} s")
         if self.on_blowup == "rollback" and self.retries == 0:
             out.append("retries = 0: on_blowup = 'rollback' needs at least one")
-        if self.beta_T != 0.0:
-            if self.heat == "none":
-                out.append(f"beta_T = {self.beta_T!r}: a temperature-dependent viscosity needs heat = cleary_monaghan")
-            elif self.viscosity not in ("stress", "implicit"):
-                out.append(f"viscosity = {self.viscosity!r}: a temperature-dependent viscosity (beta_T != 0) needs "
-                           f"stress or implicit")
-            if self.lam is not None:
-                out.append(f"lam = {self.lam!r}: a temperature-dependent viscosity takes lambda = -2 mu / dim; "
-                           f"leave lam unset")
+        if self.beta_T != 0.0 and self.heat == "none":
+            out.append(f"beta_T = {self.beta_T!r}: a temperature-dependent viscosity needs heat = cleary_monaghan")
         if self.rheology != "newtonian":
             out += self.rheology_model().problems()
-            if self.viscosity not in ("stress", "implicit"):
-                out.append(f"viscosity = {self.viscosity!r}: rheology = {self.rheology!r} needs stress or implicit "
-                           f"(the explicit Morris form would pair unequal viscosities unsymmetrically)")
-            if self.lam is not None:
-                out.append(f"lam = {self.lam!r}: a non-Newtonian fluid takes lambda = -2 mu / dim; leave lam unset")
+        # a viscosity that differs between particles: the same two limits, whatever makes it differ
+        what = ("a non-Newtonian fluid" if self.rheology != "newtonian"
+                else "a temperature-dependent viscosity (beta_T != 0)" if self.beta_T != 0.0 else None)
+        if what and self.viscosity not in ("stress", "implicit"):
+            out.append(f"viscosity = {self.viscosity!r}: {what} needs stress or implicit (the explicit Morris form "
+                       f"would pair unequal viscosities unsymmetrically)")
+        if what and self.lam is not None:
+            out.append(f"lam = {self.lam!r}: {what} takes lambda = -2 mu / dim; leave lam unset")
         return out
 
     def heat_model(self) -> Heat | None:

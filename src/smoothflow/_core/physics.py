@@ -578,7 +578,7 @@ def implicit_viscosity(x, m, rho, kind, nbr_start, nbr_j, period, h, kid, sigma_
             b[i, d] = v_star[i, d]
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
-            d0, d1, d2, r2 = separation(x, i, j, period)
+            _, _, _, r2 = separation(x, i, j, period)
             _, f = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
             fj = kind[j] == FLUID
             mu_p = 0.5 * (mu[i] + (mu[j] if fj else mu[i]))
@@ -604,7 +604,8 @@ def implicit_viscosity(x, m, rho, kind, nbr_start, nbr_j, period, h, kid, sigma_
             r[i] = b[i, d] - q[i] if fluid[i] else 0.0
             z[i] = r[i] / diag[i]
             p[i] = z[i]
-        norm_b = np.sqrt(_weighted_dot(b[:, d].copy(), b[:, d].copy(), w)) + 1e-300
+        b_d = b[:, d].copy()
+        norm_b = np.sqrt(_weighted_dot(b_d, b_d, w)) + 1e-300
         rz = _weighted_dot(r, z, w)
         it = 0
         res = np.sqrt(_weighted_dot(r, r, w)) / norm_b

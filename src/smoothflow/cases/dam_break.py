@@ -19,7 +19,8 @@ import numpy as np
 
 from ..diagnostics import front_position
 from ..geometry import lattice
-from ..measure import Table, pyplot
+from ..measure import Table
+from ..output import pyplot
 from ..params import NumericsParams, default, param
 from ..reference import martin_moyce
 from .common import tank_run

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..diagnostics import interpolate
 from ..geometry import lattice
-from ..output import atomic, save_figure
+from ..output import atomic, pyplot, save_figure
 from ..params import NumericsParams, default, param
 from ..particles import FLUID, WALL
 from .common import tank_run
@@ -68,10 +68,7 @@ def profile(sim, p: Params, n: int = 41) -> tuple[np.ndarray, np.ndarray]:
 
 
 def write_profile(sim, p: Params) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     y, pr = profile(sim, p)
     exact = p.rho0 * p.g * (p.H - y)

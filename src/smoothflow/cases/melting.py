@@ -23,7 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry import lattice
-from ..measure import Table, pyplot
+from ..measure import Table
+from ..output import pyplot
 from ..params import NumericsParams, default, param
 from ..particles import WALL
 from .common import tank_run

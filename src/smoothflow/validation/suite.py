@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..cases import CASES as RUN_CASES
+from ..output import pyplot
 from ..params import make
 
 
@@ -45,15 +46,6 @@ class Metric:
         return d
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def _save(fig, ax, path: Path, xlabel: str, ylabel: str, title: str = "") -> None:
     """Label, save and close a validation figure."""
     ax.set_xlabel(xlabel)
@@ -63,7 +55,7 @@ def _save(fig, ax, path: Path, xlabel: str, ylabel: str, title: str = "") -> Non
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path)
-    _plt().close(fig)
+    pyplot().close(fig)
 
 
 def _build(case: str, **kw):
@@ -113,7 +105,7 @@ def _channel(flow: str, viscosity: str, quick: bool, out: Path) -> list[Metric]:
         tol = scale * (steady_tol if t == max(errs) else 0.02)
         label = "steady" if t == max(errs) else f"t={t:g}s"
         rows.append(Metric(name, f"max|u-u_exact|/u_max {label}", e, tol, e < tol, f"L/dx={res}", wall))
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5, 4), dpi=110)
     from ..cases.channel import u_max
 
@@ -163,7 +155,7 @@ def convergence_poiseuille(quick: bool, out: Path) -> list[Metric]:
                                 sample_times="1.0", end_time=1.0)
             errors[viscosity].append(sim.recorder.errors()[1.0])
             walls[viscosity] += wall
-    fig, ax = _plt().subplots(figsize=(5, 4), dpi=110)
+    fig, ax = pyplot().subplots(figsize=(5, 4), dpi=110)
     rows = _orders("convergence_poiseuille", "steady error", resolutions, errors, walls, ax, "L/dx")
     _save(fig, ax, out / "convergence_poiseuille.png", "L / dx", "max|u - u_exact| / u_max (steady)",
           "Poiseuille flow: convergence")
@@ -183,7 +175,7 @@ def convergence_taylor_green(quick: bool, out: Path) -> list[Metric]:
             e_max, e_l2, wall, _ = _taylor_green_run(res, viscosity)
             errors[viscosity].append(e_l2)
             walls[viscosity] += wall
-    fig, ax = _plt().subplots(figsize=(5, 4), dpi=110)
+    fig, ax = pyplot().subplots(figsize=(5, 4), dpi=110)
     rows = _orders("convergence_taylor_green", "L2 velocity error at t=1", resolutions, errors, walls, ax, "N")
     _save(fig, ax, out / "convergence_taylor_green.png", "particles per side N",
           "L2 velocity error at t = 1", "Taylor-Green vortex, Re = 100: convergence")
@@ -227,7 +219,7 @@ def taylor_green(quick: bool, out: Path) -> list[Metric]:
     (L2 1.0 % against 0.75 % measured, max|u| +0.5 % to +0.7 %)."""
     res = 50 if quick else 100
     rows = []
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5, 4), dpi=110)
     for viscosity in ("morris", "stress"):
         e_max, e_l2, wall, hist = _taylor_green_run(res, viscosity)
@@ -298,7 +290,7 @@ def hydrostatic(quick: bool, out: Path) -> list[Metric]:
                  Metric("hydrostatic", "max|u| / sqrt(g H) at end", speed, tol_u, speed < tol_u, resl, wall),
                  Metric("hydrostatic", f"max displacement / dx over the last {window:g} s", moved, 0.1,
                         moved < 0.1, resl, wall)]
-        plt = _plt()
+        plt = pyplot()
         fig, (ax, ax_u, ax_q) = plt.subplots(1, 3, figsize=(12, 4.2), dpi=110)
         ax.plot(p.rho0 * p.g * (p.H - y) / scale, y / p.H, "k-", label="rho g (H - y)")
         ax.plot(pr / scale, y / p.H, "o", mfc="none", ms=3, label=f"smoothflow H/dx = {res}")
@@ -360,7 +352,7 @@ def power_law(quick: bool, out: Path) -> list[Metric]:
     from .analytic import power_law_poiseuille
 
     rows, tol = [], 0.04 if quick else 0.02
-    fig, ax = _plt().subplots(figsize=(5, 4), dpi=110)
+    fig, ax = pyplot().subplots(figsize=(5, 4), dpi=110)
     for n in (0.5, 1.5):
         K = RHEO_G / ((RHEO_U * (n + 1) / n) / RHEO_B ** ((n + 1) / n)) ** n
         mu_wall = K * (RHEO_G * RHEO_B / K) ** ((n - 1) / n)
@@ -414,7 +406,7 @@ def bingham(quick: bool, out: Path) -> list[Metric]:
             Metric("bingham", "plug edge |y_edge - y0| / dx", off, 2.0, off <= 2.0, resl, wall),
             Metric("bingham", f"max|u(t={RHEO_END:g}) - u(t={RHEO_EARLIER:g})|/u_max", drift, np.nan, True, resl,
                    wall)]
-    fig, ax = _plt().subplots(figsize=(5, 4), dpi=110)
+    fig, ax = pyplot().subplots(figsize=(5, 4), dpi=110)
     yy = np.linspace(0, p.L, 400)
     _profile_plot(ax, y, u, yy, bingham_poiseuille(yy, RHEO_G, mu_p, tau0, p.L), exact.max(), "smoothflow")
     for sign in (-1, 1):
@@ -437,7 +429,7 @@ def carreau(quick: bool, out: Path) -> list[Metric]:
     (y, u), (_, u1), sim, p, wall = _rheology_run(quick, **model)
     r = Rheology("carreau", mu0=2e-3, mu_inf=2e-4, lambda_t=60.0, n=0.5)
     rows, tol = [], 0.04 if quick else 0.02
-    fig, ax = _plt().subplots(figsize=(5, 4), dpi=110)
+    fig, ax = pyplot().subplots(figsize=(5, 4), dpi=110)
     for t, uu in ((RHEO_EARLIER, u1), (RHEO_END, u)):
         yf, uf = channel_fd(r, RHEO_G, p.rho0, p.L, t, cells=400)
         ref = np.interp(y, yf, uf)
@@ -473,7 +465,7 @@ def mendes_dutra(quick: bool, out: Path) -> list[Metric]:
     yf, uf = channel_fd(Rheology.mendes_dutra(tau0, K, 1.0, J), RHEO_G, p.rho0, p.L, RHEO_END, cells=400, steps=3000)
     err = np.abs(u - np.interp(y, yf, uf)).max() / uf.max()
     resl = f"L/dx={res}, {sim.stats.steps} steps"
-    fig, ax = _plt().subplots(figsize=(5, 4), dpi=110)
+    fig, ax = pyplot().subplots(figsize=(5, 4), dpi=110)
     ax.plot(uf / uf.max(), yf / p.L, "k-", lw=1, label="finite differences")
     ax.plot(u / uf.max(), y / p.L, ".", ms=3, label=f"smoothflow, implicit, L/dx = {res}")
     _save(fig, ax, out / "mendes_dutra.png", "u / u_max", "y / L",
@@ -500,7 +492,7 @@ def implicit_viscosity(quick: bool, out: Path) -> list[Metric]:
     res = 20 if quick else 40
     tol = 0.02 if quick else 0.01
     rows = []
-    fig, ax = _plt().subplots(figsize=(5, 4), dpi=110)
+    fig, ax = pyplot().subplots(figsize=(5, 4), dpi=110)
     explicit = None
     for mu, label in ((1e-3, "water"), (10.0, "1e4 x water")):
         F = 8 * (mu / 1000.0) * 1.25e-5 / 1e-6
@@ -573,7 +565,7 @@ def heat_conduction(quick: bool, out: Path) -> list[Metric]:
     chi, k_wave = 1e-3, 2 * np.pi
     t_wave = 1.0 / (chi * k_wave**2)
     rows = []
-    fig, (ax_a, ax_b) = _plt().subplots(1, 2, figsize=(10, 4), dpi=110)
+    fig, (ax_a, ax_b) = pyplot().subplots(1, 2, figsize=(10, 4), dpi=110)
     sim = scene.build(scene.load(_heat_scene(res, True, t_wave)))
     pa = sim.particles
     pa.T[:] = HEAT_T0 + 10.0 * np.sin(k_wave * pa.x[:, 1])
@@ -633,7 +625,7 @@ def melting(quick: bool, out: Path) -> list[Metric]:
     final height and spread, the mean temperature gained, the time step
     against the explicit viscous limit of the cold plug."""
     res = 10 if quick else 20
-    plt = _plt()
+    plt = pyplot()
     cold, p, cold_wall = _run("melting", resolution=res, heat="none", beta_T=0.0, end_time=1.0, output_interval=0.0)
     h_cold = cold.recorder.array()[-1, 1] / p.a
     rows = [Metric("melting", "without heat: height after 1 s / a", h_cold, 0.98, h_cold >= 0.98,
@@ -701,7 +693,7 @@ def column_collapse(quick: bool, out: Path) -> list[Metric]:
     the whole difference."""
     res = 10 if quick else 20
     a, rows, runouts = 0.1, [], []
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 3.5), dpi=110)
     for tau0 in COLLAPSE_TAU0:
         sim, p = _build("dam_break", a=a, column_ratio=1.0, tank_length=6.0, tank_height=1.5, resolution=res,
@@ -792,7 +784,7 @@ def hydrostatic_long(quick: bool, out: Path) -> list[Metric]:
                    wall),
             Metric("hydrostatic_long", "max|u| / sqrt(g H) at end", speed, 0.02, speed < 0.02, resl, wall)]
     h = np.array([(t, n, y, u) for t, n, y, u in hist])
-    plt = _plt()
+    plt = pyplot()
     fig, (ax, ax_u) = plt.subplots(1, 2, figsize=(10, 4), dpi=110)
     ax.plot(h[:, 1], (h[:, 2] - h[0, 2]) / dx, label="centre of mass height - initial")
     ax.set(xlabel="step", ylabel="displacement / dx", title=f"Hydrostatic tank, H/dx = 10, {sim.step_count} steps")
@@ -835,7 +827,7 @@ def dam_break(quick: bool, out: Path) -> list[Metric]:
         shrinks = all(b <= a * 1.02 for a, b in zip(errs, errs[1:]))
         rows.append(Metric("dam_break", f"shifted error shrinks with resolution ({which})",
                            float(shrinks), 1.0, shrinks, ",".join(map(str, resolutions)), 0.0))
-    plt = _plt()
+    plt = pyplot()
     from ..reference import martin_moyce
 
     fig, ax = plt.subplots(figsize=(6, 4.5), dpi=110)
@@ -912,7 +904,7 @@ def buchner(quick: bool, out: Path) -> list[Metric]:
                    e_imp < 0.05, resl, wall),
             Metric("buchner", f"mean P, T in [3,5]: sim {mean_sim:.3f} vs exp {mean_ref:.3f}", e_mean, 0.10,
                    e_mean < 0.10, resl, wall)]
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4), dpi=110)
     ax.plot(ref[:, 0], ref[:, 1], "o", mfc="none", ms=4, label="Buchner 2002 (P1)")
     ax.plot(t * np.sqrt(g / H), p / (1000 * g * H), "-", lw=0.5, alpha=0.5, label="smoothflow raw")
@@ -951,7 +943,7 @@ def cavity(quick: bool, out: Path) -> list[Metric]:
 
     res = 40 if quick else 100
     rows = []
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(9, 4), dpi=110)
     for Re in ((100.0,) if quick else (100.0, 1000.0)):
         end = CAVITY_END[Re]
