@@ -80,7 +80,6 @@ def _params_docstring(app, what, name, obj, options, lines):
     if what != "class" or not _is_params(obj):
         return
     from smoothflow.cases import CASES
-
     from smoothflow.params import NumericsParams
 
     cases = [case for case, (_, cls) in CASES.items() if cls is obj]
@@ -89,8 +88,11 @@ def _params_docstring(app, what, name, obj, options, lines):
     if obj is NumericsParams:
         where = "the :ref:`shared parameters <shared-parameters>` in the parameter reference"
     elif cases:
-        where = "case " + ", ".join(f":ref:`{case} <{case}-parameters>`" for case in cases) + \
-            " in the parameter reference"
+        where = (
+            "case "
+            + ", ".join(f":ref:`{case} <{case}-parameters>`" for case in cases)
+            + " in the parameter reference"
+        )
     else:
         where = "the :doc:`parameter reference </parameters>`"
     lines += ["", f"Its fields, with defaults, units and allowed values: see {where}."]

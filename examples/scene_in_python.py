@@ -13,7 +13,9 @@ out = sys.argv[2] if len(sys.argv) > 2 else "runs/scene_in_python"
 
 for left in (0.5, 0.7, 0.9):
     description = {
-        "name": f"sloshing, left depth {left} m", "dim": 2, "dx": 0.025,
+        "name": f"sloshing, left depth {left} m",
+        "dim": 2,
+        "dx": 0.025,
         "domain": {"lo": [-0.1, -0.1], "hi": [2.1, 1.6]},
         "numerics": {"end_time": end_time, "output_interval": 0.1},
         "fluid": [{"polygon": [[0, 0], [2, 0], [2, 0.3], [0, left]]}],
@@ -23,4 +25,6 @@ for left in (0.5, 0.7, 0.9):
     sim = scene.build(scene.load(description), out=f"{out}/left_{left}")
     sim.run()
     level = sim.recorders[0].array()[:, 1]
-    print(f"left depth {left} m: water level at the left wall between {level.min():.3f} and {level.max():.3f} m")
+    print(
+        f"left depth {left} m: water level at the left wall between {level.min():.3f} and {level.max():.3f} m"
+    )

@@ -30,8 +30,23 @@ def velocity_gradient(x, v, m, rho, kernel, h, period=None):
     return np.einsum("j,ija,ijb->iab", V, du, dW)
 
 
-def momentum(x, v, m, rho, p, sig, kernel, h, alpha, beta, c0, mu_morris=None, period=None, wall=None,
-             v_wall=None):
+def momentum(
+    x,
+    v,
+    m,
+    rho,
+    p,
+    sig,
+    kernel,
+    h,
+    alpha,
+    beta,
+    c0,
+    mu_morris=None,
+    period=None,
+    wall=None,
+    v_wall=None,
+):
     """Fluid accelerations. ``sig`` given: the stress form over fluid pairs
     and, with ``wall`` (a mask), the Morris term with ``mu_morris`` and the
     ghost velocities ``v_wall`` for fluid-wall pairs."""

@@ -23,7 +23,11 @@ def test_poiseuille_satisfies_the_pde(t):
     y = np.linspace(0.1 * L, 0.9 * L, 9)
     dt, dy = 1e-6, 1e-6
     u_t = (poiseuille(y, t + dt, F, NU, L) - poiseuille(y, t - dt, F, NU, L)) / (2 * dt)
-    u_yy = (poiseuille(y + dy, t, F, NU, L) - 2 * poiseuille(y, t, F, NU, L) + poiseuille(y - dy, t, F, NU, L)) / dy**2
+    u_yy = (
+        poiseuille(y + dy, t, F, NU, L)
+        - 2 * poiseuille(y, t, F, NU, L)
+        + poiseuille(y - dy, t, F, NU, L)
+    ) / dy**2
     assert np.allclose(u_t, NU * u_yy + F, rtol=1e-4, atol=1e-5 * F)
 
 
@@ -36,5 +40,9 @@ def test_couette_limits_and_pde():
         yi = np.linspace(0.1 * L, 0.9 * L, 9)
         dt, dy = 1e-6, 1e-6
         u_t = (couette(yi, t + dt, V0, NU, L) - couette(yi, t - dt, V0, NU, L)) / (2 * dt)
-        u_yy = (couette(yi + dy, t, V0, NU, L) - 2 * couette(yi, t, V0, NU, L) + couette(yi - dy, t, V0, NU, L)) / dy**2
+        u_yy = (
+            couette(yi + dy, t, V0, NU, L)
+            - 2 * couette(yi, t, V0, NU, L)
+            + couette(yi - dy, t, V0, NU, L)
+        ) / dy**2
         assert np.allclose(u_t, NU * u_yy, rtol=1e-4, atol=1e-6 * V0 / t)

@@ -18,9 +18,14 @@ def test_measure_reports_every_stage_of_a_real_run():
     assert set(r["stages_ms"]) == set(STAGES) | {"integration_and_python"}
     # the stages are parts of the step: none negative, together not above it
     assert all(v >= 0 for k, v in r["stages_ms"].items() if k != "integration_and_python")
-    assert sum(v for k, v in r["stages_ms"].items() if k != "integration_and_python") <= r["ms_per_step"] + 1e-9
+    assert (
+        sum(v for k, v in r["stages_ms"].items() if k != "integration_and_python")
+        <= r["ms_per_step"] + 1e-9
+    )
     assert r["stages_ms"]["velocity_gradient"] > 0 and r["stages_ms"]["momentum"] > 0
-    assert r["pairs_per_particle"] > 10  # quintic, h = dx: about 28 within 3h, fewer at walls and surface
+    assert (
+        r["pairs_per_particle"] > 10
+    )  # quintic, h = dx: about 28 within 3h, fewer at walls and surface
     assert r["particle_steps_per_s"] == pytest.approx(r["particles"] * 5 / r["wall_s"], rel=0.01)
     assert r["threading_layer"] in ("tbb", "omp", "workqueue")
 

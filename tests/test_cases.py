@@ -56,7 +56,9 @@ def test_smoke_every_case_writes_readable_output(name, tmp_path):
     assert np.allclose(last.points[vtu_order, :dim], fields["x"][order])
     assert np.allclose(last.point_data["density [kg/m^3]"].ravel()[vtu_order], fields["rho"][order])
     assert set(fields) >= {"x", "v", "rho", "p", "m", "kind", "id"}
-    if name == "cavity":  # centre-line velocities beside Ghia et al. at their 2 x 15 interior points
+    if (
+        name == "cavity"
+    ):  # centre-line velocities beside Ghia et al. at their 2 x 15 interior points
         rows = (out / "centrelines.csv").read_text().splitlines()
         assert rows[0] == "component,s,sph_over_U,ghia_over_U" and len(rows) == 31
 
@@ -65,9 +67,28 @@ def test_kernels_run_without_jit(tmp_path):
     """The whole step loop also runs as plain Python (NUMBA_DISABLE_JIT=1)."""
     env = dict(os.environ, NUMBA_DISABLE_JIT="1")
     r = subprocess.run(
-        [sys.executable, "-m", "smoothflow.cli", "run", "hydrostatic", "--quiet", "--out", str(tmp_path / "r"),
-         "--set", "resolution=5", "--set", "dt=1e-4", "--set", "end_time=3e-4", "--set", "output_interval=0"],
-        capture_output=True, text=True, env=env, timeout=600,
+        [
+            sys.executable,
+            "-m",
+            "smoothflow.cli",
+            "run",
+            "hydrostatic",
+            "--quiet",
+            "--out",
+            str(tmp_path / "r"),
+            "--set",
+            "resolution=5",
+            "--set",
+            "dt=1e-4",
+            "--set",
+            "end_time=3e-4",
+            "--set",
+            "output_interval=0",
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
     )
     assert r.returncode == 0, r.stderr
     assert "3 steps" in r.stdout
@@ -126,8 +147,23 @@ def test_interrupt_finishes_the_step_and_keeps_the_state(tmp_path):
 def test_blow_up_stops_with_a_diagnosis(tmp_path, capsys):
     """A fixed dt far above the acoustic limit must stop the run with exit
     code 3 and say what went wrong, keeping what was written."""
-    code = main(["run", "dam_break", "--quiet", "--out", str(tmp_path), "--set", "resolution=8",
-                 "--set", "dt=0.02", "--set", "end_time=2", "--set", "output_interval=0.1"])
+    code = main(
+        [
+            "run",
+            "dam_break",
+            "--quiet",
+            "--out",
+            str(tmp_path),
+            "--set",
+            "resolution=8",
+            "--set",
+            "dt=0.02",
+            "--set",
+            "end_time=2",
+            "--set",
+            "output_interval=0.1",
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 3
     assert "unstable" in err and "dt" in err

@@ -18,13 +18,19 @@ def test_defaults_build_for_every_case():
 
 
 def test_values_from_strings_are_typed():
-    p = make(CASES["dam_break"][1], {"resolution": "30", "alpha": "0.05", "viscosity": "morris", "lam": "none"})
+    p = make(
+        CASES["dam_break"][1],
+        {"resolution": "30", "alpha": "0.05", "viscosity": "morris", "lam": "none"},
+    )
     assert p.resolution == 30 and p.alpha == 0.05 and p.viscosity == "morris" and p.lam is None
 
 
 def test_every_problem_reported_at_once():
     with pytest.raises(ConfigError) as exc:
-        make(CASES["dam_break"][1], {"resolutoin": "30", "alpha": "-1", "kernel": "wendland", "cfl": "fast"})
+        make(
+            CASES["dam_break"][1],
+            {"resolutoin": "30", "alpha": "-1", "kernel": "wendland", "cfl": "fast"},
+        )
     text = str(exc.value)
     assert len(exc.value.problems) == 4
     assert "unknown key 'resolutoin'; did you mean 'resolution'?" in text
@@ -74,7 +80,9 @@ def test_cli_list(capsys):
 
 
 def test_console_script_runs():
-    r = subprocess.run([sys.executable, "-m", "smoothflow.cli", "list"], capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "smoothflow.cli", "list"], capture_output=True, text=True
+    )
     assert r.returncode == 0 and "dam_break" in r.stdout
 
 
@@ -87,8 +95,10 @@ def test_case_level_inconsistency_is_a_config_error(tmp_path, capsys):
 def test_values_that_clash_are_reported_with_the_others():
     with pytest.raises(ConfigError) as exc:
         make(CASES["dam_break"][1], {"alpha": "-1", "dt": "2", "end_time": "1"})
-    assert exc.value.problems == ["alpha = -1.0: out of range; must be >= 0.0 and <= 2.0",
-                                  "dt = 2.0 s: must be smaller than end_time = 1.0 s"]
+    assert exc.value.problems == [
+        "alpha = -1.0: out of range; must be >= 0.0 and <= 2.0",
+        "dt = 2.0 s: must be smaller than end_time = 1.0 s",
+    ]
     with pytest.raises(ConfigError, match="retries = 0: on_blowup = 'rollback' needs at least one"):
         make(CASES["dam_break"][1], {"on_blowup": "rollback", "retries": 0})
 

@@ -17,12 +17,16 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 
+
 @pytest.fixture(scope="module")
 def html(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("docs_html")
     proc = subprocess.run(
         [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-b", "html", str(DOCS), str(out)],
-        cwd=ROOT, capture_output=True, text=True, timeout=300,
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     if proc.returncode != 0:
         print(proc.stdout)
@@ -32,7 +36,16 @@ def html(tmp_path_factory) -> Path:
 
 
 def test_every_page_is_built(html):
-    for page in ("index", "user-guide", "parameters", "scenes", "theory", "validation", "benchmarks", "api"):
+    for page in (
+        "index",
+        "user-guide",
+        "parameters",
+        "scenes",
+        "theory",
+        "validation",
+        "benchmarks",
+        "api",
+    ):
         assert (html / f"{page}.html").is_file(), page
 
 
@@ -57,6 +70,10 @@ def test_validation_page_shows_its_figures(html):
 
 def test_api_documents_the_numba_core(html):
     text = (html / "api.html").read_text(encoding="utf-8")
-    for name in ("smoothflow._core.physics.momentum", "smoothflow._core.kernels.kernel",
-                 "smoothflow.simulation.Simulation", "smoothflow.params.NumericsParams"):
+    for name in (
+        "smoothflow._core.physics.momentum",
+        "smoothflow._core.kernels.kernel",
+        "smoothflow.simulation.Simulation",
+        "smoothflow.params.NumericsParams",
+    ):
         assert f'id="{name}"' in text, name

@@ -35,7 +35,9 @@ def test_temperature_scales_every_viscosity_parameter():
     np.testing.assert_allclose(mu[:3], expected, rtol=1e-12)
     np.testing.assert_allclose(sigma[:3, 0, 1], expected * 0.3, rtol=1e-12)
     assert mu[3] == 0.0
-    np.testing.assert_allclose(Heat(beta_T=0.05, T_ref=273.0).factor(T[:3]), expected / r(0.3), rtol=1e-12)
+    np.testing.assert_allclose(
+        Heat(beta_T=0.05, T_ref=273.0).factor(T[:3]), expected / r(0.3), rtol=1e-12
+    )
 
 
 def _wave(res: int):
@@ -69,12 +71,34 @@ def test_heat_conduction_in_3d():
     order, as in 2D), and the heat is conserved."""
     dx, heat = 0.1, Heat(k=1.0, c_p=1.0)
     x = lattice([0.0] * 3, [1.0] * 3, dx)
-    pa = Particles(x=x, v=0.0, m=1000 * dx**3, rho=1000.0, kind=FLUID, T=300 + 10 * np.sin(2 * np.pi * x[:, 2]), k=1.0)
-    scheme = Scheme(dim=3, h=dx, c0=1.0, kernel="quintic", viscosity="none", g=(0.0, 0.0, 0.0), diffusion="none",
-                    heat=heat, dx=dx)
+    pa = Particles(
+        x=x,
+        v=0.0,
+        m=1000 * dx**3,
+        rho=1000.0,
+        kind=FLUID,
+        T=300 + 10 * np.sin(2 * np.pi * x[:, 2]),
+        k=1.0,
+    )
+    scheme = Scheme(
+        dim=3,
+        h=dx,
+        c0=1.0,
+        kernel="quintic",
+        viscosity="none",
+        g=(0.0, 0.0, 0.0),
+        diffusion="none",
+        heat=heat,
+        dx=dx,
+    )
     chi = heat.diffusivity(1000.0)
-    sim = Simulation(pa, Domain([0.0] * 3, [1.0] * 3, [True] * 3), scheme, 1 / (chi * (2 * np.pi) ** 2),
-                     TimeStepPolicy(h=dx, c0=1.0, nu=0.0, chi=chi))
+    sim = Simulation(
+        pa,
+        Domain([0.0] * 3, [1.0] * 3, [True] * 3),
+        scheme,
+        1 / (chi * (2 * np.pi) ** 2),
+        TimeStepPolicy(h=dx, c0=1.0, nu=0.0, chi=chi),
+    )
     heat0 = pa.T.sum()
     sim.run()
     pa = sim.particles
@@ -121,18 +145,39 @@ def test_particles_carry_temperature_and_conductivity_together():
     a = Particles(x=np.zeros((2, 2)), v=0.0, m=1.0, rho=1.0, kind=FLUID, T=300.0, k=0.6)
     b = Particles(x=np.ones((3, 2)), v=0.0, m=1.0, rho=1.0, kind=WALL)
     both = Particles.concat(a, b)
-    assert both.T.tolist() == [300.0, 300.0, 0.0, 0.0, 0.0] and both.k.tolist() == [0.6, 0.6, 0, 0, 0]
+    assert both.T.tolist() == [300.0, 300.0, 0.0, 0.0, 0.0] and both.k.tolist() == [
+        0.6,
+        0.6,
+        0,
+        0,
+        0,
+    ]
     assert "T" not in b.arrays() and "T" in both.arrays()
 
 
-@pytest.mark.parametrize("values, message", [
-    ({"beta_T": 0.05}, "beta_T = 0.05: a temperature-dependent viscosity needs heat = cleary_monaghan"),
-    ({"heat": "cleary_monaghan", "beta_T": 0.05, "viscosity": "morris"}, "viscosity = 'morris': a temperature"),
-    ({"heat": "cleary_monaghan", "beta_T": 0.05, "lam": 0.0}, "lam = 0.0: a temperature-dependent"),
-    ({"heat": "conduction"}, "heat = 'conduction': not allowed; one of none, cleary_monaghan"),
-    ({"heat": "cleary_monaghan", "conductivity": 0.0}, "conductivity = 0.0: out of range; must be > 0.0"),
-    ({"heat": "cleary_monaghan", "beta_T": 2.0}, "beta_T = 2.0: out of range"),
-])
+@pytest.mark.parametrize(
+    "values, message",
+    [
+        (
+            {"beta_T": 0.05},
+            "beta_T = 0.05: a temperature-dependent viscosity needs heat = cleary_monaghan",
+        ),
+        (
+            {"heat": "cleary_monaghan", "beta_T": 0.05, "viscosity": "morris"},
+            "viscosity = 'morris': a temperature",
+        ),
+        (
+            {"heat": "cleary_monaghan", "beta_T": 0.05, "lam": 0.0},
+            "lam = 0.0: a temperature-dependent",
+        ),
+        ({"heat": "conduction"}, "heat = 'conduction': not allowed; one of none, cleary_monaghan"),
+        (
+            {"heat": "cleary_monaghan", "conductivity": 0.0},
+            "conductivity = 0.0: out of range; must be > 0.0",
+        ),
+        ({"heat": "cleary_monaghan", "beta_T": 2.0}, "beta_T = 2.0: out of range"),
+    ],
+)
 def test_bad_heat_parameters_are_clear_errors(values, message):
     with pytest.raises(ConfigError) as err:
         make(NumericsParams, values)
@@ -142,7 +187,9 @@ def test_bad_heat_parameters_are_clear_errors(values, message):
 def test_scene_temperatures_are_checked_and_placed():
     bad = _heat_scene(10, False, 1.0)
     bad["material"]["heat"] = "none"
-    with pytest.raises(ConfigError, match=r"wall\[0\]\.temperature = 350.0: needs heat = 'cleary_monaghan'"):
+    with pytest.raises(
+        ConfigError, match=r"wall\[0\]\.temperature = 350.0: needs heat = 'cleary_monaghan'"
+    ):
         scene.load(bad)
     bad = _heat_scene(10, False, 1.0)
     bad["fluid"][0]["temperature"] = -5
@@ -162,16 +209,24 @@ def test_melting_run_writes_temperature_restarts_and_renders(tmp_path):
     through."""
     sets = ["--set", "resolution=6", "--set", "output_interval=0.01"]
     out, straight = tmp_path / "melt", tmp_path / "straight"
-    assert main(["run", "melting", "--quiet", "--out", str(out), "--set", "end_time=0.02", *sets]) == 0
+    assert (
+        main(["run", "melting", "--quiet", "--out", str(out), "--set", "end_time=0.02", *sets]) == 0
+    )
     fields, _ = read_h5(snapshots(out)[-1])
-    assert fields["T"].max() == pytest.approx(373.15) and fields["T"][fields["kind"] == 0].min() >= 273.15 - 1e-9
+    assert (
+        fields["T"].max() == pytest.approx(373.15)
+        and fields["T"][fields["kind"] == 0].min() >= 273.15 - 1e-9
+    )
     assert "temperature [K]" in (out / "vtk" / "particles_00002.vtu").read_text(errors="ignore")
     header = (out / "integrals.csv").read_text().splitlines()[0]
     assert header.endswith("heat_J,mean_T_K")
     assert main(["render", str(out), "--field", "temperature", "--format", "png"]) == 0
     assert len(list((out / "render" / "temperature").glob("*.png"))) == 3
     assert main(["run", "--restart", str(out), "--quiet", "--set", "end_time=0.03"]) == 0
-    assert main(["run", "melting", "--quiet", "--out", str(straight), "--set", "end_time=0.03", *sets]) == 0
+    assert (
+        main(["run", "melting", "--quiet", "--out", str(straight), "--set", "end_time=0.03", *sets])
+        == 0
+    )
     a, _ = read_h5(snapshots(out)[-1])
     b, attrs = read_h5(snapshots(straight)[-1])
     assert attrs["t"] == pytest.approx(0.03)
@@ -179,6 +234,20 @@ def test_melting_run_writes_temperature_restarts_and_renders(tmp_path):
     np.testing.assert_array_equal(a["x"], b["x"])
     assert not np.array_equal(a["T"], fields["T"])  # the heat went on conducting after the restart
     dry = tmp_path / "dry"
-    assert main(["run", "dam_break", "--quiet", "--out", str(dry), "--set", "resolution=6", "--set",
-                 "end_time=0.01"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "dam_break",
+                "--quiet",
+                "--out",
+                str(dry),
+                "--set",
+                "resolution=6",
+                "--set",
+                "end_time=0.01",
+            ]
+        )
+        == 0
+    )
     assert main(["render", str(dry), "--field", "temperature"]) == 2

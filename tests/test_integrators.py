@@ -29,7 +29,9 @@ class Oscillator:
     def error(self, t):
         q = self.q0 * np.cos(OMEGA * t)
         v = -self.q0 * OMEGA * np.sin(OMEGA * t)
-        return max(abs(self.rho[0] - 1 - q), abs(self.v[0, 0] - v), abs(self.x[0, 0] - (q - self.q0)))
+        return max(
+            abs(self.rho[0] - 1 - q), abs(self.v[0, 0] - v), abs(self.x[0, 0] - (q - self.q0))
+        )
 
 
 def _run(name, dt, t_end=2.0):

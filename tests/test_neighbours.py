@@ -11,7 +11,7 @@ from smoothflow.neighbours import BruteForce, CellList
 
 
 def _sets(nbrs, n):
-    return [set(nbrs.nbr_j[nbrs.nbr_start[i]:nbrs.nbr_start[i + 1]].tolist()) for i in range(n)]
+    return [set(nbrs.nbr_j[nbrs.nbr_start[i] : nbrs.nbr_start[i + 1]].tolist()) for i in range(n)]
 
 
 def _compare(x, domain, radius):
@@ -38,7 +38,9 @@ def test_random_points(dim, periodic):
 
 
 @pytest.mark.parametrize("dim", [2, 3])
-@pytest.mark.parametrize("periodic", [(False, False, False), (True, False, True), (True, True, True)])
+@pytest.mark.parametrize(
+    "periodic", [(False, False, False), (True, False, True), (True, True, True)]
+)
 def test_lattice_points(dim, periodic):
     """A lattice puts many pairs exactly at spacing multiples; radius 2.6 dx
     (h = 1.3 dx, kappa = 2) keeps them away from the cut-off."""

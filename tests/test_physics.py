@@ -4,8 +4,8 @@ compute the same sums in a different order."""
 
 import numpy as np
 import pytest
-
 import reference_sph as ref
+
 from smoothflow.domain import Domain
 from smoothflow.geometry import lattice
 from smoothflow.neighbours import CellList
@@ -49,8 +49,19 @@ def test_stress_formulation_matches_reference(dim, periodic, kernel):
     pa, dx, L = _random_set(dim, seed=dim)
     domain = Domain([0.0] * dim, [L] * dim, [periodic] * dim)
     mu, alpha, beta, c0 = 0.7, 0.1, 0.2, 20.0
-    s = Scheme(dim=dim, h=1.3 * dx, c0=c0, kernel=kernel, viscosity="stress", mu=mu, alpha=alpha, beta=beta,
-               diffusion="none", wall="dynamic", g=(0.0,) * dim)
+    s = Scheme(
+        dim=dim,
+        h=1.3 * dx,
+        c0=c0,
+        kernel=kernel,
+        viscosity="stress",
+        mu=mu,
+        alpha=alpha,
+        beta=beta,
+        diffusion="none",
+        wall="dynamic",
+        g=(0.0,) * dim,
+    )
     x, v, m, rho = pa.x.copy(), pa.v.copy(), pa.m.copy(), pa.rho.copy()
     work = _rates(pa, s, domain)
     per = domain.period[:dim] if periodic else None
@@ -69,12 +80,23 @@ def test_stress_formulation_matches_reference(dim, periodic, kernel):
 def test_morris_viscosity_and_gravity_match_reference():
     pa, dx, L = _random_set(2, seed=5)
     domain = Domain([0.0, 0.0], [L, L], [False, False])
-    s = Scheme(dim=2, h=1.3 * dx, c0=15.0, viscosity="morris", mu=0.3, eos="linear", diffusion="none",
-               wall="dynamic", g=(0.0, -9.81))
+    s = Scheme(
+        dim=2,
+        h=1.3 * dx,
+        c0=15.0,
+        viscosity="morris",
+        mu=0.3,
+        eos="linear",
+        diffusion="none",
+        wall="dynamic",
+        g=(0.0, -9.81),
+    )
     x, v, m, rho = pa.x.copy(), pa.v.copy(), pa.m.copy(), pa.rho.copy()
     work = _rates(pa, s, domain)
     p = 15.0**2 * (rho - 1000)
-    want = ref.momentum(x, v, m, rho, p, None, s.W, s.h, 0, 0, 15.0, mu_morris=0.3) + np.array([0, -9.81])
+    want = ref.momentum(x, v, m, rho, p, None, s.W, s.h, 0, 0, 15.0, mu_morris=0.3) + np.array(
+        [0, -9.81]
+    )
     _close(work.dv_dt, want)
 
 
@@ -86,7 +108,9 @@ def test_density_diffusion_matches_reference(kind):
     domain = Domain([0.0, 0.0], [L, L], [False, False])
     g = (0.0, -9.81)
     c0, delta = 30.0, 0.1
-    s = Scheme(dim=2, h=1.3 * dx, c0=c0, viscosity="none", diffusion=kind, delta=delta, wall="dynamic", g=g)
+    s = Scheme(
+        dim=2, h=1.3 * dx, c0=c0, viscosity="none", diffusion=kind, delta=delta, wall="dynamic", g=g
+    )
     base = Scheme(dim=2, h=1.3 * dx, c0=c0, viscosity="none", diffusion="none", wall="dynamic", g=g)
     x, rho = pa.x.copy(), pa.rho.copy()
     d_with = _rates(Particles(**{k: a.copy() for k, a in pa.arrays().items()}), s, domain).drho_dt
@@ -118,7 +142,9 @@ def test_adami_wall_pressure_and_ghost_velocity():
     rho = np.r_[1000 * (1 + 0.005 * rng.normal(size=n_f)), np.full(len(wall), 1000.0)]
     pa = Particles(x=x, v=v, m=1000 * dx**2, rho=rho, kind=kind)
     g = (0.0, -9.81)
-    s = Scheme(dim=2, h=1.3 * dx, c0=20.0, viscosity="stress", mu=1e-3, diffusion="none", wall="adami", g=g)
+    s = Scheme(
+        dim=2, h=1.3 * dx, c0=20.0, viscosity="stress", mu=1e-3, diffusion="none", wall="adami", g=g
+    )
     domain = Domain([-0.3, -0.3], [1.3, 0.6], [False, False])
     work = _rates(pa, s, domain)
     p_f = 1000 * 400 / 7 * ((rho[:n_f] / 1000) ** 7 - 1)
@@ -126,7 +152,9 @@ def test_adami_wall_pressure_and_ghost_velocity():
     wf = w[n_f:, :n_f]
     sw = wf.sum(1)
     has = sw > 0
-    pw = (wf @ p_f + np.einsum("wf,wf->w", wf * rho[None, :n_f], dxij[n_f:, :n_f] @ np.array(g))) / np.where(has, sw, 1)
+    pw = (
+        wf @ p_f + np.einsum("wf,wf->w", wf * rho[None, :n_f], dxij[n_f:, :n_f] @ np.array(g))
+    ) / np.where(has, sw, 1)
     pw = np.where(has, pw, 0.0)
     _close(pa.p[n_f:], pw)
     ut = (wf @ v[:n_f]) / np.where(has, sw, 1)[:, None]
@@ -140,8 +168,22 @@ def test_adami_wall_pressure_and_ghost_velocity():
     gv = ref.velocity_gradient(x, v_visc, pa.m, rho_all, s.W, s.h)
     D = 0.5 * (gv + gv.transpose(0, 2, 1))
     sig = -s.mu * np.einsum("iaa->i", D)[:, None, None] * np.eye(2) + 2 * s.mu * D
-    want = ref.momentum(x, v, pa.m, rho_all, p_all, sig, s.W, s.h, 0, 0, 20.0, mu_morris=s.mu,
-                        wall=kind == WALL, v_wall=work.v_visc) + np.where((kind == WALL)[:, None], 0, g)
+    want = ref.momentum(
+        x,
+        v,
+        pa.m,
+        rho_all,
+        p_all,
+        sig,
+        s.W,
+        s.h,
+        0,
+        0,
+        20.0,
+        mu_morris=s.mu,
+        wall=kind == WALL,
+        v_wall=work.v_visc,
+    ) + np.where((kind == WALL)[:, None], 0, g)
     _close(work.dv_dt, want)
     assert has.sum() > len(wall) // 2
 
@@ -152,8 +194,18 @@ def test_pair_forces_conserve_linear_momentum():
     for visc in ("stress", "morris"):
         pa, dx, L = _random_set(2, n=300, seed=11)
         domain = Domain([0.0, 0.0], [L, L], [True, True])
-        s = Scheme(dim=2, h=1.3 * dx, c0=20.0, viscosity=visc, mu=0.5, alpha=0.1, beta=0.1,
-                   diffusion="molteni", wall="dynamic", g=(0.0, 0.0))
+        s = Scheme(
+            dim=2,
+            h=1.3 * dx,
+            c0=20.0,
+            viscosity=visc,
+            mu=0.5,
+            alpha=0.1,
+            beta=0.1,
+            diffusion="molteni",
+            wall="dynamic",
+            g=(0.0, 0.0),
+        )
         work = _rates(pa, s, domain)
         total = (pa.m[:, None] * work.dv_dt).sum(0)
         scale = np.abs(pa.m[:, None] * work.dv_dt).sum()
@@ -169,8 +221,16 @@ def test_velocity_gradient_exact_for_linear_field(dim):
     x = lattice([0.0] * dim, [L] * dim, dx)
     rng = np.random.default_rng(dim)
     A = rng.normal(size=(dim, dim))
-    s = Scheme(dim=dim, h=1.3 * dx, c0=10.0, viscosity="stress", diffusion="none", wall="dynamic",
-               g=(0.0,) * dim, kernel="quintic")
+    s = Scheme(
+        dim=dim,
+        h=1.3 * dx,
+        c0=10.0,
+        viscosity="stress",
+        diffusion="none",
+        wall="dynamic",
+        g=(0.0,) * dim,
+        kernel="quintic",
+    )
     pa = Particles(x=x, v=x @ A.T, m=1000 * dx**dim, rho=1000.0, kind=FLUID)
     work = _rates(pa, s, Domain([0.0] * dim, [L] * dim, [False] * dim))
     interior = np.all((x > s.support) & (x < L - s.support), axis=1)
@@ -192,20 +252,75 @@ def test_written_out_passes_equal_the_generic_ones(dim, visc):
     pa, dx, L = _random_set(dim, n=200, seed=13, walls=40)
     domain = Domain([0.0] * dim, [L] * dim, [True] + [False] * (dim - 1))
     g = (0.0, -9.81) + (0.0,) * (dim - 2)
-    s = Scheme(dim=dim, h=1.3 * dx, c0=20.0, viscosity=visc, mu=0.4, alpha=0.1, beta=0.1,
-               diffusion="fourtakas", wall="adami", g=g)
+    s = Scheme(
+        dim=dim,
+        h=1.3 * dx,
+        c0=20.0,
+        viscosity=visc,
+        mu=0.4,
+        alpha=0.1,
+        beta=0.1,
+        diffusion="fourtakas",
+        wall="adami",
+        g=g,
+    )
     work = _rates(pa, s, domain)
     assert PASSES[dim] is not generic
     nb = CellList(domain, s.support)
     nb.update(pa.x)
     W = s.W
-    grad_v, sigma, drho, dv = (np.zeros_like(a) for a in (work.grad_v, work.sigma, work.drho_dt, work.dv_dt))
-    generic.velocity_gradient(pa.x, pa.v, work.v_visc, pa.m, pa.rho, pa.kind, nb.nbr_start, nb.nbr_j, domain.period,
-                              s.h, W.id, W.sigma, VISCOSITY[visc], s.mu, s.lam_value, DIFFUSION["fourtakas"], s.delta,
-                              s.c0, s.rho0, s.g3, False, grad_v, sigma, drho)
-    generic.momentum(pa.x, pa.v, work.v_visc, pa.m, pa.rho, pa.p, work.sigma, pa.kind, nb.nbr_start, nb.nbr_j,
-                     domain.period, s.h, W.id, W.sigma, VISCOSITY[visc], np.full(pa.n, s.mu), s.alpha, s.beta, s.c0,
-                     s.g3, dv)
+    grad_v, sigma, drho, dv = (
+        np.zeros_like(a) for a in (work.grad_v, work.sigma, work.drho_dt, work.dv_dt)
+    )
+    generic.velocity_gradient(
+        pa.x,
+        pa.v,
+        work.v_visc,
+        pa.m,
+        pa.rho,
+        pa.kind,
+        nb.nbr_start,
+        nb.nbr_j,
+        domain.period,
+        s.h,
+        W.id,
+        W.sigma,
+        VISCOSITY[visc],
+        s.mu,
+        s.lam_value,
+        DIFFUSION["fourtakas"],
+        s.delta,
+        s.c0,
+        s.rho0,
+        s.g3,
+        False,
+        grad_v,
+        sigma,
+        drho,
+    )
+    generic.momentum(
+        pa.x,
+        pa.v,
+        work.v_visc,
+        pa.m,
+        pa.rho,
+        pa.p,
+        work.sigma,
+        pa.kind,
+        nb.nbr_start,
+        nb.nbr_j,
+        domain.period,
+        s.h,
+        W.id,
+        W.sigma,
+        VISCOSITY[visc],
+        np.full(pa.n, s.mu),
+        s.alpha,
+        s.beta,
+        s.c0,
+        s.g3,
+        dv,
+    )
     fluid = pa.kind == FLUID
     _close(work.drho_dt, drho)
     _close(work.grad_v[fluid], grad_v[fluid])

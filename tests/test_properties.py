@@ -17,12 +17,22 @@ from smoothflow.params import ConfigError, make
 PARAMS = CASES["dam_break"][1]
 KNOWN = [f.name for f in fields(PARAMS)]
 
-values = st.one_of(st.none(), st.booleans(), st.integers(-10**30, 10**30), st.floats(allow_nan=True),
-                   st.text(max_size=8), st.sampled_from(["quintic", "stress", "1e-3", "inf", "none", "20"]))
+values = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(-(10**30), 10**30),
+    st.floats(allow_nan=True),
+    st.text(max_size=8),
+    st.sampled_from(["quintic", "stress", "1e-3", "inf", "none", "20"]),
+)
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.dictionaries(st.one_of(st.sampled_from(KNOWN), st.text(min_size=1, max_size=10)), values, max_size=6))
+@given(
+    st.dictionaries(
+        st.one_of(st.sampled_from(KNOWN), st.text(min_size=1, max_size=10)), values, max_size=6
+    )
+)
 def test_configuration_is_accepted_or_every_problem_named(config):
     """Any mapping of keys to values either builds parameters that hold the
     given values, or raises ConfigError whose every problem names one of
@@ -43,11 +53,17 @@ def test_configuration_is_accepted_or_every_problem_named(config):
 
 
 @settings(max_examples=200, deadline=None)
-@given(dim=st.integers(1, 3), lo=st.floats(-5, 5), size=st.lists(st.floats(0.05, 2.0), min_size=3, max_size=3),
-       dx=st.floats(0.02, 0.3))
+@given(
+    dim=st.integers(1, 3),
+    lo=st.floats(-5, 5),
+    size=st.lists(st.floats(0.05, 2.0), min_size=3, max_size=3),
+    dx=st.floats(0.02, 0.3),
+)
 def test_lattice_fills_its_box_at_spacing_dx(dim, lo, size, dx):
     size = np.array(size[:dim])
-    counts = np.rint(((lo + size) - lo) / dx).astype(int)  # round(L / dx), with L as the box gives it
+    counts = np.rint(((lo + size) - lo) / dx).astype(
+        int
+    )  # round(L / dx), with L as the box gives it
     if (counts < 1).any():
         return
     x = lattice([lo] * dim, lo + size, dx)
@@ -60,7 +76,12 @@ def test_lattice_fills_its_box_at_spacing_dx(dim, lo, size, dx):
 
 
 @settings(max_examples=60, deadline=None)
-@given(dim=st.integers(2, 3), width=st.integers(2, 12), height=st.integers(2, 10), layers=st.integers(1, 4))
+@given(
+    dim=st.integers(2, 3),
+    width=st.integers(2, 12),
+    height=st.integers(2, 10),
+    layers=st.integers(1, 4),
+)
 def test_tank_walls_surround_the_fluid_without_overlap(dim, width, height, layers):
     dx = 0.1
     size = [width * dx, height * dx] + ([width * dx] if dim == 3 else [])
@@ -68,7 +89,9 @@ def test_tank_walls_surround_the_fluid_without_overlap(dim, width, height, layer
     fluid = lattice([0.0] * dim, size, dx)
     side = [d for d in range(dim) if d != 1]
     # no wall particle inside the open box, none further out than the layers
-    inside = (walls[:, 1] > 0) & np.all((walls[:, side] > 0) & (walls[:, side] < np.array(size)[side]), axis=1)
+    inside = (walls[:, 1] > 0) & np.all(
+        (walls[:, side] > 0) & (walls[:, side] < np.array(size)[side]), axis=1
+    )
     assert not inside.any()
     assert (walls.min(axis=0) > -layers * dx).all()
     # every fluid particle is at least dx from every wall particle, and the
@@ -79,8 +102,13 @@ def test_tank_walls_surround_the_fluid_without_overlap(dim, width, height, layer
 
 
 @settings(max_examples=40, deadline=None)
-@given(n=st.integers(2, 150), dim=st.integers(1, 3), skin=st.floats(0.01, 0.1), periodic=st.booleans(),
-       seed=st.integers(0, 2**31))
+@given(
+    n=st.integers(2, 150),
+    dim=st.integers(1, 3),
+    skin=st.floats(0.01, 0.1),
+    periodic=st.booleans(),
+    seed=st.integers(0, 2**31),
+)
 def test_verlet_list_holds_every_close_pair_until_it_rebuilds(n, dim, skin, periodic, seed):
     """Reused while no particle has moved more than skin / 2, the list must
     still hold every pair closer than the radius."""
@@ -100,5 +128,5 @@ def test_verlet_list_holds_every_close_pair_until_it_rebuilds(n, dim, skin, peri
         exact = BruteForce(domain, radius)
         exact.update(x)
         for i in range(n):
-            listed = set(nbrs.nbr_j[nbrs.nbr_start[i]:nbrs.nbr_start[i + 1]].tolist())
-            assert set(exact.nbr_j[exact.nbr_start[i]:exact.nbr_start[i + 1]].tolist()) <= listed
+            listed = set(nbrs.nbr_j[nbrs.nbr_start[i] : nbrs.nbr_start[i + 1]].tolist())
+            assert set(exact.nbr_j[exact.nbr_start[i] : exact.nbr_start[i + 1]].tolist()) <= listed

@@ -25,7 +25,16 @@ from smoothflow.params import make
 #: a dam break small enough to run in a few seconds and long enough to interrupt
 SMALL = ["--set", "resolution=20", "--set", "end_time=0.6", "--set", "checkpoint_steps=50"]
 #: fixed dt 22x the acoustic limit 0.25 h / c0 of the resolution-8 dam break
-UNSTABLE = ["--set", "resolution=8", "--set", "dt=0.01", "--set", "end_time=0.5", "--set", "output_interval=0.1"]
+UNSTABLE = [
+    "--set",
+    "resolution=8",
+    "--set",
+    "dt=0.01",
+    "--set",
+    "end_time=0.5",
+    "--set",
+    "output_interval=0.1",
+]
 
 
 def _build(name, out=None, **kw):
@@ -34,8 +43,9 @@ def _build(name, out=None, **kw):
 
 
 def _cli(*args, out=None):
-    return [sys.executable, "-m", "smoothflow.cli", "run", "dam_break", "--quiet", *args] + \
-        (["--out", str(out)] if out else [])
+    return [sys.executable, "-m", "smoothflow.cli", "run", "dam_break", "--quiet", *args] + (
+        ["--out", str(out)] if out else []
+    )
 
 
 def _snapshots(run: Path) -> list[tuple[dict, dict]]:
@@ -65,7 +75,9 @@ def test_unwritable_output_folder_is_refused_before_compute(tmp_path, capsys):
 
 def test_not_enough_disk_is_refused_before_compute(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(preflight.shutil, "disk_usage", lambda path: SimpleNamespace(free=1000))
-    code = main(["run", "dam_break", "--quiet", "--out", str(tmp_path / "r"), "--set", "resolution=8"])
+    code = main(
+        ["run", "dam_break", "--quiet", "--out", str(tmp_path / "r"), "--set", "resolution=8"]
+    )
     err = capsys.readouterr().err
     assert code == 2 and "GB is free" in err and "output_interval" in err
     assert not (tmp_path / "r" / "h5" / "snap_00000.h5").exists()
@@ -82,12 +94,18 @@ def test_output_estimate_matches_what_a_run_writes(tmp_path):
     assert 0.5 < (vtu + h5) / snapshot < 2.0 and 0.5 < written / ckpt < 3.0
 
 
-@pytest.mark.parametrize("sets, expected", [
-    ({"c0": 2.0}, "estimated Mach number 3.13 > 0.1"),
-    ({"h_factor": 2.0}, "h / dx = 2 is outside 0.9..1.3, the usual range of the quintic kernel"),
-    ({"resolution": 6}, "only 6 particles across the fluid along axis 0"),
-    ({"dt": 0.01}, "fixed dt = 0.01 s is above the acoustic stability limit"),
-])
+@pytest.mark.parametrize(
+    "sets, expected",
+    [
+        ({"c0": 2.0}, "estimated Mach number 3.13 > 0.1"),
+        (
+            {"h_factor": 2.0},
+            "h / dx = 2 is outside 0.9..1.3, the usual range of the quintic kernel",
+        ),
+        ({"resolution": 6}, "only 6 particles across the fluid along axis 0"),
+        ({"dt": 0.01}, "fixed dt = 0.01 s is above the acoustic stability limit"),
+    ],
+)
 def test_physical_sanity_warnings_name_the_numbers(sets, expected):
     sim = _build("dam_break", **{"resolution": 20, **sets})
     assert any(expected in w for w in preflight.warnings(sim)), preflight.warnings(sim)
@@ -104,7 +122,9 @@ def test_fluid_overlapping_a_wall_is_reported():
     fluid = np.flatnonzero(pa.fluid)
     pa.x[fluid[0]] = pa.x[~pa.fluid][0] + 0.01 * 0.1  # onto a wall particle
     found = preflight.warnings(sim)
-    assert any("fluid particles lie closer than dx/2" in w and str(pa.id[fluid[0]]) in w for w in found), found
+    assert any(
+        "fluid particles lie closer than dx/2" in w and str(pa.id[fluid[0]]) in w for w in found
+    ), found
     assert any("start beyond a wall plane" in w for w in found), found
 
 
@@ -133,8 +153,22 @@ def test_checkpoint_round_trip_and_corruption(tmp_path):
 
 
 def test_restart_with_only_a_broken_checkpoint_is_a_clear_error(tmp_path, capsys):
-    assert main(["run", "dam_break", "--quiet", "--out", str(tmp_path), "--set", "resolution=8",
-                 "--set", "end_time=0.02"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "dam_break",
+                "--quiet",
+                "--out",
+                str(tmp_path),
+                "--set",
+                "resolution=8",
+                "--set",
+                "end_time=0.02",
+            ]
+        )
+        == 0
+    )
     for p in (tmp_path / "checkpoints").glob("*.h5"):
         p.write_bytes(p.read_bytes()[:1000])
     assert main(["run", "--restart", str(tmp_path), "--quiet"]) == 2
@@ -143,8 +177,24 @@ def test_restart_with_only_a_broken_checkpoint_is_a_clear_error(tmp_path, capsys
 
 
 def test_restart_skips_a_truncated_newest_checkpoint(tmp_path, capsys):
-    assert main(["run", "dam_break", "--quiet", "--out", str(tmp_path), "--set", "resolution=8",
-                 "--set", "end_time=0.05", "--set", "checkpoint_steps=20"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "dam_break",
+                "--quiet",
+                "--out",
+                str(tmp_path),
+                "--set",
+                "resolution=8",
+                "--set",
+                "end_time=0.05",
+                "--set",
+                "checkpoint_steps=20",
+            ]
+        )
+        == 0
+    )
     newest = sorted((tmp_path / "checkpoints").glob("*.h5"))[-1]
     newest.write_bytes(newest.read_bytes()[:2000])
     assert main(["run", "--restart", str(tmp_path), "--quiet"]) == 0
@@ -186,7 +236,9 @@ def test_interrupt_then_restart_is_bit_identical(tmp_path, sig):
     uninterrupted run's."""
     ref, cut = tmp_path / "ref", tmp_path / "cut"
     subprocess.run(_cli(*SMALL, out=ref), check=True, capture_output=True)
-    proc = subprocess.Popen(_cli(*SMALL, out=cut), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        _cli(*SMALL, out=cut), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     _wait_for(lambda: len(list((cut / "checkpoints").glob("step_*.h5"))) >= 2, proc)
     proc.send_signal(sig)
     out, err = proc.communicate(timeout=120)
@@ -214,13 +266,24 @@ def test_sigkill_at_any_moment_leaves_only_complete_files(tmp_path):
     of a write (a temporary file is left): every file under its final name
     is complete, the .pvd names only such files, and the run restarts."""
     run = tmp_path / "run"
-    args = ["--set", "resolution=16", "--set", "end_time=0.3", "--set", "output_interval=0.002",
-            "--set", "checkpoint_steps=10"]
+    args = [
+        "--set",
+        "resolution=16",
+        "--set",
+        "end_time=0.3",
+        "--set",
+        "output_interval=0.002",
+        "--set",
+        "checkpoint_steps=10",
+    ]
     rng = np.random.default_rng(1)
     mid_write = 0
     for k in range(16):
-        proc = subprocess.Popen(_cli(*args, out=run) if k == 0 else _cli("--restart", str(run), *args),
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        proc = subprocess.Popen(
+            _cli(*args, out=run) if k == 0 else _cli("--restart", str(run), *args),
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         before = len(_complete(run, "vtk/*.vtu"))
         _wait_for(lambda: len(_complete(run, "vtk/*.vtu")) > before + 2, proc)
         time.sleep(rng.uniform(0.0, 0.3))
@@ -265,7 +328,11 @@ def test_unstable_run_stops_with_the_diagnosis_and_keeps_the_last_good_state(tmp
     err = capsys.readouterr().err
     assert code == 3
     assert "density: |rho/rho0 - 1| =" in err and "limited by 'fixed'" in err
-    assert "first suspect: the fixed dt = 0.01 s" in err and "particle id" in err and "neighbours" in err
+    assert (
+        "first suspect: the fixed dt = 0.01 s" in err
+        and "particle id" in err
+        and "neighbours" in err
+    )
     good = sorted((tmp_path / "blowup").glob("last_good_step*.h5"))
     assert good and (tmp_path / "blowup" / "diagnosis_step2.txt").exists()
     fields, attrs = read_h5(good[0])
@@ -275,8 +342,20 @@ def test_unstable_run_stops_with_the_diagnosis_and_keeps_the_last_good_state(tmp
 
 
 def test_rollback_halves_the_step_until_the_run_is_stable(tmp_path, capsys):
-    code = main(["run", "dam_break", "--quiet", "--out", str(tmp_path), *UNSTABLE, "--on-blowup", "rollback",
-                 "--retries", "6"])
+    code = main(
+        [
+            "run",
+            "dam_break",
+            "--quiet",
+            "--out",
+            str(tmp_path),
+            *UNSTABLE,
+            "--on-blowup",
+            "rollback",
+            "--retries",
+            "6",
+        ]
+    )
     out = capsys.readouterr().out
     assert code == 0
     tries = [line for line in out.splitlines() if line.startswith("rollback:")]
@@ -285,8 +364,20 @@ def test_rollback_halves_the_step_until_the_run_is_stable(tmp_path, capsys):
 
 
 def test_rollback_gives_up_and_reports_every_attempt(tmp_path, capsys):
-    code = main(["run", "dam_break", "--quiet", "--out", str(tmp_path), *UNSTABLE, "--on-blowup", "rollback",
-                 "--retries", "1"])
+    code = main(
+        [
+            "run",
+            "dam_break",
+            "--quiet",
+            "--out",
+            str(tmp_path),
+            *UNSTABLE,
+            "--on-blowup",
+            "rollback",
+            "--retries",
+            "1",
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 3 and "gave up after 1 rollbacks" in err and "cfl 0.125" in err
 

@@ -23,8 +23,13 @@ def _run(out, case, *sets):
 
 @pytest.fixture(scope="module")
 def run2d(tmp_path_factory):
-    return _run(tmp_path_factory.mktemp("run2d"), "dam_break", "resolution=8", "end_time=0.1",
-                "output_interval=0.02")
+    return _run(
+        tmp_path_factory.mktemp("run2d"),
+        "dam_break",
+        "resolution=8",
+        "end_time=0.1",
+        "output_interval=0.02",
+    )
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +54,10 @@ def test_png_one_picture_per_snapshot(run2d, first_frame, tmp_path):
     out = tmp_path / "pictures"
     out.mkdir()
     (out / "frame_00099.png").write_bytes(b"stale")  # left from a longer render: must go
-    assert main(["render", str(run2d), "--format", "png", "--field", "density", "--out", str(out)]) == 0
+    assert (
+        main(["render", str(run2d), "--format", "png", "--field", "density", "--out", str(out)])
+        == 0
+    )
     files = sorted(p.name for p in out.iterdir())
     assert files == [f"frame_{k:05d}.png" for k in range(len(render.snapshots(run2d)))]
     with Image.open(out / "frame_00003.png") as im:
@@ -117,15 +125,23 @@ def test_vorticity_in_chunks_matches_one_pass():
     v = rng.normal(size=(400, 2))
     m, rho = np.full(400, 2.5), rng.uniform(990, 1010, 400)
     whole = render.vorticity(x, v, m, rho, 0.08, "wendland_c2")
-    np.testing.assert_allclose(render.vorticity(x, v, m, rho, 0.08, "wendland_c2", chunk=97), whole, atol=1e-12)
+    np.testing.assert_allclose(
+        render.vorticity(x, v, m, rho, 0.08, "wendland_c2", chunk=97), whole, atol=1e-12
+    )
     assert np.abs(whole).max() > 0
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["--field", "colour"], "--field 'colour' is not known; allowed: speed, pressure, density, vorticity, temperature"),
-    (["--format", "avi"], "--format 'avi' is not known; allowed: mp4, gif, png"),
-    (["--fps", "0"], "--fps 0: must be at least 1"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (
+            ["--field", "colour"],
+            "--field 'colour' is not known; allowed: speed, pressure, density, vorticity, temperature",
+        ),
+        (["--format", "avi"], "--format 'avi' is not known; allowed: mp4, gif, png"),
+        (["--fps", "0"], "--fps 0: must be at least 1"),
+    ],
+)
 def test_bad_request_exits_2_before_rendering(run2d, tmp_path, capsys, argv, message):
     out = tmp_path / "never.gif"
     assert main(["render", str(run2d), "--out", str(out), *argv]) == 2
@@ -151,7 +167,9 @@ def test_mp4_falls_back_to_gif_without_ffmpeg(run2d, tmp_path, monkeypatch, caps
 
 
 def test_3d_run_renders_a_slice(tmp_path):
-    run = _run(tmp_path / "run3d", "dam_break_3d", "resolution=5", "end_time=0.01", "output_interval=0.005")
+    run = _run(
+        tmp_path / "run3d", "dam_break_3d", "resolution=5", "end_time=0.01", "output_interval=0.005"
+    )
     series, attrs, box, note = render.load_frames(render.snapshots(run), "vorticity")
     assert "viewed along z" in note
     fields, _ = read_h5(render.snapshots(run)[0])

@@ -13,15 +13,26 @@ from smoothflow.validation.analytic import channel_fd, poiseuille
 G = np.array([1e-3, 0.1, 1.0, 10.0])
 
 
-@pytest.mark.parametrize("model, expected", [
-    (Rheology("power_law", K=2.0, n=0.5, mu_max=1e9), 2.0 * G**-0.5),
-    (Rheology("cross", mu0=1.0, mu_inf=0.1, K=3.0, n=0.7), 0.1 + 0.9 / (1 + (3.0 * G) ** 0.7)),
-    (Rheology("carreau", mu0=1.0, mu_inf=0.1, lambda_t=3.0, n=0.5), 0.1 + 0.9 * (1 + (3.0 * G) ** 2) ** -0.25),
-    (Rheology("bingham", K=0.01, tau0=2.0, m=100.0), 0.01 + 2.0 * (1 - np.exp(-100.0 * G)) / G),
-    (Rheology("herschel_bulkley", K=0.5, n=0.6, tau0=2.0, regularisation="cap", mu_max=50.0),
-     np.minimum(0.5 * G**-0.4 + 2.0 / G, 50.0)),
-    (Rheology("mendes_dutra", mu0=100.0, tau0=2.0, K=0.5, n=0.6), (1 - np.exp(-100.0 * G / 2.0)) * (2.0 / G + 0.5 * G**-0.4)),
-])
+@pytest.mark.parametrize(
+    "model, expected",
+    [
+        (Rheology("power_law", K=2.0, n=0.5, mu_max=1e9), 2.0 * G**-0.5),
+        (Rheology("cross", mu0=1.0, mu_inf=0.1, K=3.0, n=0.7), 0.1 + 0.9 / (1 + (3.0 * G) ** 0.7)),
+        (
+            Rheology("carreau", mu0=1.0, mu_inf=0.1, lambda_t=3.0, n=0.5),
+            0.1 + 0.9 * (1 + (3.0 * G) ** 2) ** -0.25,
+        ),
+        (Rheology("bingham", K=0.01, tau0=2.0, m=100.0), 0.01 + 2.0 * (1 - np.exp(-100.0 * G)) / G),
+        (
+            Rheology("herschel_bulkley", K=0.5, n=0.6, tau0=2.0, regularisation="cap", mu_max=50.0),
+            np.minimum(0.5 * G**-0.4 + 2.0 / G, 50.0),
+        ),
+        (
+            Rheology("mendes_dutra", mu0=100.0, tau0=2.0, K=0.5, n=0.6),
+            (1 - np.exp(-100.0 * G / 2.0)) * (2.0 / G + 0.5 * G**-0.4),
+        ),
+    ],
+)
 def test_each_model_is_its_formula(model, expected):
     """The formulas as written in the models' references, at shear rates
     over four decades (and the limits at rest are finite)."""
@@ -58,8 +69,15 @@ def test_finite_difference_reference_on_the_newtonian_limit():
     (measured: 0.04 % both)."""
     for t in (0.05, 0.5):
         for steps in (0, 2000):
-            y, u = channel_fd(Rheology("cross", mu0=1e-3, mu_inf=1e-3, K=1.0, n=1.0), 0.1, 1000.0, 1e-3, t, cells=50,
-                              steps=steps)
+            y, u = channel_fd(
+                Rheology("cross", mu0=1e-3, mu_inf=1e-3, K=1.0, n=1.0),
+                0.1,
+                1000.0,
+                1e-3,
+                t,
+                cells=50,
+                steps=steps,
+            )
             exact = poiseuille(y, t, F=1e-4, nu=1e-6, L=1e-3)
             assert np.abs(u - exact).max() / 1.25e-5 < 0.002
 
@@ -74,7 +92,9 @@ def test_rheology_parameters_are_checked():
     assert "lam = 0.1: a non-Newtonian fluid takes lambda = -2 mu / dim" in text
     with pytest.raises(ConfigError, match="needs mu_max > 0"):
         make(cls, {"rheology": "power_law", "K": 1e-3, "n_index": 0.5})
-    p = make(cls, {"rheology": "carreau", "mu0": 2e-3, "mu_inf": 2e-4, "lambda_t": 60, "n_index": 0.5})
+    p = make(
+        cls, {"rheology": "carreau", "mu0": 2e-3, "mu_inf": 2e-4, "lambda_t": 60, "n_index": 0.5}
+    )
     assert p.rheology_model()(0.0) == pytest.approx(2e-3)
 
 
@@ -85,8 +105,10 @@ def test_mendes_dutra_jump_number_round_trip():
     assert r(1e-9) == pytest.approx(r.mu0, rel=1e-6)
     gd1 = (2.0 / 0.5) ** (1 / 0.6)
     assert r(100 * gd1) == pytest.approx(2.0 / (100 * gd1) + 0.5 * (100 * gd1) ** -0.4, rel=1e-9)
-    p = make(CASES["channel"][1], {"rheology": "mendes_dutra", "tau0": 2.0, "K": 0.5, "n_index": 0.6,
-                                   "jump_number": 50.0})
+    p = make(
+        CASES["channel"][1],
+        {"rheology": "mendes_dutra", "tau0": 2.0, "K": 0.5, "n_index": 0.6, "jump_number": 50.0},
+    )
     assert p.rheology_model().mu0 == pytest.approx(r.mu0)
 
 
@@ -105,9 +127,25 @@ def test_implicit_viscous_step_matches_the_explicit_morris_term():
     W = sim.scheme.W
     for dt, tol in ((1e-6, 1e-3), (1e-2, 0.12)):
         v = pa.v.copy()
-        it, res = core.implicit_viscosity(pa.x, pa.m, pa.rho, pa.kind, sim.neighbours.nbr_start, sim.neighbours.nbr_j,
-                                          sim.period, sim.scheme.h, W.id, W.sigma, sim.work.mu, sim.work.v_visc, dt,
-                                          pa.v.copy(), v, 1e-10, 2000)
+        it, res = core.implicit_viscosity(
+            pa.x,
+            pa.m,
+            pa.rho,
+            pa.kind,
+            sim.neighbours.nbr_start,
+            sim.neighbours.nbr_j,
+            sim.period,
+            sim.scheme.h,
+            W.id,
+            W.sigma,
+            sim.work.mu,
+            sim.work.v_visc,
+            dt,
+            pa.v.copy(),
+            v,
+            1e-10,
+            2000,
+        )
         assert res < 1e-10
         rate = (v[f, 0] - pa.v[f, 0]) / dt
         assert np.abs(rate - a[f]).max() / np.abs(a[f]).max() < tol

@@ -40,9 +40,30 @@ end = [0.5, 1.5]
 
 @pytest.mark.parametrize("name", sorted(p.stem for p in EXAMPLES.glob("*.toml")))
 def test_every_example_scene_runs_and_writes_its_measurements(name, tmp_path):
-    assert main(["run", str(EXAMPLES / f"{name}.toml"), "--quiet", "--out", str(tmp_path),
-                 "--set", "end_time=0.02", "--set", "output_interval=0.01"]) == 0
-    for f in ("config.toml", "particles.pvd", "integrals.csv", "integrals.png", "probes.csv", "probes.png"):
+    assert (
+        main(
+            [
+                "run",
+                str(EXAMPLES / f"{name}.toml"),
+                "--quiet",
+                "--out",
+                str(tmp_path),
+                "--set",
+                "end_time=0.02",
+                "--set",
+                "output_interval=0.01",
+            ]
+        )
+        == 0
+    )
+    for f in (
+        "config.toml",
+        "particles.pvd",
+        "integrals.csv",
+        "integrals.png",
+        "probes.csv",
+        "probes.png",
+    ):
         assert (tmp_path / f).stat().st_size > 0, f
     rows = np.loadtxt(tmp_path / "probes.csv", delimiter=",", skiprows=1)
     assert rows.shape[0] >= 3 and np.isfinite(rows).all()
@@ -50,8 +71,12 @@ def test_every_example_scene_runs_and_writes_its_measurements(name, tmp_path):
 
 @pytest.mark.parametrize("script", sorted(p.name for p in EXAMPLES.glob("*.py")))
 def test_every_example_script_runs(script, tmp_path):
-    done = subprocess.run([sys.executable, str(EXAMPLES / script), "0.01", str(tmp_path)], capture_output=True,
-                          text=True, timeout=600)
+    done = subprocess.run(
+        [sys.executable, str(EXAMPLES / script), "0.01", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert done.returncode == 0, done.stderr[-2000:]
 
 
@@ -91,7 +116,9 @@ def test_polyline_walls_sit_on_the_right_of_the_walk():
     walls = pa.x[~pa.fluid]
     assert (pa.x[pa.fluid].min(0) > 0).all() and (pa.x[pa.fluid, 0].max() < 1.0)
     assert walls[:, 1].min() > -0.15 and walls[:, 1].max() < 1.5  # no caps past the line's ends
-    assert ((walls[:, 0] < 0) | (walls[:, 0] > 1) | (walls[:, 1] < 0)).all()  # none on the fluid side
+    assert (
+        (walls[:, 0] < 0) | (walls[:, 0] > 1) | (walls[:, 1] < 0)
+    ).all()  # none on the fluid side
     assert ((walls[:, 0] < 0) & (walls[:, 1] < 0)).sum() == 9  # the outer corner filled: 3 x 3
 
 
@@ -117,12 +144,14 @@ point = [0.5]
 """)
     assert main(["run", str(bad), "--quiet", "--out", str(tmp_path / "run")]) == 2
     err = capsys.readouterr().err
-    for expected in ("unknown key 'gravty'; did you mean 'gravity'?",
-                     "numerics: unknown key 'alpah'; did you mean 'alpha'?",
-                     "the periodic axis 0 is 1 long: it must hold a whole number of dx",
-                     "fluid[0].circle.radius = -1: must be > 0",
-                     "wall[0].sphere: a sphere needs dim = 3; use circle",
-                     "probe[0].name = 'bad name'"):
+    for expected in (
+        "unknown key 'gravty'; did you mean 'gravity'?",
+        "numerics: unknown key 'alpah'; did you mean 'alpha'?",
+        "the periodic axis 0 is 1 long: it must hold a whole number of dx",
+        "fluid[0].circle.radius = -1: must be > 0",
+        "wall[0].sphere: a sphere needs dim = 3; use circle",
+        "probe[0].name = 'bad name'",
+    ):
         assert expected in err, (expected, err)
     assert not (tmp_path / "run").exists()
 
@@ -146,7 +175,9 @@ def test_set_changes_a_material_key_and_the_resolved_config_keeps_it(tmp_path):
     run = tmp_path / "run"
     assert main(["run", str(path), "--quiet", "--out", str(run), "--set", "mu=0.25"]) == 0
     assert scene.load((run / "config.toml").read_text()).params.mu == 0.25
-    with pytest.raises(ConfigError, match=r"mu: given in both \[material\] and \[numerics\]; keep one"):
+    with pytest.raises(
+        ConfigError, match=r"mu: given in both \[material\] and \[numerics\]; keep one"
+    ):
         scene.load(text.replace("end_time = 0.02", "end_time = 0.02\nmu = 0.1"))
 
 

@@ -14,11 +14,30 @@ def _periodic_box(n_side=12, u=(0.7, -0.4), integrator="kdk"):
     rng = np.random.default_rng(0)
     v = np.array(u) + 0.05 * rng.normal(size=x.shape)
     pa = Particles(x=x, v=v, m=1000 * dx**2, rho=1000.0, kind=0)
-    scheme = Scheme(dim=2, h=dx, c0=10.0, kernel="quintic", viscosity="stress", mu=0.01, alpha=0.05,
-                    diffusion="molteni", wall="dynamic", g=(0.0, 0.0))
+    scheme = Scheme(
+        dim=2,
+        h=dx,
+        c0=10.0,
+        kernel="quintic",
+        viscosity="stress",
+        mu=0.01,
+        alpha=0.05,
+        diffusion="molteni",
+        wall="dynamic",
+        g=(0.0, 0.0),
+    )
     policy = TimeStepPolicy(h=dx, c0=10.0, nu=1e-5, cfl=0.25)
-    return Simulation(pa, Domain([0, 0], [1, 1], [True, True]), scheme, 0.5, policy, integrator=integrator,
-                      output_interval=0.1, reorder_every=7, skin=0.05)
+    return Simulation(
+        pa,
+        Domain([0, 0], [1, 1], [True, True]),
+        scheme,
+        0.5,
+        policy,
+        integrator=integrator,
+        output_interval=0.1,
+        reorder_every=7,
+        skin=0.05,
+    )
 
 
 @pytest.mark.parametrize("integrator", ["kdk", "pc"])

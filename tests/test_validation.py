@@ -20,7 +20,15 @@ def test_quick_case_meets_its_tolerances(case, tmp_path):
     assert metrics and not failed, failed
     rows = json.loads((tmp_path / "metrics.json").read_text())
     assert {r["case"] for r in rows} == {case}
-    assert set(rows[0]) == {"case", "metric", "value", "tolerance", "passed", "resolution", "wall_s"}
+    assert set(rows[0]) == {
+        "case",
+        "metric",
+        "value",
+        "tolerance",
+        "passed",
+        "resolution",
+        "wall_s",
+    }
     assert "| case | metric |" in (tmp_path / "report.md").read_text()
     assert list(tmp_path.glob("*.png"))
 

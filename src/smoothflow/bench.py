@@ -34,8 +34,16 @@ WORKLOADS = {
 WORK = 2.0e7
 #: untimed steps first (first calls, first neighbour build)
 WARMUP = 3
-STAGES = ("neighbours", "eos_walls", "velocity_gradient", "momentum", "boundaries", "shifting", "diagnose",
-          "reorder")
+STAGES = (
+    "neighbours",
+    "eos_walls",
+    "velocity_gradient",
+    "momentum",
+    "boundaries",
+    "shifting",
+    "diagnose",
+    "reorder",
+)
 
 
 def _rss_bytes() -> int:
@@ -43,7 +51,9 @@ def _rss_bytes() -> int:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
 
-def measure(case: str, resolution: int, steps: int | None, threads: int | None, t_spawn: float) -> dict:
+def measure(
+    case: str, resolution: int, steps: int | None, threads: int | None, t_spawn: float
+) -> dict:
     """Build the workload, time ``steps`` steps after :data:`WARMUP`; the
     dict described in the module docstring."""
     import numba
@@ -78,23 +88,45 @@ def measure(case: str, resolution: int, steps: int | None, threads: int | None, 
     stages["integration_and_python"] = round(per_step - sum(stages.values()), 4)
     peak = _rss_bytes()
     return dict(
-        case=case, dim=pa.dim, resolution=resolution, particles=n, fluid=int(pa.fluid.sum()), steps=steps,
-        wall_s=wall, particle_steps_per_s=n * steps / wall, pairs_per_s=pairs / wall,
-        pairs_per_particle=pairs / steps / n, ms_per_step=round(per_step, 4), stages_ms=stages,
-        builds_per_step=(sim.neighbours.builds - builds0) / steps, simulated_s=sim.t,
-        peak_rss_mb=round(peak / 2**20, 1), bytes_per_particle=round((peak - base_rss) / n),
-        threads=numba.get_num_threads(), threading_layer=numba.threading_layer(),
+        case=case,
+        dim=pa.dim,
+        resolution=resolution,
+        particles=n,
+        fluid=int(pa.fluid.sum()),
+        steps=steps,
+        wall_s=wall,
+        particle_steps_per_s=n * steps / wall,
+        pairs_per_s=pairs / wall,
+        pairs_per_particle=pairs / steps / n,
+        ms_per_step=round(per_step, 4),
+        stages_ms=stages,
+        builds_per_step=(sim.neighbours.builds - builds0) / steps,
+        simulated_s=sim.t,
+        peak_rss_mb=round(peak / 2**20, 1),
+        bytes_per_particle=round((peak - base_rss) / n),
+        threads=numba.get_num_threads(),
+        threading_layer=numba.threading_layer(),
         first_step_after_spawn_s=round(first_step_s, 2),
     )
 
 
 def _spawn(case: str, resolution: int, steps, threads, env=None) -> dict:
     """:func:`measure` in a fresh interpreter; its JSON line back."""
-    args = [sys.executable, "-m", "smoothflow.bench", case, str(resolution), str(steps or 0),
-            str(threads or 0), repr(time.time())]
+    args = [
+        sys.executable,
+        "-m",
+        "smoothflow.bench",
+        case,
+        str(resolution),
+        str(steps or 0),
+        str(threads or 0),
+        repr(time.time()),
+    ]
     done = subprocess.run(args, capture_output=True, text=True, env=env)
     if done.returncode != 0:
-        raise RuntimeError(f"benchmark worker {case} a/dx={resolution} failed:\n{done.stderr[-2000:]}")
+        raise RuntimeError(
+            f"benchmark worker {case} a/dx={resolution} failed:\n{done.stderr[-2000:]}"
+        )
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
@@ -110,15 +142,23 @@ def start_times(threads=None) -> dict:
     return dict(cold_start_s=cold, warm_start_s=warm)
 
 
-def run(sizes=("S", "M"), dims=(2, 3), threads=None, steps=None, json_path=None, echo=print) -> list[dict]:
+def run(
+    sizes=("S", "M"), dims=(2, 3), threads=None, steps=None, json_path=None, echo=print
+) -> list[dict]:
     """Every requested workload (and the start-up times); prints a table."""
     rows = []
     starts = start_times(threads)
-    echo(f"start-up: cold {starts['cold_start_s']:.1f} s (empty compilation cache), "
-         f"warm {starts['warm_start_s']:.1f} s, process start to end of first step")
-    echo(f"machine load (1, 5, 15 min): {' '.join(f'{x:.2f}' for x in os.getloadavg())}, cores {os.cpu_count()}")
-    header = (f"{'workload':<14}{'particles':>10}{'steps':>7}{'wall s':>8}{'M p-steps/s':>12}"
-              f"{'M pairs/s':>10}{'ms/step':>9}{'builds/step':>12}{'MB peak':>9}{'B/particle':>11}{'threads':>8}")
+    echo(
+        f"start-up: cold {starts['cold_start_s']:.1f} s (empty compilation cache), "
+        f"warm {starts['warm_start_s']:.1f} s, process start to end of first step"
+    )
+    echo(
+        f"machine load (1, 5, 15 min): {' '.join(f'{x:.2f}' for x in os.getloadavg())}, cores {os.cpu_count()}"
+    )
+    header = (
+        f"{'workload':<14}{'particles':>10}{'steps':>7}{'wall s':>8}{'M p-steps/s':>12}"
+        f"{'M pairs/s':>10}{'ms/step':>9}{'builds/step':>12}{'MB peak':>9}{'B/particle':>11}{'threads':>8}"
+    )
     echo(header)
     for dim in dims:
         for size in sizes:
@@ -126,16 +166,23 @@ def run(sizes=("S", "M"), dims=(2, 3), threads=None, steps=None, json_path=None,
             r = _spawn(case, res, steps, threads)
             r.update(starts, workload=f"{dim}D {size}", load_avg=os.getloadavg()[0])
             rows.append(r)
-            echo(f"{r['workload']:<14}{r['particles']:>10}{r['steps']:>7}{r['wall_s']:>8.1f}"
-                 f"{r['particle_steps_per_s'] / 1e6:>12.2f}{r['pairs_per_s'] / 1e6:>10.0f}{r['ms_per_step']:>9.2f}"
-                 f"{r['builds_per_step']:>12.2f}{r['peak_rss_mb']:>9.0f}{r['bytes_per_particle']:>11}"
-                 f"{r['threads']:>4} {r['threading_layer']}")
-            echo("    ms/step by stage: " + ", ".join(f"{k} {v:.2f}" for k, v in r["stages_ms"].items()))
+            echo(
+                f"{r['workload']:<14}{r['particles']:>10}{r['steps']:>7}{r['wall_s']:>8.1f}"
+                f"{r['particle_steps_per_s'] / 1e6:>12.2f}{r['pairs_per_s'] / 1e6:>10.0f}{r['ms_per_step']:>9.2f}"
+                f"{r['builds_per_step']:>12.2f}{r['peak_rss_mb']:>9.0f}{r['bytes_per_particle']:>11}"
+                f"{r['threads']:>4} {r['threading_layer']}"
+            )
+            echo(
+                "    ms/step by stage: "
+                + ", ".join(f"{k} {v:.2f}" for k, v in r["stages_ms"].items())
+            )
     if any(r["dim"] == 3 for r in rows):
         big = max((r for r in rows if r["dim"] == 3), key=lambda r: r["particles"])
         per = big["bytes_per_particle"]
-        echo(f"memory estimate, 10M particles in 3D: {per * 1e7 / 2**30:.1f} GiB ({per} B/particle, "
-             f"measured at {big['particles']} particles)")
+        echo(
+            f"memory estimate, 10M particles in 3D: {per * 1e7 / 2**30:.1f} GiB ({per} B/particle, "
+            f"measured at {big['particles']} particles)"
+        )
     if json_path:
         with open(json_path, "w") as f:
             json.dump(rows, f, indent=1)

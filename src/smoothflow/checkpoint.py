@@ -61,15 +61,19 @@ def read(path: Path) -> tuple[dict[str, dict[str, np.ndarray]], dict]:
     try:
         with h5py.File(path, "r") as f:
             if f.attrs.get("format") != FORMAT:
-                raise CheckpointError(f"{path}: not a smoothflow checkpoint (format {f.attrs.get('format')!r}, "
-                                      f"expected {FORMAT!r})")
+                raise CheckpointError(
+                    f"{path}: not a smoothflow checkpoint (format {f.attrs.get('format')!r}, "
+                    f"expected {FORMAT!r})"
+                )
             attrs = json.loads(f.attrs["attrs"])
             expected = f.attrs["sha256"]
             groups = {g: {k: f[g][k][()] for k in f[g]} for g in f}
     except CheckpointError:
         raise
     except (OSError, KeyError, ValueError, TypeError) as exc:
-        raise CheckpointError(f"{path}: unreadable checkpoint (truncated or corrupted?): {exc}") from None
+        raise CheckpointError(
+            f"{path}: unreadable checkpoint (truncated or corrupted?): {exc}"
+        ) from None
     if _digest(groups, attrs) != expected:
         raise CheckpointError(f"{path}: checksum mismatch, the file is corrupted")
     return groups, attrs
@@ -89,7 +93,9 @@ def newest(folder: Path) -> tuple[Path, dict, dict, list[str]]:
             return path, groups, attrs, skipped
         except CheckpointError as exc:
             skipped.append(str(exc))
-    raise CheckpointError(f"{folder}: no readable checkpoint" + (f" ({'; '.join(skipped)})" if skipped else ""))
+    raise CheckpointError(
+        f"{folder}: no readable checkpoint" + (f" ({'; '.join(skipped)})" if skipped else "")
+    )
 
 
 def prune(folder: Path, keep: int) -> None:

@@ -41,13 +41,17 @@ def _read_config(path: str) -> tuple[str | None, dict]:
     try:
         data = tomllib.loads(Path(path).read_text())
     except FileNotFoundError:
-        raise ConfigError([f"--config {path}: no such file"])
+        raise ConfigError([f"--config {path}: no such file"]) from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ConfigError([f"--config {path}: not valid TOML ({exc})"])
+        raise ConfigError([f"--config {path}: not valid TOML ({exc})"]) from None
     case = data.pop("case", None)
     nested = [k for k, v in data.items() if isinstance(v, dict)]
     if nested:
-        raise ConfigError([f"--config {path}: tables are not used ({', '.join(nested)}); write flat key = value lines"])
+        raise ConfigError(
+            [
+                f"--config {path}: tables are not used ({', '.join(nested)}); write flat key = value lines"
+            ]
+        )
     return case, data
 
 
@@ -114,8 +118,11 @@ def cmd_run(args) -> int:
         print(f"{name}: {module.SUMMARY}\n\nparameters (--set key=value):")
         print(help_table(cls))
         return 0
-    sets = (args.set or []) + ([f"on_blowup={args.on_blowup}"] if args.on_blowup else []) \
+    sets = (
+        (args.set or [])
+        + ([f"on_blowup={args.on_blowup}"] if args.on_blowup else [])
         + ([f"retries={args.retries}"] if args.retries is not None else [])
+    )
     saved = None
     try:
         if args.restart:
@@ -126,7 +133,11 @@ def cmd_run(args) -> int:
             case, params = resolve(args.case, args.config, sets)
         if not args.restart:
             label = Path(args.case).stem if case == "scene" else case
-            out = Path(args.out) if args.out else Path("runs") / f"{label}_{time.strftime('%Y%m%d-%H%M%S')}"
+            out = (
+                Path(args.out)
+                if args.out
+                else Path("runs") / f"{label}_{time.strftime('%Y%m%d-%H%M%S')}"
+            )
     except (ConfigError, CheckpointError) as exc:
         return _bad_config(exc.problems if isinstance(exc, ConfigError) else [str(exc)])
     problem = writable_folder(out)
@@ -140,11 +151,18 @@ def cmd_run(args) -> int:
     with atomic(out / "config.toml") as f:
         f.write(config)
     try:
-        sim = scene.build(params, out=out) if case == "scene" else CASES[case][0].build(params, out=out)
+        sim = (
+            scene.build(params, out=out)
+            if case == "scene"
+            else CASES[case][0].build(params, out=out)
+        )
         sim.config = config
         if saved is not None:
             sim.restore(*saved)
-    except (ValueError, CheckpointError) as exc:  # values the case cannot build, or a checkpoint that does not fit
+    except (
+        ValueError,
+        CheckpointError,
+    ) as exc:  # values the case cannot build, or a checkpoint that does not fit
         return _bad_config([str(exc)])
     problems = output_problems(sim)
     if problems:
@@ -153,8 +171,10 @@ def cmd_run(args) -> int:
         print(f"smoothflow: warning: {warning}", file=sys.stderr)
     n = sim.particles.n
     fluid = int(sim.particles.fluid.sum())
-    print(f"smoothflow: {sim.name if case == 'scene' else case}, {fluid} fluid + {sim.particles.n - fluid} "
-          f"wall particles, to t = {sim.t_end:g} s; writing to {out}")
+    print(
+        f"smoothflow: {sim.name if case == 'scene' else case}, {fluid} fluid + {sim.particles.n - fluid} "
+        f"wall particles, to t = {sim.t_end:g} s; writing to {out}"
+    )
     try:
         stats = sim.run(progress=not args.quiet)
     except BlowUp as exc:
@@ -163,11 +183,15 @@ def cmd_run(args) -> int:
         return EXIT_BLOWUP
     for r in sim.rollbacks:
         dt = f", dt = {r['dt_fixed']:.3g} s" if r["dt_fixed"] else ""
-        print(f"rollback: {r['check']} at t = {r['t']:.6g} s (step {r['step']}); went back to t = "
-              f"{r['back_to']:.6g} s with cfl = {r['cfl']:.4g}{dt}")
+        print(
+            f"rollback: {r['check']} at t = {r['t']:.6g} s (step {r['step']}); went back to t = "
+            f"{r['back_to']:.6g} s with cfl = {r['cfl']:.4g}{dt}"
+        )
     if sim.interrupted:
-        print(f"interrupted at t = {sim.t:.6g} s (step {sim.step_count}); a checkpoint and a snapshot of the state "
-              f"reached are in {out.resolve()}\nresume with: smoothflow run --restart {out}")
+        print(
+            f"interrupted at t = {sim.t:.6g} s (step {sim.step_count}); a checkpoint and a snapshot of the state "
+            f"reached are in {out.resolve()}\nresume with: smoothflow run --restart {out}"
+        )
     print(
         f"done: {stats.session_steps} steps in {stats.wall_s:.1f} s ({stats.particle_steps_per_s(n) / 1e6:.2f} M "
         f"particle-steps/s), dt {stats.dt_min:.2e}..{stats.dt_max:.2e} s, "
@@ -184,8 +208,10 @@ def cmd_validate(args) -> int:
 
     unknown = [c for c in args.cases if c not in suite.CASES]
     if unknown:
-        print(f"smoothflow: unknown validation case(s) {', '.join(unknown)}; cases: {', '.join(suite.CASES)}",
-              file=sys.stderr)
+        print(
+            f"smoothflow: unknown validation case(s) {', '.join(unknown)}; cases: {', '.join(suite.CASES)}",
+            file=sys.stderr,
+        )
         return EXIT_CONFIG
     if args.threads:
         import numba
@@ -199,8 +225,12 @@ def cmd_validate(args) -> int:
     failed = [m for m in metrics if not m.passed]
     for m in metrics:
         verdict = "pass" if m.passed else "FAIL"
-        print(f"{verdict}  {m.case:<18} {m.metric:<48} {m.value:.4g} (tol {m.tolerance:.3g}, {m.resolution})")
-    print(f"{len(metrics) - len(failed)}/{len(metrics)} metrics pass; report: {Path(args.out).resolve() / 'report.md'}")
+        print(
+            f"{verdict}  {m.case:<18} {m.metric:<48} {m.value:.4g} (tol {m.tolerance:.3g}, {m.resolution})"
+        )
+    print(
+        f"{len(metrics) - len(failed)}/{len(metrics)} metrics pass; report: {Path(args.out).resolve() / 'report.md'}"
+    )
     return 1 if failed else 0
 
 
@@ -231,13 +261,17 @@ def cmd_info(args) -> int:
 
     one = np.ones(4)
     axpy(one, 1.0, one, np.ones(4, np.bool_))  # start the thread pool, so the layer is known
-    print(f"threads: {numba.get_num_threads()}, threading layer {numba.threading_layer()!r}, "
-          f"GOMP_SPINCOUNT={os.environ.get('GOMP_SPINCOUNT')}, OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')}")
+    print(
+        f"threads: {numba.get_num_threads()}, threading layer {numba.threading_layer()!r}, "
+        f"GOMP_SPINCOUNT={os.environ.get('GOMP_SPINCOUNT')}, OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')}"
+    )
     print(f"compilation cache: {numba.config.CACHE_DIR or '(beside the sources, numba default)'}")
     import h5py
 
-    print(f"python {sys.version.split()[0]}, h5py {h5py.__version__}, matplotlib {_version('matplotlib')}, "
-          f"pyevtk {_version('pyevtk')}, scipy {_version('scipy')}")
+    print(
+        f"python {sys.version.split()[0]}, h5py {h5py.__version__}, matplotlib {_version('matplotlib')}, "
+        f"pyevtk {_version('pyevtk')}, scipy {_version('scipy')}"
+    )
     return 0
 
 
@@ -250,8 +284,13 @@ def cmd_bench(args) -> int:
     if args.steps is not None and args.steps < 1:
         print(f"error: --steps {args.steps}: must be at least 1", file=sys.stderr)
         return 2
-    run(sizes=args.size or ("S", "M"), dims=args.dim or (2, 3), threads=args.threads, steps=args.steps,
-        json_path=args.json)
+    run(
+        sizes=args.size or ("S", "M"),
+        dims=args.dim or (2, 3),
+        threads=args.threads,
+        steps=args.steps,
+        json_path=args.json,
+    )
     return 0
 
 
@@ -275,41 +314,85 @@ def main(argv=None) -> int:
     parser.add_argument("--version", action="version", version=f"smoothflow {__version__}")
     sub = parser.add_subparsers(dest="command")
     run = sub.add_parser("run", help="run a case", add_help=False)
-    run.add_argument("case", nargs="?", help="case name (default dam_break; see 'smoothflow list') or a scene "
-                     "file SCENE.toml")
+    run.add_argument(
+        "case",
+        nargs="?",
+        help="case name (default dam_break; see 'smoothflow list') or a scene file SCENE.toml",
+    )
     run.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter")
     run.add_argument("--config", metavar="FILE.toml", help="parameters from a TOML file")
     run.add_argument("--out", metavar="DIR", help="run folder (default runs/CASE_TIMESTAMP)")
     run.add_argument("--threads", type=int, help="number of threads")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
-    run.add_argument("--restart", metavar="RUN_DIR", help="continue the run in RUN_DIR from its newest checkpoint "
-                     "(--set may change values, e.g. a later end_time)")
-    run.add_argument("--on-blowup", choices=("stop", "rollback"), help="when a blow-up check fails: stop (exit "
-                     "code 3, the default) or go back to the last checkpoint with half the cfl")
+    run.add_argument(
+        "--restart",
+        metavar="RUN_DIR",
+        help="continue the run in RUN_DIR from its newest checkpoint "
+        "(--set may change values, e.g. a later end_time)",
+    )
+    run.add_argument(
+        "--on-blowup",
+        choices=("stop", "rollback"),
+        help="when a blow-up check fails: stop (exit "
+        "code 3, the default) or go back to the last checkpoint with half the cfl",
+    )
     run.add_argument("--retries", type=int, help="rollbacks allowed before giving up (default 3)")
-    run.add_argument("-h", "--help", dest="help_params", action="store_true",
-                     help="list the case's parameters with units and defaults")
+    run.add_argument(
+        "-h",
+        "--help",
+        dest="help_params",
+        action="store_true",
+        help="list the case's parameters with units and defaults",
+    )
     val = sub.add_parser("validate", help="run the validation cases against their references")
     val.add_argument("cases", nargs="*", help="validation cases (default: all)")
-    val.add_argument("--quick", action="store_true", help="coarse resolutions, a few minutes in total")
-    val.add_argument("--out", default="validation", metavar="DIR", help="report folder (default ./validation)")
+    val.add_argument(
+        "--quick", action="store_true", help="coarse resolutions, a few minutes in total"
+    )
+    val.add_argument(
+        "--out", default="validation", metavar="DIR", help="report folder (default ./validation)"
+    )
     val.add_argument("--threads", type=int, help="number of threads")
     bench = sub.add_parser("bench", help="time the standard dam-break workloads stage by stage")
-    bench.add_argument("--size", action="append", choices=("S", "M", "L"),
-                       help="S ~12k, M ~100k, L ~1M particles; repeat for several (default S and M)")
-    bench.add_argument("--dim", action="append", type=int, choices=(2, 3), help="2 or 3; repeat for both "
-                       "(default both)")
+    bench.add_argument(
+        "--size",
+        action="append",
+        choices=("S", "M", "L"),
+        help="S ~12k, M ~100k, L ~1M particles; repeat for several (default S and M)",
+    )
+    bench.add_argument(
+        "--dim",
+        action="append",
+        type=int,
+        choices=(2, 3),
+        help="2 or 3; repeat for both (default both)",
+    )
     bench.add_argument("--threads", type=int, help="number of threads (default: all cores)")
-    bench.add_argument("--steps", type=int, help="timed steps per workload (default: 2e7 particle-steps)")
+    bench.add_argument(
+        "--steps", type=int, help="timed steps per workload (default: 2e7 particle-steps)"
+    )
     bench.add_argument("--json", metavar="FILE", help="also write the results as a JSON list")
     rend = sub.add_parser("render", help="movie or pictures of a run's snapshots")
     rend.add_argument("run_dir", metavar="RUN_DIR", help="run folder written by 'smoothflow run'")
-    rend.add_argument("--field", default="speed", help="speed (default), pressure, density, vorticity or temperature")
-    rend.add_argument("--format", default="mp4", help="mp4 (default; a GIF if ffmpeg is missing), gif, or png "
-                      "(one picture per snapshot in a folder)")
-    rend.add_argument("--fps", type=int, default=10, help="frames per second of a movie (default 10)")
-    rend.add_argument("--out", metavar="FILE", help="output file, a folder for png (default "
-                      "RUN_DIR/render/FIELD.mp4, .gif or FIELD/)")
+    rend.add_argument(
+        "--field",
+        default="speed",
+        help="speed (default), pressure, density, vorticity or temperature",
+    )
+    rend.add_argument(
+        "--format",
+        default="mp4",
+        help="mp4 (default; a GIF if ffmpeg is missing), gif, or png "
+        "(one picture per snapshot in a folder)",
+    )
+    rend.add_argument(
+        "--fps", type=int, default=10, help="frames per second of a movie (default 10)"
+    )
+    rend.add_argument(
+        "--out",
+        metavar="FILE",
+        help="output file, a folder for png (default RUN_DIR/render/FIELD.mp4, .gif or FIELD/)",
+    )
     sub.add_parser("list", help="list the cases")
     sub.add_parser("info", help="versions and threading")
     args = parser.parse_args(argv)

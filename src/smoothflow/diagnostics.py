@@ -17,8 +17,9 @@ def front_position(pa, nbrs, min_neighbours: int = 3) -> float:
     return float(pa.x[attached, 0].max()) if attached.any() else float("nan")
 
 
-def interpolate(pa, points: np.ndarray, field: np.ndarray, kernel: Kernel, h: float,
-                kinds=(FLUID,)) -> np.ndarray:
+def interpolate(
+    pa, points: np.ndarray, field: np.ndarray, kernel: Kernel, h: float, kinds=(FLUID,)
+) -> np.ndarray:
     """Shepard-normalised kernel interpolation of ``field`` at ``points``::
 
         f(x) = sum_j f_j W(x - x_j) V_j / sum_j W(x - x_j) V_j,   V_j = m_j / rho_j

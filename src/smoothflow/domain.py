@@ -30,7 +30,11 @@ class Domain:
         object.__setattr__(self, "lo", tuple(float(a) for a in self.lo))
         object.__setattr__(self, "hi", tuple(float(a) for a in self.hi))
         object.__setattr__(self, "periodic", tuple(bool(a) for a in self.periodic))
-        if not (len(self.lo) == len(self.hi) == len(self.periodic)) or len(self.lo) not in (1, 2, 3):
+        if not (len(self.lo) == len(self.hi) == len(self.periodic)) or len(self.lo) not in (
+            1,
+            2,
+            3,
+        ):
             raise ValueError("Domain: lo, hi and periodic must all have length 1, 2 or 3")
         if any(b <= a for a, b in zip(self.lo, self.hi)):
             raise ValueError(f"Domain: need lo < hi on every axis, got lo={self.lo}, hi={self.hi}")

@@ -19,16 +19,16 @@ import numpy as np
 #: what usually causes each failed check, and what to change
 CAUSES = {
     "non-finite": "the time step is above the stability limit (lower cfl, or dt if fixed), or the sound speed c0 "
-                  "is too low for the flow (raise c0: Mach = |u|max / c0 should stay below 0.1)",
+    "is too low for the flow (raise c0: Mach = |u|max / c0 should stay below 0.1)",
     "outside domain": "particles went through a wall: lower cfl, add wall_layers, or check that no fluid starts "
-                      "inside or beyond a wall",
+    "inside or beyond a wall",
     "density": "the flow is more compressed than weak compressibility allows: raise c0 (Mach below 0.1), lower "
-               "cfl, or add density diffusion (diffusion = fourtakas) and artificial viscosity (alpha); if a violent "
-               "impact really compresses the fluid this much, raise guard_density",
+    "cfl, or add density diffusion (diffusion = fourtakas) and artificial viscosity (alpha); if a violent "
+    "impact really compresses the fluid this much, raise guard_density",
     "energy jump": "an instability is growing: lower cfl (or a fixed dt), raise alpha, or check the initial "
-                   "state for overlapping particles",
+    "state for overlapping particles",
     "dt floor": "a few particles feel a huge force (usually particles pushed almost onto each other or into a "
-                "wall): check the initial spacing and wall distance; lower cfl",
+    "wall): check the initial spacing and wall distance; lower cfl",
 }
 
 
@@ -54,7 +54,9 @@ class BlowUp(RuntimeError):
 
     def __str__(self) -> str:
         text = super().__str__()
-        return text + (f"\nwritten for the diagnosis: {', '.join(self.files)}" if self.files else "")
+        return text + (
+            f"\nwritten for the diagnosis: {', '.join(self.files)}" if self.files else ""
+        )
 
 
 @dataclass(frozen=True)
@@ -85,8 +87,13 @@ class Guard:
         pa = sim.particles
         if self.density > 0 and err > self.density:
             e = np.abs(pa.rho / sim.scheme.rho0 - 1.0)
-            raise sim.blow_up("density", f"|rho/rho0 - 1| = {err:.3g} > {self.density:g}",
-                              pa.fluid & (e > self.density), e, "|rho/rho0 - 1|")
+            raise sim.blow_up(
+                "density",
+                f"|rho/rho0 - 1| = {err:.3g} > {self.density:g}",
+                pa.fluid & (e > self.density),
+                e,
+                "|rho/rho0 - 1|",
+            )
         gain = ke - ke_before
         if self.energy_jump <= 0 or sim.step_count == 0 or gain <= self.energy_jump * ke_before:
             return
@@ -94,9 +101,14 @@ class Guard:
         if gain > self.energy_jump * max(ke_before, e_ref):
             speed = np.linalg.norm(pa.v, axis=1)
             fast = _largest(speed, pa.fluid)
-            raise sim.blow_up("energy jump", f"kinetic energy {ke_before:.4g} -> {ke:.4g} J in one step "
-                              f"(allowed gain {self.energy_jump:g} x {max(ke_before, e_ref):.4g} J)",
-                              fast, speed, "|u| [m/s]")
+            raise sim.blow_up(
+                "energy jump",
+                f"kinetic energy {ke_before:.4g} -> {ke:.4g} J in one step "
+                f"(allowed gain {self.energy_jump:g} x {max(ke_before, e_ref):.4g} J)",
+                fast,
+                speed,
+                "|u| [m/s]",
+            )
 
     def check_dt(self, sim, dt: float, dt_first: float) -> None:
         """Raise :class:`BlowUp` if the adaptive step fell below the floor."""
@@ -104,8 +116,13 @@ class Guard:
             pa = sim.particles
             acc = np.linalg.norm(sim.work.dv_dt, axis=1)
             worst = _largest(acc, pa.fluid)
-            raise sim.blow_up("dt floor", f"dt = {dt:.3g} s < {self.dt_floor:g} x the first step {dt_first:.3g} s",
-                              worst, acc, "|a| [m/s^2]")
+            raise sim.blow_up(
+                "dt floor",
+                f"dt = {dt:.3g} s < {self.dt_floor:g} x the first step {dt_first:.3g} s",
+                worst,
+                acc,
+                "|a| [m/s^2]",
+            )
 
 
 def _largest(value: np.ndarray, mask: np.ndarray, k: int = 5) -> np.ndarray:
@@ -113,7 +130,9 @@ def _largest(value: np.ndarray, mask: np.ndarray, k: int = 5) -> np.ndarray:
     return mask & (value >= np.sort(value[mask])[-min(k, int(mask.sum()))])
 
 
-def describe(check: str, what: str, sim, bad: np.ndarray, value: np.ndarray | None, label: str) -> BlowUp:
+def describe(
+    check: str, what: str, sim, bad: np.ndarray, value: np.ndarray | None, label: str
+) -> BlowUp:
     """The :class:`BlowUp` for a failed check, with the offending particles
     (ids, positions, neighbour counts, the value that failed), the time-step
     limit in force and the likely causes."""
@@ -125,16 +144,23 @@ def describe(check: str, what: str, sim, bad: np.ndarray, value: np.ndarray | No
     rows = rows[:5]
     nbrs = sim.neighbours
     counts = np.diff(nbrs.nbr_start) if nbrs.nbr_start.shape[0] == pa.n + 1 else np.full(pa.n, -1)
-    lines = [f"{check}: {what}", f"at t = {sim.t:.6g} s, step {sim.step_count}; {int(bad.sum())} particles; "
-             f"last dt = {sim.dt:.3g} s limited by '{sim.dt_limit}'"]
+    lines = [
+        f"{check}: {what}",
+        f"at t = {sim.t:.6g} s, step {sim.step_count}; {int(bad.sum())} particles; "
+        f"last dt = {sim.dt:.3g} s limited by '{sim.dt_limit}'",
+    ]
     for i in rows:
         val = f", {label} = {value[i]:.4g}" if value is not None else ""
-        lines.append(f"  particle id {pa.id[i]} at {np.array2string(pa.x[i], precision=4)}, "
-                     f"{counts[i]} neighbours{val}")
+        lines.append(
+            f"  particle id {pa.id[i]} at {np.array2string(pa.x[i], precision=4)}, "
+            f"{counts[i]} neighbours{val}"
+        )
     pol = sim.policy
     if pol.dt_fixed > 0 and pol.dt_fixed > 0.25 * pol.limits(0.0, 0.0)["acoustic"]:
         limit = 0.25 * pol.limits(0.0, 0.0)["acoustic"]
-        lines.append(f"first suspect: the fixed dt = {pol.dt_fixed:.3g} s is {pol.dt_fixed / limit:.3g} x the acoustic "
-                     f"limit 0.25 h / c0 = {limit:.3g} s; lower dt, or set dt = 0 for the adaptive step")
+        lines.append(
+            f"first suspect: the fixed dt = {pol.dt_fixed:.3g} s is {pol.dt_fixed / limit:.3g} x the acoustic "
+            f"limit 0.25 h / c0 = {limit:.3g} s; lower dt, or set dt = 0 for the adaptive step"
+        )
     lines.append(f"likely causes: {CAUSES[check]}")
     return BlowUp("\n".join(lines), check, sim.t, sim.step_count, pa.id[rows].tolist())

@@ -54,7 +54,9 @@ class Heat:
     def __post_init__(self):
         for key in ("k", "c_p"):
             if not getattr(self, key) > 0:
-                raise ValueError(f"{key} = {getattr(self, key)!r}: the heat equation needs {key} > 0")
+                raise ValueError(
+                    f"{key} = {getattr(self, key)!r}: the heat equation needs {key} > 0"
+                )
 
     def diffusivity(self, rho0: float) -> float:
         """Thermal diffusivity ``k / (rho0 c_p)`` [m^2/s]."""

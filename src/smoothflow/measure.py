@@ -80,10 +80,15 @@ class Integrals(Table):
     def __init__(self, sim, interval: float):
         dim = sim.domain.dim
         self.heat = sim.scheme.heat
-        super().__init__(sim, "integrals", ["t_s", "step", "n_fluid", "mass_kg", "kinetic_energy_J"]
-                         + [f"momentum_{'xyz'[d]}_kg_m_s" for d in range(dim)]
-                         + ["max_density_error", "collisions"]
-                         + (["heat_J", "mean_T_K"] if self.heat is not None else []), interval)
+        super().__init__(
+            sim,
+            "integrals",
+            ["t_s", "step", "n_fluid", "mass_kg", "kinetic_energy_J"]
+            + [f"momentum_{'xyz'[d]}_kg_m_s" for d in range(dim)]
+            + ["max_density_error", "collisions"]
+            + (["heat_J", "mean_T_K"] if self.heat is not None else []),
+            interval,
+        )
 
     def sample(self, sim) -> None:
         pa = sim.particles
@@ -93,8 +98,19 @@ class Integrals(Table):
         heat = []
         if self.heat is not None:
             heat = [self.heat.c_p * (m * pa.T[f]).sum(), (m * pa.T[f]).sum() / m.sum()]
-        self.add([sim.t, sim.step_count, f.sum(), m.sum(), 0.5 * (m * (v * v).sum(1)).sum(),
-                  *(m[:, None] * v).sum(0), err, sim.stats.collisions, *heat])
+        self.add(
+            [
+                sim.t,
+                sim.step_count,
+                f.sum(),
+                m.sum(),
+                0.5 * (m * (v * v).sum(1)).sum(),
+                *(m[:, None] * v).sum(0),
+                err,
+                sim.stats.collisions,
+                *heat,
+            ]
+        )
 
     def figure(self, sim, a: np.ndarray):
         fig, axes = pyplot().subplots(2, 2, figsize=(10, 6.5), dpi=110, sharex=True)
@@ -139,7 +155,9 @@ class Probes(Table):
 
     def __init__(self, sim, points: dict[str, list[float]], interval: float):
         self.names = list(points)
-        self.points = np.array([points[k] for k in self.names], float).reshape(len(self.names), sim.domain.dim)
+        self.points = np.array([points[k] for k in self.names], float).reshape(
+            len(self.names), sim.domain.dim
+        )
         dim = sim.domain.dim
         header = ["t_s"]
         for k in self.names:
@@ -149,7 +167,9 @@ class Probes(Table):
     def sample(self, sim) -> None:
         pa, sc = sim.particles, sim.scheme
         p = interpolate(pa, self.points, pa.p, sc.W, sc.h, kinds=(FLUID, WALL))
-        u = np.column_stack([interpolate(pa, self.points, pa.v[:, d], sc.W, sc.h) for d in range(pa.dim)])
+        u = np.column_stack(
+            [interpolate(pa, self.points, pa.v[:, d], sc.W, sc.h) for d in range(pa.dim)]
+        )
         row = [sim.t]
         for k in range(len(self.names)):
             row += [p[k], *u[k]]
@@ -161,7 +181,7 @@ class Probes(Table):
         for k, name in enumerate(self.names):
             col = 1 + k * (1 + dim)
             ax_p.plot(a[:, 0], a[:, col], label=name)
-            ax_u.plot(a[:, 0], np.linalg.norm(a[:, col + 1:col + 1 + dim], axis=1), label=name)
+            ax_u.plot(a[:, 0], np.linalg.norm(a[:, col + 1 : col + 1 + dim], axis=1), label=name)
         ax_p.set_ylabel("pressure [Pa]")
         ax_u.set_ylabel("speed [m/s]")
         ax_u.set_xlabel("t [s]")
@@ -186,7 +206,9 @@ class Gauges(Table):
 
     def __init__(self, sim, lines: dict[str, tuple[list[float], list[float]]], interval: float):
         self.names = list(lines)
-        self.lines = [(np.array(a, float), np.array(b, float)) for a, b in (lines[k] for k in self.names)]
+        self.lines = [
+            (np.array(a, float), np.array(b, float)) for a, b in (lines[k] for k in self.names)
+        ]
         super().__init__(sim, "gauges", ["t_s"] + [f"{k}_level_m" for k in self.names], interval)
 
     def level(self, sim, start: np.ndarray, end: np.ndarray) -> float:
@@ -195,7 +217,9 @@ class Gauges(Table):
         s = np.linspace(0.0, length, max(int(4 * length / sc.dx), 1) + 1)
         pts = start + s[:, None] * (end - start) / length
         f = pa.fluid
-        near = np.all((pa.x[f] > pts.min(0) - sc.support) & (pa.x[f] < pts.max(0) + sc.support), axis=1)
+        near = np.all(
+            (pa.x[f] > pts.min(0) - sc.support) & (pa.x[f] < pts.max(0) + sc.support), axis=1
+        )
         xj, vj = pa.x[f][near], (pa.m[f] / pa.rho[f])[near]
         filled = np.zeros(len(s), bool)
         for k, pt in enumerate(pts):
@@ -211,7 +235,9 @@ class Gauges(Table):
         fig, ax = pyplot().subplots(figsize=(9, 4), dpi=110)
         for k, name in enumerate(self.names):
             ax.plot(a[:, 0], a[:, 1 + k], label=name)
-        ax.set(xlabel="t [s]", ylabel="water level along the gauge [m]", title=f"{sim.name}: gauges")
+        ax.set(
+            xlabel="t [s]", ylabel="water level along the gauge [m]", title=f"{sim.name}: gauges"
+        )
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
         return fig

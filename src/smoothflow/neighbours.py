@@ -88,7 +88,9 @@ class CellList:
         x0 = state.get("x0")
         if x0 is not None and self.skin > 0:
             if x0.shape != x.shape:
-                raise ValueError(f"neighbour-list positions {x0.shape} do not match the particles {x.shape}")
+                raise ValueError(
+                    f"neighbour-list positions {x0.shape} do not match the particles {x.shape}"
+                )
             self.build(np.array(x0))
 
     def invalidate(self) -> None:
@@ -98,8 +100,11 @@ class CellList:
     def update(self, x: np.ndarray) -> bool:
         """Make the list valid for positions ``x`` (N, dim); returns whether
         it was rebuilt."""
-        if (self._x0 is not None and self._x0.shape == x.shape
-                and core.max_displacement2(x, self._x0, self.period) < (0.5 * self.skin) ** 2):
+        if (
+            self._x0 is not None
+            and self._x0.shape == x.shape
+            and core.max_displacement2(x, self._x0, self.period) < (0.5 * self.skin) ** 2
+        ):
             return False
         self.build(x)
         return True
@@ -115,7 +120,15 @@ class CellList:
         if self.nbr_start.shape[0] != n + 1:
             self.nbr_start = np.zeros(n + 1, np.int64)
         self.nbr_j = core.build_neighbour_list(
-            x, self.radius, self.period, ncell, self.periodic, cell_of, cell_start, self.order, self.nbr_start
+            x,
+            self.radius,
+            self.period,
+            ncell,
+            self.periodic,
+            cell_of,
+            cell_start,
+            self.order,
+            self.nbr_start,
         )
         self._x0 = x.copy() if self.skin > 0 else None
         self.builds += 1

@@ -42,9 +42,16 @@ def remove_partial(out: Path) -> int:
 #: field name -> (name in ParaView files, unit); HDF5 keeps the short name
 #: and stores the unit as the dataset's ``unit`` attribute
 FIELDS = {
-    "x": ("position", "m"), "v": ("velocity", "m/s"), "m": ("mass", "kg (per unit depth in 2D: kg/m)"),
-    "rho": ("density", "kg/m^3"), "kind": ("kind", "0 fluid, 1 wall"), "id": ("id", ""), "p": ("pressure", "Pa"),
-    "speed": ("speed", "m/s"), "T": ("temperature", "K"), "k": ("conductivity", "W/(m K)"),
+    "x": ("position", "m"),
+    "v": ("velocity", "m/s"),
+    "m": ("mass", "kg (per unit depth in 2D: kg/m)"),
+    "rho": ("density", "kg/m^3"),
+    "kind": ("kind", "0 fluid, 1 wall"),
+    "id": ("id", ""),
+    "p": ("pressure", "Pa"),
+    "speed": ("speed", "m/s"),
+    "T": ("temperature", "K"),
+    "k": ("conductivity", "W/(m K)"),
 }
 
 
@@ -96,7 +103,9 @@ def write_vtu(path: Path, pa) -> Path:
         if key == "x":
             continue
         if a.ndim == 2:
-            value = tuple(np.ascontiguousarray(a[:, d]) if d < pa.dim else np.zeros(pa.n) for d in range(3))
+            value = tuple(
+                np.ascontiguousarray(a[:, d]) if d < pa.dim else np.zeros(pa.n) for d in range(3)
+            )
         else:
             value = np.ascontiguousarray(a, dtype=np.float64 if a.dtype.kind == "f" else np.int32)
         data[vtk_name(key)] = value

@@ -16,7 +16,6 @@ from .kernels import KERNELS
 from .rheology import MODELS, REGULARISATIONS, Rheology
 from .scheme import DIFFUSION, EOS, SHIFTING, VISCOSITY, WALLS
 
-
 #: heat conduction models (``heat`` key)
 HEAT = ("none", "cleary_monaghan")
 
@@ -31,8 +30,10 @@ class ConfigError(ValueError):
 
 def param(default, help: str, unit: str = "", choices=None, lo=None, hi=None, lo_open=False):
     """A parameter field with its help text, unit and allowed values."""
-    return field(default=default, metadata=dict(help=help, unit=unit, choices=choices, lo=lo, hi=hi,
-                                                lo_open=lo_open))
+    return field(
+        default=default,
+        metadata=dict(help=help, unit=unit, choices=choices, lo=lo, hi=hi, lo_open=lo_open),
+    )
 
 
 def default(base, name: str, value, **metadata):
@@ -52,73 +53,152 @@ class NumericsParams:
     h_factor: float = param(1.0, "smoothing length h / dx", lo=0.8, hi=3.0)
     eos: str = param("tait", "equation of state p = f(rho) (seed eq. 14)", choices=tuple(EOS))
     gamma: float = param(7.0, "Tait exponent", lo=1.0, hi=10.0)
-    c0: float = param(0.0, "sound speed; 0 derives it from the expected maximum speed at Mach 0.1", "m/s", lo=0.0)
+    c0: float = param(
+        0.0, "sound speed; 0 derives it from the expected maximum speed at Mach 0.1", "m/s", lo=0.0
+    )
     rho0: float = param(1000.0, "reference density", "kg/m^3", lo=0.0, lo_open=True)
-    viscosity: str = param("stress", "viscous term: the seed's Newtonian stress (eq. 15-16), Morris 1997 "
-                           "laminar viscosity, the Morris term solved implicitly after each kick (no viscous "
-                           "time-step limit), or none", choices=tuple(VISCOSITY))
+    viscosity: str = param(
+        "stress",
+        "viscous term: the seed's Newtonian stress (eq. 15-16), Morris 1997 "
+        "laminar viscosity, the Morris term solved implicitly after each kick (no viscous "
+        "time-step limit), or none",
+        choices=tuple(VISCOSITY),
+    )
     mu: float = param(1.0e-3, "dynamic viscosity", "Pa s", lo=0.0)
-    lam: float | None = param(None, "second viscosity lambda; none means -2 mu / dim (zero bulk viscosity)", "Pa s")
-    rheology: str = param("newtonian", "viscosity model: newtonian (mu), or mu(shear rate) of a generalised "
-                          "Newtonian fluid (mu then sets a floor to the viscous time-step limit)",
-                          choices=tuple(MODELS))
-    K: float = param(0.0, "consistency (power law, Herschel-Bulkley, Mendes-Dutra; Pa s^n), plastic viscosity "
-                     "(Bingham; Pa s) or time constant (Cross; s)", lo=0.0)
+    lam: float | None = param(
+        None, "second viscosity lambda; none means -2 mu / dim (zero bulk viscosity)", "Pa s"
+    )
+    rheology: str = param(
+        "newtonian",
+        "viscosity model: newtonian (mu), or mu(shear rate) of a generalised "
+        "Newtonian fluid (mu then sets a floor to the viscous time-step limit)",
+        choices=tuple(MODELS),
+    )
+    K: float = param(
+        0.0,
+        "consistency (power law, Herschel-Bulkley, Mendes-Dutra; Pa s^n), plastic viscosity "
+        "(Bingham; Pa s) or time constant (Cross; s)",
+        lo=0.0,
+    )
     n_index: float = param(1.0, "flow index n (1 for Bingham)", lo=0.0, lo_open=True, hi=5.0)
     mu0: float = param(0.0, "zero-shear viscosity (Cross, Carreau, Mendes-Dutra)", "Pa s", lo=0.0)
-    jump_number: float = param(0.0, "Mendes-Dutra jump number J; > 0 sets mu0 = (J + 1) tau0 / (tau0 / K)^(1/n)",
-                               lo=0.0)
+    jump_number: float = param(
+        0.0, "Mendes-Dutra jump number J; > 0 sets mu0 = (J + 1) tau0 / (tau0 / K)^(1/n)", lo=0.0
+    )
     mu_inf: float = param(0.0, "infinite-shear viscosity (Cross, Carreau)", "Pa s", lo=0.0)
     tau0: float = param(0.0, "yield stress (Bingham, Herschel-Bulkley, Mendes-Dutra)", "Pa", lo=0.0)
     m_reg: float = param(0.0, "Papanastasiou exponent m of the yield-stress models", "s", lo=0.0)
     lambda_t: float = param(0.0, "Carreau time constant", "s", lo=0.0)
-    mu_max: float = param(0.0, "upper bound of a non-Newtonian viscosity (0: none; the regularisation with "
-                          "regularisation = cap)", "Pa s", lo=0.0)
-    regularisation: str = param("papanastasiou", "of the yield stress: Papanastasiou (1987) or the mu_max cap",
-                                choices=tuple(REGULARISATIONS))
-    heat: str = param("none", "heat conduction: none, or the SPH heat equation of Cleary & Monaghan 1999 "
-                      "(the particles then carry a temperature)", choices=HEAT)
-    conductivity: float = param(0.6, "thermal conductivity k of the fluid (heat = cleary_monaghan)", "W/(m K)",
-                                lo=0.0, lo_open=True)
-    heat_capacity: float = param(4186.0, "specific heat capacity c_p (heat = cleary_monaghan)", "J/(kg K)",
-                                 lo=0.0, lo_open=True)
-    T0: float = param(293.15, "initial temperature of the fluid (and of insulating walls)", "K", lo=0.0)
-    beta_T: float = param(0.0, "temperature coefficient of the viscosity: mu(T) = exp(-beta_T (T - T_ref)) "
-                          "mu(T_ref), for every viscosity parameter and the yield stress (0: none)", "1/K",
-                          lo=-1.0, hi=1.0)
+    mu_max: float = param(
+        0.0,
+        "upper bound of a non-Newtonian viscosity (0: none; the regularisation with "
+        "regularisation = cap)",
+        "Pa s",
+        lo=0.0,
+    )
+    regularisation: str = param(
+        "papanastasiou",
+        "of the yield stress: Papanastasiou (1987) or the mu_max cap",
+        choices=tuple(REGULARISATIONS),
+    )
+    heat: str = param(
+        "none",
+        "heat conduction: none, or the SPH heat equation of Cleary & Monaghan 1999 "
+        "(the particles then carry a temperature)",
+        choices=HEAT,
+    )
+    conductivity: float = param(
+        0.6,
+        "thermal conductivity k of the fluid (heat = cleary_monaghan)",
+        "W/(m K)",
+        lo=0.0,
+        lo_open=True,
+    )
+    heat_capacity: float = param(
+        4186.0,
+        "specific heat capacity c_p (heat = cleary_monaghan)",
+        "J/(kg K)",
+        lo=0.0,
+        lo_open=True,
+    )
+    T0: float = param(
+        293.15, "initial temperature of the fluid (and of insulating walls)", "K", lo=0.0
+    )
+    beta_T: float = param(
+        0.0,
+        "temperature coefficient of the viscosity: mu(T) = exp(-beta_T (T - T_ref)) "
+        "mu(T_ref), for every viscosity parameter and the yield stress (0: none)",
+        "1/K",
+        lo=-1.0,
+        hi=1.0,
+    )
     T_ref: float = param(293.15, "temperature at which the viscosity parameters hold", "K", lo=0.0)
     alpha: float = param(0.02, "Monaghan artificial viscosity alpha (0: off)", lo=0.0, hi=2.0)
     beta: float = param(0.0, "Monaghan artificial viscosity beta", lo=0.0, hi=4.0)
     diffusion: str = param("fourtakas", "density diffusion (delta-SPH)", choices=tuple(DIFFUSION))
     delta: float = param(0.1, "density diffusion coefficient", lo=0.0, hi=1.0)
-    shifting: str = param("none", "particle shifting after each step (Sun et al. 2017; no free surface)",
-                          choices=SHIFTING)
-    wall: str = param("adami", "wall model: Adami et al. 2012 or dynamic boundary particles", choices=WALLS)
-    slip: str = param("no_slip", "wall condition for the viscous terms", choices=("no_slip", "free_slip"))
+    shifting: str = param(
+        "none",
+        "particle shifting after each step (Sun et al. 2017; no free surface)",
+        choices=SHIFTING,
+    )
+    wall: str = param(
+        "adami", "wall model: Adami et al. 2012 or dynamic boundary particles", choices=WALLS
+    )
+    slip: str = param(
+        "no_slip", "wall condition for the viscous terms", choices=("no_slip", "free_slip")
+    )
     wall_layers: int = param(3, "layers of wall particles", lo=1, hi=8)
-    restitution: float = param(0.0, "restitution coefficient of particle-wall collisions", lo=0.0, hi=1.0)
-    integrator: str = param("kdk", "time integrator: symplectic kick-drift-kick or predictor-corrector",
-                            choices=tuple(INTEGRATORS))
+    restitution: float = param(
+        0.0, "restitution coefficient of particle-wall collisions", lo=0.0, hi=1.0
+    )
+    integrator: str = param(
+        "kdk",
+        "time integrator: symplectic kick-drift-kick or predictor-corrector",
+        choices=tuple(INTEGRATORS),
+    )
     cfl: float = param(0.25, "time-step safety factor C", lo=0.0, hi=1.0, lo_open=True)
     dt: float = param(0.0, "fixed time step; 0 means adaptive", "s", lo=0.0)
     end_time: float = param(1.0, "simulated time", "s", lo=0.0, lo_open=True)
-    output_interval: float = param(0.05, "interval between snapshots; 0 writes first and last only", "s", lo=0.0)
-    skin: float = param(0.05, "Verlet skin of the neighbour list / support radius (0: rebuild every step)",
-                        lo=0.0, hi=1.0)
+    output_interval: float = param(
+        0.05, "interval between snapshots; 0 writes first and last only", "s", lo=0.0
+    )
+    skin: float = param(
+        0.05,
+        "Verlet skin of the neighbour list / support radius (0: rebuild every step)",
+        lo=0.0,
+        hi=1.0,
+    )
     reorder_every: int = param(25, "sort particles by cell every N steps (0: never)", lo=0)
     g: float = param(9.81, "gravity magnitude, along -y", "m/s^2", lo=0.0)
-    guard_density: float = param(0.1, "blow-up check: largest |rho/rho0 - 1| over the fluid (0: off)", lo=0.0)
-    guard_energy_jump: float = param(1.0, "blow-up check: largest kinetic-energy gain in one step, over "
-                                     "max(E_k, M (c0/10)^2 / 2) (0: off)", lo=0.0)
-    guard_dt_floor: float = param(1e-3, "blow-up check: smallest adaptive dt over the first one (0: off)",
-                                  lo=0.0, hi=1.0)
-    on_blowup: str = param("stop", "when a blow-up check fails: stop (exit code 3), or rollback to the last "
-                           "checkpoint with half the cfl (and half a fixed dt)", choices=("stop", "rollback"))
+    guard_density: float = param(
+        0.1, "blow-up check: largest |rho/rho0 - 1| over the fluid (0: off)", lo=0.0
+    )
+    guard_energy_jump: float = param(
+        1.0,
+        "blow-up check: largest kinetic-energy gain in one step, over "
+        "max(E_k, M (c0/10)^2 / 2) (0: off)",
+        lo=0.0,
+    )
+    guard_dt_floor: float = param(
+        1e-3, "blow-up check: smallest adaptive dt over the first one (0: off)", lo=0.0, hi=1.0
+    )
+    on_blowup: str = param(
+        "stop",
+        "when a blow-up check fails: stop (exit code 3), or rollback to the last "
+        "checkpoint with half the cfl (and half a fixed dt)",
+        choices=("stop", "rollback"),
+    )
     retries: int = param(3, "rollbacks allowed before giving up", lo=0, hi=20)
-    checkpoint_steps: int = param(0, "checkpoint every N steps (0: off; one is always written at the start, "
-                                  "the end and on interrupt)", lo=0)
-    checkpoint_seconds: float = param(60.0, "checkpoint every this many wall-clock seconds (0: off)", "s", lo=0.0)
-
+    checkpoint_steps: int = param(
+        0,
+        "checkpoint every N steps (0: off; one is always written at the start, "
+        "the end and on interrupt)",
+        lo=0,
+    )
+    checkpoint_seconds: float = param(
+        60.0, "checkpoint every this many wall-clock seconds (0: off)", "s", lo=0.0
+    )
 
     def problems(self) -> list[str]:
         """Values that are each allowed but do not make sense together."""
@@ -128,15 +208,24 @@ class NumericsParams:
         if self.on_blowup == "rollback" and self.retries == 0:
             out.append("retries = 0: on_blowup = 'rollback' needs at least one")
         if self.beta_T != 0.0 and self.heat == "none":
-            out.append(f"beta_T = {self.beta_T!r}: a temperature-dependent viscosity needs heat = cleary_monaghan")
+            out.append(
+                f"beta_T = {self.beta_T!r}: a temperature-dependent viscosity needs heat = cleary_monaghan"
+            )
         if self.rheology != "newtonian":
             out += self.rheology_model().problems()
         # a viscosity that differs between particles: the same two limits, whatever makes it differ
-        what = ("a non-Newtonian fluid" if self.rheology != "newtonian"
-                else "a temperature-dependent viscosity (beta_T != 0)" if self.beta_T != 0.0 else None)
+        what = (
+            "a non-Newtonian fluid"
+            if self.rheology != "newtonian"
+            else "a temperature-dependent viscosity (beta_T != 0)"
+            if self.beta_T != 0.0
+            else None
+        )
         if what and self.viscosity not in ("stress", "implicit"):
-            out.append(f"viscosity = {self.viscosity!r}: {what} needs stress or implicit (the explicit Morris form "
-                       f"would pair unequal viscosities unsymmetrically)")
+            out.append(
+                f"viscosity = {self.viscosity!r}: {what} needs stress or implicit (the explicit Morris form "
+                f"would pair unequal viscosities unsymmetrically)"
+            )
         if what and self.lam is not None:
             out.append(f"lam = {self.lam!r}: {what} takes lambda = -2 mu / dim; leave lam unset")
         return out
@@ -149,10 +238,28 @@ class NumericsParams:
 
     def rheology_model(self) -> Rheology:
         """The viscosity model these parameters describe."""
-        if self.rheology == "mendes_dutra" and self.jump_number > 0 and self.tau0 > 0 and self.K > 0:
-            return Rheology.mendes_dutra(self.tau0, self.K, self.n_index, self.jump_number, mu_max=self.mu_max)
-        return Rheology(self.rheology, self.K, self.n_index, self.mu0, self.mu_inf, self.tau0, self.m_reg,
-                        self.lambda_t, self.mu_max, self.regularisation)
+        if (
+            self.rheology == "mendes_dutra"
+            and self.jump_number > 0
+            and self.tau0 > 0
+            and self.K > 0
+        ):
+            return Rheology.mendes_dutra(
+                self.tau0, self.K, self.n_index, self.jump_number, mu_max=self.mu_max
+            )
+        return Rheology(
+            self.rheology,
+            self.K,
+            self.n_index,
+            self.mu0,
+            self.mu_inf,
+            self.tau0,
+            self.m_reg,
+            self.lambda_t,
+            self.mu_max,
+            self.regularisation,
+        )
+
 
 def _base_type(tp):
     """The concrete type of an annotation, and whether None is allowed."""
@@ -232,7 +339,9 @@ def make(cls, overrides: dict | None = None):
         try:
             value = _coerce(raw, tp, optional)
         except (TypeError, ValueError, OverflowError):
-            problems.append(f"{key} = {raw!r}: expected {'none or ' if optional else ''}{tp.__name__} ({describe(f)})")
+            problems.append(
+                f"{key} = {raw!r}: expected {'none or ' if optional else ''}{tp.__name__} ({describe(f)})"
+            )
             continue
         values[key] = value
     for key, f in known.items():
@@ -268,7 +377,11 @@ def _check(f, value):
 
 def as_dict(params) -> dict:
     """Plain dictionary of a parameter set (None values dropped, for TOML)."""
-    return {f.name: getattr(params, f.name) for f in fields(params) if getattr(params, f.name) is not None}
+    return {
+        f.name: getattr(params, f.name)
+        for f in fields(params)
+        if getattr(params, f.name) is not None
+    }
 
 
 def help_table(cls) -> str:
@@ -276,5 +389,7 @@ def help_table(cls) -> str:
     rows = []
     for f in fields(cls):
         unit = f" [{f.metadata.get('unit')}]" if f.metadata.get("unit") else ""
-        rows.append(f"  {f.name:<16} {str(f.default):<12} {f.metadata.get('help', '')}{unit}; {describe(f)}")
+        rows.append(
+            f"  {f.name:<16} {str(f.default):<12} {f.metadata.get('help', '')}{unit}; {describe(f)}"
+        )
     return "\n".join(rows)

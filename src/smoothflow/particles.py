@@ -82,7 +82,9 @@ class Particles:
 
     def arrays(self) -> dict[str, np.ndarray]:
         """Every per-particle field by name (T and k only with heat conduction)."""
-        return {f.name: getattr(self, f.name) for f in fields(self) if getattr(self, f.name) is not None}
+        return {
+            f.name: getattr(self, f.name) for f in fields(self) if getattr(self, f.name) is not None
+        }
 
     def permute(self, order: np.ndarray) -> None:
         """Reorder every array by ``order`` (e.g. a cell sort, for locality)."""
@@ -91,13 +93,17 @@ class Particles:
         self._fluid = None
 
     @classmethod
-    def concat(cls, *parts: "Particles") -> "Particles":
+    def concat(cls, *parts: Particles) -> Particles:
         """Join particle sets (ids renumbered from 0). If some carry a
         temperature, the others get T = 0 K and k = 0 (insulating)."""
         heat = {}
         if any(q.T is not None for q in parts):
-            heat = {f: np.concatenate([getattr(q, f) if q.T is not None else np.zeros(q.n) for q in parts])
-                    for f in ("T", "k")}
+            heat = {
+                f: np.concatenate(
+                    [getattr(q, f) if q.T is not None else np.zeros(q.n) for q in parts]
+                )
+                for f in ("T", "k")
+            }
         return cls(
             x=np.concatenate([q.x for q in parts]),
             v=np.concatenate([q.v for q in parts]),

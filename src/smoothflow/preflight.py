@@ -20,7 +20,12 @@ from .simulation import KEEP_CHECKPOINTS
 #: particles beyond about 1.5 (Monaghan 2005, Rep. Prog. Phys. 68); the
 #: quintic spline is used at h = dx (Morris et al. 1997); the Wendland
 #: kernels need more neighbours and do not pair (Dehnen & Aly 2012).
-H_RANGE = {"cubic": (1.0, 1.5), "quintic": (0.9, 1.3), "wendland_c2": (1.2, 2.0), "wendland_c4": (1.3, 2.4)}
+H_RANGE = {
+    "cubic": (1.0, 1.5),
+    "quintic": (0.9, 1.3),
+    "wendland_c2": (1.2, 2.0),
+    "wendland_c4": (1.3, 2.4),
+}
 #: fewer particles than this across the fluid's thinnest extent is too coarse
 MIN_ACROSS = 10
 #: the acoustic safety factor a fixed dt is compared with (Monaghan 1992)
@@ -45,9 +50,13 @@ def output_bytes(sim) -> tuple[int, int, int]:
     in all for the run's schedule (snapshots at every output interval and
     at the ends, the checkpoints kept plus the one being written)."""
     pa = sim.particles
-    per_particle = sum(a.itemsize * (a.size // max(pa.n, 1)) for a in pa.arrays().values()) + 8  # + speed
+    per_particle = (
+        sum(a.itemsize * (a.size // max(pa.n, 1)) for a in pa.arrays().values()) + 8
+    )  # + speed
     snapshot = 2 * pa.n * per_particle
-    checkpoint = pa.n * (per_particle + 2 * 8 * pa.dim)  # + acceleration and neighbour-list positions
+    checkpoint = pa.n * (
+        per_particle + 2 * 8 * pa.dim
+    )  # + acceleration and neighbour-list positions
     count = (int(sim.t_end / sim.output_interval) if sim.output_interval > 0 else 0) + 2
     return snapshot, checkpoint, count * snapshot + (KEEP_CHECKPOINTS + 1) * checkpoint
 
@@ -60,9 +69,11 @@ def output_problems(sim) -> list[str]:
     snapshot, ckpt, total = output_bytes(sim)
     free = shutil.disk_usage(sim.out).free
     if total > free:
-        return [f"--out {sim.out}: the run needs about {total / 1e9:.3g} GB (snapshots of {snapshot / 1e6:.3g} MB, "
-                f"checkpoints of {ckpt / 1e6:.3g} MB) but only {free / 1e9:.3g} GB is free; raise "
-                f"output_interval or free some space"]
+        return [
+            f"--out {sim.out}: the run needs about {total / 1e9:.3g} GB (snapshots of {snapshot / 1e6:.3g} MB, "
+            f"checkpoints of {ckpt / 1e6:.3g} MB) but only {free / 1e9:.3g} GB is free; raise "
+            f"output_interval or free some space"
+        ]
     return []
 
 
@@ -72,29 +83,37 @@ def warnings(sim) -> list[str]:
     fluid, a fixed dt above the acoustic limit, fluid overlapping walls."""
     sc, pa, out = sim.scheme, sim.particles, []
     if sc.u_ref > 0 and sc.u_ref / sc.c0 > 0.1:
-        out.append(f"estimated Mach number {sc.u_ref / sc.c0:.3g} > 0.1 (expected top speed {sc.u_ref:.3g} m/s, "
-                   f"c0 = {sc.c0:.3g} m/s): density errors of order Mach^2 = {(sc.u_ref / sc.c0) ** 2:.1%}; "
-                   f"c0 >= {10 * sc.u_ref:.3g} m/s keeps them below 1 %")
+        out.append(
+            f"estimated Mach number {sc.u_ref / sc.c0:.3g} > 0.1 (expected top speed {sc.u_ref:.3g} m/s, "
+            f"c0 = {sc.c0:.3g} m/s): density errors of order Mach^2 = {(sc.u_ref / sc.c0) ** 2:.1%}; "
+            f"c0 >= {10 * sc.u_ref:.3g} m/s keeps them below 1 %"
+        )
     dx = sc.dx
     if dx > 0:
         lo, hi = H_RANGE[sc.kernel]
         if not lo <= sc.h / dx <= hi:
-            out.append(f"h / dx = {sc.h / dx:.3g} is outside {lo}..{hi}, the usual range of the {sc.kernel} kernel")
+            out.append(
+                f"h / dx = {sc.h / dx:.3g} is outside {lo}..{hi}, the usual range of the {sc.kernel} kernel"
+            )
         fluid = pa.x[pa.fluid]
         if fluid.shape[0]:
             extent = np.ptp(fluid, axis=0) + dx
             d = int(np.argmin(extent))
             if extent[d] / dx < MIN_ACROSS:
-                out.append(f"only {extent[d] / dx:.0f} particles across the fluid along axis {d} "
-                           f"({extent[d]:.3g} m at dx = {dx:.3g} m); fewer than {MIN_ACROSS} resolve little")
+                out.append(
+                    f"only {extent[d] / dx:.0f} particles across the fluid along axis {d} "
+                    f"({extent[d]:.3g} m at dx = {dx:.3g} m); fewer than {MIN_ACROSS} resolve little"
+                )
     pol = sim.policy
     if pol.dt_fixed > 0:
         limits = pol.limits(sc.u_ref, float(np.linalg.norm(sc.g)))
         name = min(limits, key=limits.get)
         stable = CFL_STABLE * limits[name]
         if pol.dt_fixed > stable:
-            out.append(f"fixed dt = {pol.dt_fixed:.3g} s is above the {name} stability limit "
-                       f"{CFL_STABLE} x {limits[name]:.3g} = {stable:.3g} s")
+            out.append(
+                f"fixed dt = {pol.dt_fixed:.3g} s is above the {name} stability limit "
+                f"{CFL_STABLE} x {limits[name]:.3g} = {stable:.3g} s"
+            )
     if dx > 0:
         out += _overlaps(sim, dx)
     return out
@@ -112,11 +131,15 @@ def _overlaps(sim, dx: float) -> list[str]:
         hit = pa.fluid[i] & walls[near.nbr_j]
         if hit.any():
             ids = np.unique(pa.id[i[hit]])
-            out.append(f"{ids.size} fluid particles lie closer than dx/2 = {0.5 * dx:.3g} m to a wall particle "
-                       f"(first ids {ids[:5].tolist()}): fluid placed overlapping a wall")
+            out.append(
+                f"{ids.size} fluid particles lie closer than dx/2 = {0.5 * dx:.3g} m to a wall particle "
+                f"(first ids {ids[:5].tolist()}): fluid placed overlapping a wall"
+            )
     if sim.walls is not None:
         beyond = sim.walls.outside(pa.x[pa.fluid])
         if beyond.any():
-            out.append(f"{int(beyond.sum())} fluid particles start beyond a wall plane "
-                       f"(first ids {pa.id[pa.fluid][beyond][:5].tolist()})")
+            out.append(
+                f"{int(beyond.sum())} fluid particles start beyond a wall plane "
+                f"(first ids {pa.id[pa.fluid][beyond][:5].tolist()})"
+            )
     return out

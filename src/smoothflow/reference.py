@@ -36,8 +36,10 @@ def martin_moyce(which: str = "pysph") -> np.ndarray:
     return load(MARTIN_MOYCE[which])[1]
 
 
-GHIA = {"u": "cavity_Ghia1982_TableI_u_vertical_centerline.csv",
-        "v": "cavity_Ghia1982_TableII_v_horizontal_centerline.csv"}
+GHIA = {
+    "u": "cavity_Ghia1982_TableI_u_vertical_centerline.csv",
+    "v": "cavity_Ghia1982_TableII_v_horizontal_centerline.csv",
+}
 
 
 def ghia(component: str, Re: float) -> tuple[np.ndarray, np.ndarray]:

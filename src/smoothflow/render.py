@@ -40,8 +40,11 @@ DPI = 100
 
 def snapshots(run_dir: Path) -> list[Path]:
     """The snapshot files ``RUN_DIR/h5/snap_NNNNN.h5`` in the order written."""
-    found = [(int(m.group(1)), p) for p in Path(run_dir, "h5").glob("snap_*.h5")
-             if (m := re.fullmatch(r"snap_(\d+)\.h5", p.name))]
+    found = [
+        (int(m.group(1)), p)
+        for p in Path(run_dir, "h5").glob("snap_*.h5")
+        if (m := re.fullmatch(r"snap_(\d+)\.h5", p.name))
+    ]
     return [p for _, p in sorted(found)]
 
 
@@ -53,7 +56,9 @@ def problems(run_dir, field: str, fmt: str, fps: int) -> list[str]:
     if not run_dir.is_dir():
         out.append(f"run folder {run_dir}: no such folder")
     elif not snapshots(run_dir):
-        out.append(f"run folder {run_dir}: no snapshots (expected h5/snap_00000.h5, ... written by 'smoothflow run')")
+        out.append(
+            f"run folder {run_dir}: no snapshots (expected h5/snap_00000.h5, ... written by 'smoothflow run')"
+        )
     if field not in FIELDS:
         out.append(f"--field {field!r} is not known; allowed: {', '.join(FIELDS)}")
     elif field == "temperature" and not out:
@@ -61,7 +66,9 @@ def problems(run_dir, field: str, fmt: str, fps: int) -> list[str]:
 
         with h5py.File(snapshots(run_dir)[0], "r") as f:
             if "T" not in f:
-                out.append(f"--field temperature: the run {run_dir} has no temperature (it ran with heat = none)")
+                out.append(
+                    f"--field temperature: the run {run_dir} has no temperature (it ran with heat = none)"
+                )
     if fmt not in FORMATS:
         out.append(f"--format {fmt!r} is not known; allowed: {', '.join(FORMATS)}")
     if fps < 1:
@@ -77,8 +84,16 @@ def default_output(run_dir, field: str, fmt: str) -> Path:
 
 
 # ------------------------------------------------------------------ fields
-def vorticity(x: np.ndarray, v: np.ndarray, m: np.ndarray, rho: np.ndarray, h: float, kernel: str,
-              chunk: int = 1 << 21, domain: Domain | None = None) -> np.ndarray:
+def vorticity(
+    x: np.ndarray,
+    v: np.ndarray,
+    m: np.ndarray,
+    rho: np.ndarray,
+    h: float,
+    kernel: str,
+    chunk: int = 1 << 21,
+    domain: Domain | None = None,
+) -> np.ndarray:
     """SPH vorticity (2D: dv/dx - du/dy; 3D: its z component) of each particle.
 
     ``omega_i = sum_j V_j (u_i - u_j) x grad_i W_ij`` with ``V_j = m_j / rho_j``
@@ -123,8 +138,8 @@ def vorticity(x: np.ndarray, v: np.ndarray, m: np.ndarray, rho: np.ndarray, h: f
     while i0 < n:  # rows i0..i1-1, about `chunk` pairs at a time
         i1 = max(int(np.searchsorted(start, start[i0] + chunk, side="right")) - 1, i0 + 1)
         i1 = min(i1, n)
-        i = np.repeat(np.arange(i0, i1), np.diff(start[i0:i1 + 1]))
-        j = nbr[start[i0]:start[i1]]
+        i = np.repeat(np.arange(i0, i1), np.diff(start[i0 : i1 + 1]))
+        j = nbr[start[i0] : start[i1]]
         xij = domain.min_image(x[i] - x[j])
         _, f = kern(np.sqrt((xij**2).sum(1)), h)
         grad = f[:, None] * xij
@@ -147,8 +162,15 @@ def field_values(fields: dict, attrs: dict, field: str) -> np.ndarray:
     if field == "temperature":
         return fields["T"][fluid]
     domain = Domain(attrs["lo"], attrs["hi"], attrs["periodic"]) if "periodic" in attrs else None
-    return vorticity(fields["x"][fluid], fields["v"][fluid], fields["m"][fluid], fields["rho"][fluid],
-                     float(attrs["h"]), str(attrs["kernel"]), domain=domain)
+    return vorticity(
+        fields["x"][fluid],
+        fields["v"][fluid],
+        fields["m"][fluid],
+        fields["rho"][fluid],
+        float(attrs["h"]),
+        str(attrs["kernel"]),
+        domain=domain,
+    )
 
 
 def colour_limits(field: str, values: np.ndarray, rho0: float) -> tuple[float, float]:
@@ -210,9 +232,19 @@ def load_frames(files: list[Path], field: str) -> tuple[list[Frame], dict, np.nd
             values = values[shown[fluid]]
         xy = x[:, :2]
         lo_hi = np.array([xy.min(0), xy.max(0)])
-        box = lo_hi if box is None else np.array([np.minimum(box[0], lo_hi[0]), np.maximum(box[1], lo_hi[1])])
-        frames.append(Frame(xy[fluid & shown].astype(np.float32), values.astype(np.float32),
-                            xy[~fluid & shown].astype(np.float32), float(attrs["t"])))
+        box = (
+            lo_hi
+            if box is None
+            else np.array([np.minimum(box[0], lo_hi[0]), np.maximum(box[1], lo_hi[1])])
+        )
+        frames.append(
+            Frame(
+                xy[fluid & shown].astype(np.float32),
+                values.astype(np.float32),
+                xy[~fluid & shown].astype(np.float32),
+                float(attrs["t"]),
+            )
+        )
     note = "" if z_slice is None else f" (slice z = {z_slice:.3g} m, viewed along z)"
     return frames, attrs0, box, note
 
@@ -225,8 +257,17 @@ class Painter:
     from ``dx`` and the axes' points per metre.
     """
 
-    def __init__(self, box: np.ndarray, dx: float, field: str, clim: tuple[float, float], title: str,
-                 extend: str = "neither", width_in: float = 7.0, max_height_in: float = 6.0):
+    def __init__(
+        self,
+        box: np.ndarray,
+        dx: float,
+        field: str,
+        clim: tuple[float, float],
+        title: str,
+        extend: str = "neither",
+        width_in: float = 7.0,
+        max_height_in: float = 6.0,
+    ):
         import matplotlib
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
@@ -259,8 +300,16 @@ class Painter:
         cmap = cmap if cmap in matplotlib.colormaps else fallback
         empty = np.zeros((0, 2))
         self.walls = ax.scatter(empty[:, 0], empty[:, 1], s=size, c=WALL_COLOUR, linewidths=0)
-        self.fluid = ax.scatter(empty[:, 0], empty[:, 1], s=size, c=np.zeros(0), cmap=cmap,
-                                vmin=clim[0], vmax=clim[1], linewidths=0)
+        self.fluid = ax.scatter(
+            empty[:, 0],
+            empty[:, 1],
+            s=size,
+            c=np.zeros(0),
+            cmap=cmap,
+            vmin=clim[0],
+            vmax=clim[1],
+            linewidths=0,
+        )
         bar = self.fig.colorbar(self.fluid, cax=cax, extend=extend)
         bar.set_label(f"{field} [{unit}]")
 
@@ -280,8 +329,12 @@ def frames(run_dir, field: str = "speed"):
     series, attrs, box, note = load_frames(snapshots(run_dir), field)
     values = np.concatenate([f.values for f in series])
     clim = colour_limits(field, values, float(attrs["rho0"]))
-    clipped = int(values.size > 0 and values.min() < clim[0]) + 2 * int(values.size > 0 and values.max() > clim[1])
-    extend = ("neither", "min", "max", "both")[clipped]  # colour-bar arrows where values lie beyond the limits
+    clipped = int(values.size > 0 and values.min() < clim[0]) + 2 * int(
+        values.size > 0 and values.max() > clim[1]
+    )
+    extend = ("neither", "min", "max", "both")[
+        clipped
+    ]  # colour-bar arrows where values lie beyond the limits
     paint = Painter(box, float(attrs["dx"]), field, clim, str(attrs.get("name", "")) + note, extend)
     gaps = np.diff([f.t for f in series])
     gaps = gaps[gaps > 0]  # enough digits for consecutive time stamps to differ
@@ -313,8 +366,16 @@ def write_mp4(path: Path, images, fps: int) -> None:
 
     tmp = _tmp(path)
     try:
-        with imageio.get_writer(tmp, format="FFMPEG", mode="I", fps=fps, codec="libx264",
-                                pixelformat="yuv420p", macro_block_size=2, ffmpeg_log_level="error") as w:
+        with imageio.get_writer(
+            tmp,
+            format="FFMPEG",
+            mode="I",
+            fps=fps,
+            codec="libx264",
+            pixelformat="yuv420p",
+            macro_block_size=2,
+            ffmpeg_log_level="error",
+        ) as w:
             for img in images:
                 w.append_data(img)
         os.replace(tmp, path)
@@ -329,8 +390,14 @@ def write_gif(path: Path, images, fps: int) -> None:
     pictures = [Image.fromarray(img).convert("P", palette=Image.Palette.ADAPTIVE) for img in images]
     tmp = _tmp(path)
     try:
-        pictures[0].save(tmp, format="GIF", save_all=True, append_images=pictures[1:],
-                         duration=max(int(round(1000 / fps)), 20), loop=0)
+        pictures[0].save(
+            tmp,
+            format="GIF",
+            save_all=True,
+            append_images=pictures[1:],
+            duration=max(int(round(1000 / fps)), 20),
+            loop=0,
+        )
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
@@ -380,7 +447,10 @@ def render(run_dir, field: str = "speed", fmt: str = "mp4", fps: int = 10, out=N
     path = Path(out) if out is not None else default_output(run_dir, field, fmt)
     if fmt == "mp4" and (why := ffmpeg_problem()):
         path = path.with_suffix(".gif")
-        print(f"smoothflow: note: ffmpeg is not available ({why}); writing a GIF instead: {path}", file=sys.stderr)
+        print(
+            f"smoothflow: note: ffmpeg is not available ({why}); writing a GIF instead: {path}",
+            file=sys.stderr,
+        )
         fmt = "gif"
     images = frames(run_dir, field)
     if fmt == "png":

@@ -22,14 +22,26 @@ import numpy as np
 
 from ._core import physics as core
 
-MODELS = {"newtonian": core.NEWTONIAN, "power_law": core.POWER_LAW, "cross": core.CROSS,
-          "carreau": core.CARREAU, "bingham": core.BINGHAM, "herschel_bulkley": core.HERSCHEL_BULKLEY,
-          "mendes_dutra": core.MENDES_DUTRA}
+MODELS = {
+    "newtonian": core.NEWTONIAN,
+    "power_law": core.POWER_LAW,
+    "cross": core.CROSS,
+    "carreau": core.CARREAU,
+    "bingham": core.BINGHAM,
+    "herschel_bulkley": core.HERSCHEL_BULKLEY,
+    "mendes_dutra": core.MENDES_DUTRA,
+}
 REGULARISATIONS = {"papanastasiou": core.PAPANASTASIOU, "cap": core.CAP}
 #: the parameters each model needs strictly positive
-NEEDS = {"newtonian": (), "power_law": ("K", "n"), "cross": ("mu0", "K", "n"), "carreau": ("mu0", "lambda_t", "n"),
-         "bingham": ("K", "tau0"), "herschel_bulkley": ("K", "n", "tau0"),
-         "mendes_dutra": ("mu0", "tau0", "K", "n")}
+NEEDS = {
+    "newtonian": (),
+    "power_law": ("K", "n"),
+    "cross": ("mu0", "K", "n"),
+    "carreau": ("mu0", "lambda_t", "n"),
+    "bingham": ("K", "tau0"),
+    "herschel_bulkley": ("K", "n", "tau0"),
+    "mendes_dutra": ("mu0", "tau0", "K", "n"),
+}
 
 
 @dataclass(frozen=True)
@@ -75,8 +87,11 @@ class Rheology:
         """What is missing or inconsistent, one message per problem."""
         if self.model not in MODELS:
             return [f"rheology = {self.model!r}: not allowed; one of {', '.join(MODELS)}"]
-        out = [f"{key} = {getattr(self, key)!r}: rheology = {self.model!r} needs {key} > 0"
-               for key in NEEDS[self.model] if not getattr(self, key) > 0]
+        out = [
+            f"{key} = {getattr(self, key)!r}: rheology = {self.model!r} needs {key} > 0"
+            for key in NEEDS[self.model]
+            if not getattr(self, key) > 0
+        ]
         if self.model == "bingham" and self.n != 1.0:
             out.append(f"n = {self.n!r}: a Bingham fluid has n = 1 (use herschel_bulkley)")
         if self.model in ("bingham", "herschel_bulkley"):
@@ -85,8 +100,10 @@ class Rheology:
             if self.regularisation == "cap" and not self.mu_max > 0:
                 out.append(f"mu_max = {self.mu_max!r}: the cap regularisation needs mu_max > 0")
         if self.model == "power_law" and self.n < 1.0 and not self.mu_max > 0:
-            out.append(f"mu_max = {self.mu_max!r}: a shear-thinning power law (n < 1) needs mu_max > 0 "
-                       f"(its viscosity is unbounded at rest)")
+            out.append(
+                f"mu_max = {self.mu_max!r}: a shear-thinning power law (n < 1) needs mu_max > 0 "
+                f"(its viscosity is unbounded at rest)"
+            )
         return out
 
     def jump_number(self) -> float:
@@ -97,15 +114,32 @@ class Rheology:
         return self.mu0 / self.tau0 * (self.tau0 / self.K) ** (1.0 / self.n) - 1.0
 
     @classmethod
-    def mendes_dutra(cls, tau0: float, K: float, n: float, J: float, **kw) -> "Rheology":
+    def mendes_dutra(cls, tau0: float, K: float, n: float, J: float, **kw) -> Rheology:
         """The Mendes-Dutra fluid with jump number ``J`` (which sets mu0),
         as Paiva et al. (2009) give it."""
-        return cls("mendes_dutra", K=K, n=n, tau0=tau0, mu0=(J + 1.0) * tau0 / (tau0 / K) ** (1.0 / n), **kw)
+        return cls(
+            "mendes_dutra",
+            K=K,
+            n=n,
+            tau0=tau0,
+            mu0=(J + 1.0) * tau0 / (tau0 / K) ** (1.0 / n),
+            **kw,
+        )
 
     def args(self) -> tuple:
         """The model's arguments of the compute core, in order."""
-        return (MODELS[self.model], REGULARISATIONS[self.regularisation], self.K, self.n, self.mu0, self.mu_inf,
-                self.tau0, self.m, self.lambda_t, self.mu_max)
+        return (
+            MODELS[self.model],
+            REGULARISATIONS[self.regularisation],
+            self.K,
+            self.n,
+            self.mu0,
+            self.mu_inf,
+            self.tau0,
+            self.m,
+            self.lambda_t,
+            self.mu_max,
+        )
 
     def __call__(self, gamma_dot):
         """The viscosity [Pa s] at the shear rates ``gamma_dot`` (a number or an array)."""

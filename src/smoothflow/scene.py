@@ -79,10 +79,36 @@ from .params import ConfigError, NumericsParams, make
 from .particles import FLUID, WALL, Particles
 from .walls import Planes
 
-TOP = ("name", "dim", "dx", "u_ref", "gravity", "domain", "material", "numerics", "fluid", "wall", "probe",
-       "gauge", "measure")
-MATERIAL = ("rho0", "mu", "lam", "viscosity", "eos", "gamma", "c0", "heat", "conductivity", "heat_capacity", "T0",
-            "beta_T", "T_ref")
+TOP = (
+    "name",
+    "dim",
+    "dx",
+    "u_ref",
+    "gravity",
+    "domain",
+    "material",
+    "numerics",
+    "fluid",
+    "wall",
+    "probe",
+    "gauge",
+    "measure",
+)
+MATERIAL = (
+    "rho0",
+    "mu",
+    "lam",
+    "viscosity",
+    "eos",
+    "gamma",
+    "c0",
+    "heat",
+    "conductivity",
+    "heat_capacity",
+    "T0",
+    "beta_T",
+    "T_ref",
+)
 FLUID_SHAPES = ("box", "circle", "sphere", "polygon")
 WALL_SHAPES = FLUID_SHAPES + ("polyline", "plane")
 #: keys ``--set`` changes at the top of a scene; the others go to [numerics]
@@ -105,12 +131,18 @@ class _Check:
         for k in table:
             if k not in allowed:
                 near = difflib.get_close_matches(k, allowed, n=1)
-                hint = f"; did you mean '{near[0]}'?" if near else f"; allowed: {', '.join(allowed)}"
+                hint = (
+                    f"; did you mean '{near[0]}'?" if near else f"; allowed: {', '.join(allowed)}"
+                )
                 self.problems.append(f"unknown key '{where + '.' if where else ''}{k}'{hint}")
         return table
 
     def number(self, key: str, value, positive: bool = False) -> float | None:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not math.isfinite(value)
+        ):
             self.bad(key, value, "expected a number")
             return None
         if positive and value <= 0:
@@ -119,8 +151,14 @@ class _Check:
         return float(value)
 
     def vector(self, key: str, value, n: int) -> np.ndarray | None:
-        if (not isinstance(value, list) or len(value) != n
-                or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) for v in value)):
+        if (
+            not isinstance(value, list)
+            or len(value) != n
+            or any(
+                isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
+                for v in value
+            )
+        ):
             self.bad(key, value, f"expected {n} numbers")
             return None
         return np.array(value, float)
@@ -166,15 +204,21 @@ def _right_of(p: np.ndarray, x: np.ndarray, thickness: float) -> np.ndarray:
     square. Nothing beyond the two ends."""
     seg = p[1:] - p[:-1]
     normal = np.column_stack([seg[:, 1], -seg[:, 0]]) / np.linalg.norm(seg, axis=1)[:, None]
-    t = np.clip(np.einsum("nkd,kd->nk", x[:, None] - p[None, :-1], seg) / (seg * seg).sum(1), 0.0, 1.0)
+    t = np.clip(
+        np.einsum("nkd,kd->nk", x[:, None] - p[None, :-1], seg) / (seg * seg).sum(1), 0.0, 1.0
+    )
     foot = p[None, :-1] + t[..., None] * seg[None]
     rows = np.arange(len(x))
     k = np.argmin(np.linalg.norm(x[:, None] - foot, axis=2), axis=1)
     tk = t[rows, k]
     # the other segment at a vertex (the segment itself elsewhere)
-    other = np.where((tk == 0.0) & (k > 0), k - 1, np.where((tk == 1.0) & (k < len(seg) - 1), k + 1, k))
+    other = np.where(
+        (tk == 0.0) & (k > 0), k - 1, np.where((tk == 1.0) & (k < len(seg) - 1), k + 1, k)
+    )
     rel = x - foot[rows, k]
-    depth = np.maximum(np.einsum("nd,nd->n", rel, normal[k]), np.einsum("nd,nd->n", rel, normal[other]))
+    depth = np.maximum(
+        np.einsum("nd,nd->n", rel, normal[k]), np.einsum("nd,nd->n", rel, normal[other])
+    )
     side = np.einsum("nd,nd->n", rel, normal[k] + normal[other])
     beyond_ends = ((tk == 0.0) & (k == 0)) | ((tk == 1.0) & (k == len(seg) - 1))
     return (side >= 0.0) & (depth <= thickness) & ~beyond_ends
@@ -198,51 +242,80 @@ class Scene:
     interval: float | None
 
 
-def _shape(check: _Check, key: str, table: dict, allowed: tuple, dim: int, layers_dx: float) -> Shape | None:
+def _shape(
+    check: _Check, key: str, table: dict, allowed: tuple, dim: int, layers_dx: float
+) -> Shape | None:
     present = [k for k in allowed if k in table]
-    check.keys(key, table, allowed + (("velocity", "temperature") if allowed == FLUID_SHAPES
-                                      else ("velocity", "moving", "temperature")))
+    check.keys(
+        key,
+        table,
+        allowed
+        + (
+            ("velocity", "temperature")
+            if allowed == FLUID_SHAPES
+            else ("velocity", "moving", "temperature")
+        ),
+    )
     moving = table.get("moving", False)
-    temperature = check.number(f"{key}.temperature", table["temperature"]) if "temperature" in table else None
+    temperature = (
+        check.number(f"{key}.temperature", table["temperature"]) if "temperature" in table else None
+    )
     if temperature is not None and temperature < 0:
         check.bad(f"{key}.temperature", temperature, "must be >= 0 (kelvin)")
     if not isinstance(moving, bool):
         check.bad(f"{key}.moving", moving, "expected true or false")
     if len(present) != 1:
-        check.problems.append(f"{key}: give exactly one shape of {', '.join(allowed)} (found "
-                              f"{', '.join(present) or 'none'})")
+        check.problems.append(
+            f"{key}: give exactly one shape of {', '.join(allowed)} (found "
+            f"{', '.join(present) or 'none'})"
+        )
         return None
     kind = present[0]
     raw = table[kind]
     velocity = check.vector(f"{key}.velocity", table.get("velocity", [0.0] * dim), dim)
     spec, k = {}, f"{key}.{kind}"
     if kind in ("circle", "sphere") and (kind == "circle") != (dim == 2):
-        check.problems.append(f"{k}: a {kind} needs dim = {2 if kind == 'circle' else 3}; use "
-                              f"{'sphere' if kind == 'circle' else 'circle'}")
+        check.problems.append(
+            f"{k}: a {kind} needs dim = {2 if kind == 'circle' else 3}; use "
+            f"{'sphere' if kind == 'circle' else 'circle'}"
+        )
         return None
     if kind in ("polygon", "polyline") and dim != 2:
         check.problems.append(f"{k}: {kind}s are 2D; use box or plane in 3D")
         return None
     if kind == "box":
         t = check.keys(k, raw, ("lo", "hi"))
-        spec = {"lo": check.vector(f"{k}.lo", t.get("lo"), dim), "hi": check.vector(f"{k}.hi", t.get("hi"), dim)}
+        spec = {
+            "lo": check.vector(f"{k}.lo", t.get("lo"), dim),
+            "hi": check.vector(f"{k}.hi", t.get("hi"), dim),
+        }
         if spec["lo"] is not None and spec["hi"] is not None and np.any(spec["hi"] <= spec["lo"]):
             check.bad(f"{k}.hi", t["hi"], f"must exceed lo = {t['lo']} on every axis")
     elif kind in ("circle", "sphere"):
         t = check.keys(k, raw, ("centre", "radius"))
-        spec = {"centre": check.vector(f"{k}.centre", t.get("centre"), dim),
-                "radius": check.number(f"{k}.radius", t.get("radius"), positive=True)}
+        spec = {
+            "centre": check.vector(f"{k}.centre", t.get("centre"), dim),
+            "radius": check.number(f"{k}.radius", t.get("radius"), positive=True),
+        }
     elif kind == "polygon":
         spec = {"points": check.points(k, raw, dim, 3)}
     elif kind == "polyline":
         t = check.keys(k, raw, ("points", "thickness"))
-        spec = {"points": check.points(f"{k}.points", t.get("points"), dim, 2),
-                "thickness": check.number(f"{k}.thickness", t.get("thickness", layers_dx), positive=True)}
+        spec = {
+            "points": check.points(f"{k}.points", t.get("points"), dim, 2),
+            "thickness": check.number(
+                f"{k}.thickness", t.get("thickness", layers_dx), positive=True
+            ),
+        }
     else:
         t = check.keys(k, raw, ("point", "normal", "thickness"))
-        spec = {"point": check.vector(f"{k}.point", t.get("point"), dim),
-                "normal": check.vector(f"{k}.normal", t.get("normal"), dim),
-                "thickness": check.number(f"{k}.thickness", t.get("thickness", layers_dx), positive=True)}
+        spec = {
+            "point": check.vector(f"{k}.point", t.get("point"), dim),
+            "normal": check.vector(f"{k}.normal", t.get("normal"), dim),
+            "thickness": check.number(
+                f"{k}.thickness", t.get("thickness", layers_dx), positive=True
+            ),
+        }
         if spec["normal"] is not None:
             norm = np.linalg.norm(spec["normal"])
             if norm == 0:
@@ -262,11 +335,15 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
         data = source
     else:
         text = source
-        if isinstance(source, Path) or (isinstance(source, str) and "\n" not in source and source.endswith(".toml")):
+        if isinstance(source, Path) or (
+            isinstance(source, str) and "\n" not in source and source.endswith(".toml")
+        ):
             try:
                 text = Path(source).read_text()
             except OSError as exc:
-                raise ConfigError([f"scene {source}: cannot read it ({exc.strerror or exc})"]) from None
+                raise ConfigError(
+                    [f"scene {source}: cannot read it ({exc.strerror or exc})"]
+                ) from None
         try:
             data = tomllib.loads(text)
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
@@ -274,7 +351,9 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
     data = {k: v for k, v in data.items() if k != "case"}
     check = _Check()
     numerics = dict(data.get("numerics", {})) if isinstance(data.get("numerics", {}), dict) else {}
-    material = dict(data.get("material", {})) if isinstance(data.get("material", {}), dict) else None
+    material = (
+        dict(data.get("material", {})) if isinstance(data.get("material", {}), dict) else None
+    )
     for item in sets:
         key, sep, value = item.partition("=")
         if not sep:
@@ -283,7 +362,9 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
         key, value = key.strip(), value.strip()
         if key in TOP_SCALARS:
             data[key] = value if key == "name" else _number(value)
-        elif material is not None and key in material:  # replaces the scene's own value, where it is
+        elif (
+            material is not None and key in material
+        ):  # replaces the scene's own value, where it is
             material[key] = value
         else:
             numerics[key] = value
@@ -309,9 +390,16 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
         check.problems += [f"numerics: {p}" for p in exc.problems]
         params = None
     dom = check.keys("domain", data.get("domain"), ("lo", "hi", "periodic"))
-    lo, hi = check.vector("domain.lo", dom.get("lo"), dim), check.vector("domain.hi", dom.get("hi"), dim)
+    lo, hi = (
+        check.vector("domain.lo", dom.get("lo"), dim),
+        check.vector("domain.hi", dom.get("hi"), dim),
+    )
     periodic = dom.get("periodic", [False] * dim)
-    if not (isinstance(periodic, list) and len(periodic) == dim and all(isinstance(b, bool) for b in periodic)):
+    if not (
+        isinstance(periodic, list)
+        and len(periodic) == dim
+        and all(isinstance(b, bool) for b in periodic)
+    ):
         check.bad("domain.periodic", periodic, f"expected {dim} booleans")
         periodic = [False] * dim
     domain = None
@@ -322,8 +410,12 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
             for d in range(dim):
                 cells = (hi[d] - lo[d]) / dx
                 if periodic[d] and abs(cells - round(cells)) > 1e-6:
-                    check.bad("dx", dx, f"the periodic axis {d} is {hi[d] - lo[d]:g} long: it must hold a whole "
-                              f"number of dx (it holds {cells:.4g})")
+                    check.bad(
+                        "dx",
+                        dx,
+                        f"the periodic axis {d} is {hi[d] - lo[d]:g} long: it must hold a whole "
+                        f"number of dx (it holds {cells:.4g})",
+                    )
             domain = Domain(lo, hi, periodic)
     layers_dx = (params.wall_layers if params else 3) * (dx or 0.0)
     shapes = {}
@@ -332,9 +424,12 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
         if not isinstance(items, list):
             check.bad(group, items, f"expected [[{group}]] tables")
             items = []
-        shapes[group] = [_shape(check, f"{group}[{k}]", t, allowed, dim, layers_dx)
-                         if isinstance(t, dict) else check.bad(f"{group}[{k}]", t, "expected a table")
-                         for k, t in enumerate(items)]
+        shapes[group] = [
+            _shape(check, f"{group}[{k}]", t, allowed, dim, layers_dx)
+            if isinstance(t, dict)
+            else check.bad(f"{group}[{k}]", t, "expected a table")
+            for k, t in enumerate(items)
+        ]
     if not data.get("fluid"):
         check.problems.append("fluid: a scene needs at least one [[fluid]] shape")
     probes, gauges = {}, {}
@@ -342,7 +437,9 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
         items = data.get(group, [])
         for k, t in enumerate(items if isinstance(items, list) else []):
             key = f"{group}[{k}]"
-            t = check.keys(key, t, ("name", "point") if group == "probe" else ("name", "start", "end"))
+            t = check.keys(
+                key, t, ("name", "point") if group == "probe" else ("name", "start", "end")
+            )
             name = t.get("name", f"{group}{k}")
             if not isinstance(name, str) or not name.isidentifier() or name in target:
                 check.bad(f"{key}.name", name, "expected a unique name of letters, digits and _")
@@ -350,18 +447,42 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
             if group == "probe":
                 target[name] = check.vector(f"{key}.point", t.get("point"), dim)
             else:
-                target[name] = (check.vector(f"{key}.start", t.get("start"), dim),
-                                check.vector(f"{key}.end", t.get("end"), dim))
+                target[name] = (
+                    check.vector(f"{key}.start", t.get("start"), dim),
+                    check.vector(f"{key}.end", t.get("end"), dim),
+                )
     if params is not None and params.heat == "none":
-        for shape, key in [(sh, f"{g}[{k}]") for g in ("fluid", "wall") for k, sh in enumerate(shapes[g])]:
+        for shape, key in [
+            (sh, f"{g}[{k}]") for g in ("fluid", "wall") for k, sh in enumerate(shapes[g])
+        ]:
             if shape is not None and shape.temperature is not None:
-                check.bad(f"{key}.temperature", shape.temperature, "needs heat = 'cleary_monaghan' in [material]")
+                check.bad(
+                    f"{key}.temperature",
+                    shape.temperature,
+                    "needs heat = 'cleary_monaghan' in [material]",
+                )
     measure = check.keys("measure", data.get("measure", {}), ("interval",))
-    interval = check.number("measure.interval", measure["interval"], positive=True) if "interval" in measure else None
+    interval = (
+        check.number("measure.interval", measure["interval"], positive=True)
+        if "interval" in measure
+        else None
+    )
     if check.problems:
         raise ConfigError(check.problems)
-    return Scene(data, str(data.get("name", "scene")), dx, u_ref, gravity, domain, params,
-                 shapes["fluid"], shapes["wall"], probes, gauges, interval)
+    return Scene(
+        data,
+        str(data.get("name", "scene")),
+        dx,
+        u_ref,
+        gravity,
+        domain,
+        params,
+        shapes["fluid"],
+        shapes["wall"],
+        probes,
+        gauges,
+        interval,
+    )
 
 
 def _number(text: str):
@@ -388,8 +509,12 @@ def build(scene: Scene, out=None):
         if shape.temperature is not None:
             T[inside], k[inside] = shape.temperature, p.conductivity
     in_fluid = np.zeros(len(grid), bool)
-    top = np.full(len(grid), -np.inf)  # the fluid surface above each point, for the hydrostatic start
-    column = np.unique(np.rint(np.delete(grid, 1, axis=1) / dx), axis=0, return_inverse=True)[1].ravel()
+    top = np.full(
+        len(grid), -np.inf
+    )  # the fluid surface above each point, for the hydrostatic start
+    column = np.unique(np.rint(np.delete(grid, 1, axis=1) / dx), axis=0, return_inverse=True)[
+        1
+    ].ravel()
     for shape in scene.fluid:
         inside = shape.contains(grid, dx) & ~in_wall
         in_fluid |= inside
@@ -401,14 +526,20 @@ def build(scene: Scene, out=None):
         np.maximum.at(surface, column[inside], grid[inside, 1] + 0.5 * dx)
         top[inside] = surface[column[inside]]
     if not in_fluid.any():
-        raise ValueError("the fluid shapes hold no lattice point outside the walls: check fluid and dx")
+        raise ValueError(
+            "the fluid shapes hold no lattice point outside the walls: check fluid and dx"
+        )
     g = scene.gravity if scene.gravity is not None else np.array([0.0, -p.g] + [0.0] * (dim - 2))
     xf = grid[in_fluid]
-    u_ref = scene.u_ref or max(np.sqrt(2.0 * np.linalg.norm(g) * (np.ptp(xf[:, 1]) + dx)),
-                               float(np.abs(v[in_fluid | in_wall]).max(initial=0.0)))
+    u_ref = scene.u_ref or max(
+        np.sqrt(2.0 * np.linalg.norm(g) * (np.ptp(xf[:, 1]) + dx)),
+        float(np.abs(v[in_fluid | in_wall]).max(initial=0.0)),
+    )
     if not u_ref > 0:
-        raise ValueError("u_ref: no speed to size the sound speed by (no gravity, fluid and walls at rest): "
-                         "set u_ref, the largest speed you expect [m/s]")
+        raise ValueError(
+            "u_ref: no speed to size the sound speed by (no gravity, fluid and walls at rest): "
+            "set u_ref, the largest speed you expect [m/s]"
+        )
     scheme = scheme_for(p, dx, u_ref, g=tuple(g))
     mass = p.rho0 * dx**dim
     rho = np.full(len(xf), p.rho0)
@@ -418,16 +549,23 @@ def build(scene: Scene, out=None):
     def heat(sel):
         return dict(T=T[sel], k=k[sel]) if scheme.heat is not None else {}
 
-    pa = Particles.concat(Particles(x=xf, v=v[in_fluid], m=mass, rho=rho, kind=FLUID, **heat(in_fluid)),
-                          Particles(x=grid[in_wall], v=v[in_wall], m=mass, rho=p.rho0, kind=WALL, **heat(in_wall)))
+    pa = Particles.concat(
+        Particles(x=xf, v=v[in_fluid], m=mass, rho=rho, kind=FLUID, **heat(in_fluid)),
+        Particles(x=grid[in_wall], v=v[in_wall], m=mass, rho=p.rho0, kind=WALL, **heat(in_wall)),
+    )
     planes = [s.spec for s in scene.walls if s.kind == "plane"]
-    walls = Planes([s["point"] for s in planes], [s["normal"] for s in planes], p.restitution) if planes else None
-    moving = pa.id[xf.shape[0]:][moves[in_wall]]  # walls follow the fluid in the particle set
+    walls = (
+        Planes([s["point"] for s in planes], [s["normal"] for s in planes], p.restitution)
+        if planes
+        else None
+    )
+    moving = pa.id[xf.shape[0] :][moves[in_wall]]  # walls follow the fluid in the particle set
     sim = simulation_for(p, pa, scene.domain, scheme, out, scene.name, walls=walls, moving=moving)
-    interval = scene.interval or (p.output_interval / 10 if p.output_interval > 0 else p.end_time / 200)
+    interval = scene.interval or (
+        p.output_interval / 10 if p.output_interval > 0 else p.end_time / 200
+    )
     if scene.probes:
         sim.record(Probes(sim, scene.probes, interval))
     if scene.gauges:
         sim.record(Gauges(sim, scene.gauges, interval))
     return sim
-

@@ -31,8 +31,12 @@ NO_T = np.zeros(0)
 EOS = {"tait": core.TAIT, "linear": core.LINEAR}
 #: viscous term -> what the explicit passes compute (``implicit``: none; the
 #: Morris term is solved after each kick instead, :meth:`Scheme.viscous_step`)
-VISCOSITY = {"stress": core.VISC_STRESS, "morris": core.VISC_MORRIS, "implicit": core.VISC_NONE,
-             "none": core.VISC_NONE}
+VISCOSITY = {
+    "stress": core.VISC_STRESS,
+    "morris": core.VISC_MORRIS,
+    "implicit": core.VISC_NONE,
+    "none": core.VISC_NONE,
+}
 #: tolerance (relative residual) and iteration cap of the implicit viscous solve
 IMPLICIT_TOL, IMPLICIT_MAX_ITER = 1e-8, 2000
 DIFFUSION = {"none": core.DIFF_NONE, "molteni": core.DIFF_MOLTENI, "fourtakas": core.DIFF_FOURTAKAS}
@@ -138,15 +142,20 @@ class Scheme:
         if problems:
             raise ValueError("; ".join(problems))
         if self.variable_mu and self.viscosity not in ("stress", "implicit"):
-            what = (f"rheology {self.rheology.model!r}" if self.rheology.model != "newtonian"
-                    else "a temperature-dependent viscosity (beta_T != 0)")
+            what = (
+                f"rheology {self.rheology.model!r}"
+                if self.rheology.model != "newtonian"
+                else "a temperature-dependent viscosity (beta_T != 0)"
+            )
             raise ValueError(f"{what} needs viscosity = stress or implicit")
 
     @property
     def variable_mu(self) -> bool:
         """Whether the viscosity differs between particles (a non-Newtonian
         fluid, or one whose viscosity depends on the temperature)."""
-        return self.rheology.model != "newtonian" or (self.heat is not None and self.heat.beta_T != 0.0)
+        return self.rheology.model != "newtonian" or (
+            self.heat is not None and self.heat.beta_T != 0.0
+        )
 
     @property
     def W(self) -> Kernel:
@@ -203,14 +212,34 @@ class Scheme:
                 core.walls_near_fluid(pa.kind, nbrs.nbr_start, nbrs.nbr_j, work.near_fluid)
                 work.near_fluid_build = (id(nbrs), nbrs.builds)
             core.adami_wall(
-                pa.x, pa.v, pa.m, pa.rho, pa.kind, nbrs.nbr_start, nbrs.nbr_j, period, self.h, W.id,
-                W.sigma, self.hydrostatic_g(period), self.no_slip, eos, self.rho0, self.c0, self.gamma, pa.p, pa.rho,
-                work.v_visc, work.near_fluid,
+                pa.x,
+                pa.v,
+                pa.m,
+                pa.rho,
+                pa.kind,
+                nbrs.nbr_start,
+                nbrs.nbr_j,
+                period,
+                self.h,
+                W.id,
+                W.sigma,
+                self.hydrostatic_g(period),
+                self.no_slip,
+                eos,
+                self.rho0,
+                self.c0,
+                self.gamma,
+                pa.p,
+                pa.rho,
+                work.v_visc,
+                work.near_fluid,
             )
         else:
             work.v_visc[:] = pa.v
 
-    def density_rate(self, pa: Particles, nbrs, period: np.ndarray, work: "Workspace", clock=NO_CLOCK) -> None:
+    def density_rate(
+        self, pa: Particles, nbrs, period: np.ndarray, work: Workspace, clock=NO_CLOCK
+    ) -> None:
         """Stages EOS, wall model, velocity gradient (and heat conduction):
         writes ``drho_dt``, ``grad_v``, ``sigma`` (seed eqs. 12, 13, 15),
         ``mu`` and ``dT_dt``. ``clock`` (a
@@ -220,27 +249,78 @@ class Scheme:
         W = self.W
         with clock("velocity_gradient"):
             PASSES.get(self.dim, core).velocity_gradient(
-                pa.x, pa.v, work.v_visc, pa.m, pa.rho, pa.kind, nbrs.nbr_start, nbrs.nbr_j, period, self.h,
-                W.id, W.sigma, VISCOSITY[self.viscosity], self.mu, self.lam_value, DIFFUSION[self.diffusion],
-                self.delta, self.c0, self.rho0, self.hydrostatic_g(period), self.wall == "dynamic", work.grad_v,
-                work.sigma, work.drho_dt,
+                pa.x,
+                pa.v,
+                work.v_visc,
+                pa.m,
+                pa.rho,
+                pa.kind,
+                nbrs.nbr_start,
+                nbrs.nbr_j,
+                period,
+                self.h,
+                W.id,
+                W.sigma,
+                VISCOSITY[self.viscosity],
+                self.mu,
+                self.lam_value,
+                DIFFUSION[self.diffusion],
+                self.delta,
+                self.c0,
+                self.rho0,
+                self.hydrostatic_g(period),
+                self.wall == "dynamic",
+                work.grad_v,
+                work.sigma,
+                work.drho_dt,
             )
             if self.variable_mu:
-                rheology = self.rheology if self.rheology.model != "newtonian" else Rheology(mu0=self.mu)
-                T, beta_T, T_ref = (pa.T, self.heat.beta_T, self.heat.T_ref) if self.heat else (NO_T, 0.0, 0.0)
-                core.generalised_stress(work.grad_v, pa.kind, *rheology.args(), T, beta_T, T_ref, work.sigma, work.mu)
+                rheology = (
+                    self.rheology if self.rheology.model != "newtonian" else Rheology(mu0=self.mu)
+                )
+                T, beta_T, T_ref = (
+                    (pa.T, self.heat.beta_T, self.heat.T_ref) if self.heat else (NO_T, 0.0, 0.0)
+                )
+                core.generalised_stress(
+                    work.grad_v, pa.kind, *rheology.args(), T, beta_T, T_ref, work.sigma, work.mu
+                )
             elif work.mu_value != self.mu:
                 work.mu[:] = self.mu
                 work.mu_value = self.mu
         if self.heat is not None:
             with clock("heat"):
                 args = (pa.x, pa.m, pa.rho)
-                core.wall_temperature(*args, pa.T, pa.k, pa.kind, nbrs.nbr_start, nbrs.nbr_j, period, self.h, W.id,
-                                      W.sigma, work.T_seen)
-                core.heat_conduction(*args, work.T_seen, pa.k, pa.kind, nbrs.nbr_start, nbrs.nbr_j, period, self.h,
-                                     W.id, W.sigma, self.heat.c_p, work.dT_dt)
+                core.wall_temperature(
+                    *args,
+                    pa.T,
+                    pa.k,
+                    pa.kind,
+                    nbrs.nbr_start,
+                    nbrs.nbr_j,
+                    period,
+                    self.h,
+                    W.id,
+                    W.sigma,
+                    work.T_seen,
+                )
+                core.heat_conduction(
+                    *args,
+                    work.T_seen,
+                    pa.k,
+                    pa.kind,
+                    nbrs.nbr_start,
+                    nbrs.nbr_j,
+                    period,
+                    self.h,
+                    W.id,
+                    W.sigma,
+                    self.heat.c_p,
+                    work.dT_dt,
+                )
 
-    def acceleration(self, pa: Particles, nbrs, period: np.ndarray, work: "Workspace", clock=NO_CLOCK) -> None:
+    def acceleration(
+        self, pa: Particles, nbrs, period: np.ndarray, work: Workspace, clock=NO_CLOCK
+    ) -> None:
         """Stages EOS, wall model, momentum: writes ``dv_dt`` (seed eq. 16),
         using the ``sigma`` of the last :meth:`density_rate`."""
         with clock("eos_walls"):
@@ -248,13 +328,38 @@ class Scheme:
         W = self.W
         with clock("momentum"):
             PASSES.get(self.dim, core).momentum(
-                pa.x, pa.v, work.v_visc, pa.m, pa.rho, pa.p, work.sigma, pa.kind, nbrs.nbr_start, nbrs.nbr_j,
-                period, self.h, W.id, W.sigma, VISCOSITY[self.viscosity], work.mu, self.alpha, self.beta,
-                self.c0, self.g3, work.dv_dt,
+                pa.x,
+                pa.v,
+                work.v_visc,
+                pa.m,
+                pa.rho,
+                pa.p,
+                work.sigma,
+                pa.kind,
+                nbrs.nbr_start,
+                nbrs.nbr_j,
+                period,
+                self.h,
+                W.id,
+                W.sigma,
+                VISCOSITY[self.viscosity],
+                work.mu,
+                self.alpha,
+                self.beta,
+                self.c0,
+                self.g3,
+                work.dv_dt,
             )
 
-    def viscous_step(self, pa: Particles, nbrs, period: np.ndarray, work: "Workspace", dt: float,
-                     v_before: np.ndarray) -> tuple:
+    def viscous_step(
+        self,
+        pa: Particles,
+        nbrs,
+        period: np.ndarray,
+        work: Workspace,
+        dt: float,
+        v_before: np.ndarray,
+    ) -> tuple:
         """``viscosity = implicit``: advance the fluid velocities by the
         viscous term over ``dt``, backward Euler
         (:func:`~smoothflow._core.physics.implicit_viscosity`), with the
@@ -269,18 +374,48 @@ class Scheme:
         pa.v = v_before
         self._pressure_and_walls(pa, nbrs, period, work)
         pa.v = v_star
-        return core.implicit_viscosity(pa.x, pa.m, pa.rho, pa.kind, nbrs.nbr_start, nbrs.nbr_j, period, self.h, W.id,
-                                       W.sigma, work.mu, work.v_visc, dt, v_star.copy(), pa.v, IMPLICIT_TOL,
-                                       IMPLICIT_MAX_ITER)
+        return core.implicit_viscosity(
+            pa.x,
+            pa.m,
+            pa.rho,
+            pa.kind,
+            nbrs.nbr_start,
+            nbrs.nbr_j,
+            period,
+            self.h,
+            W.id,
+            W.sigma,
+            work.mu,
+            work.v_visc,
+            dt,
+            v_star.copy(),
+            pa.v,
+            IMPLICIT_TOL,
+            IMPLICIT_MAX_ITER,
+        )
 
-    def shift(self, pa: Particles, nbrs, period: np.ndarray, work: "Workspace") -> None:
+    def shift(self, pa: Particles, nbrs, period: np.ndarray, work: Workspace) -> None:
         """Particle shifting (``shifting = sun2017``): writes ``work.dr``;
         the caller moves the fluid by it. Needs a neighbour list valid for
         ``pa.x``."""
         W = self.W
         w_dx = W(np.array([self.dx]), self.h)[0][0]
-        core.shifting(pa.x, pa.m, pa.rho, pa.kind, nbrs.nbr_start, nbrs.nbr_j, period, self.h, W.id, W.sigma,
-                      w_dx, self.shift_coef, 0.1 * self.dx, work.dr)
+        core.shifting(
+            pa.x,
+            pa.m,
+            pa.rho,
+            pa.kind,
+            nbrs.nbr_start,
+            nbrs.nbr_j,
+            period,
+            self.h,
+            W.id,
+            W.sigma,
+            w_dx,
+            self.shift_coef,
+            0.1 * self.dx,
+            work.dr,
+        )
 
 
 class Workspace:
@@ -326,4 +461,3 @@ class Workspace:
             if isinstance(a, np.ndarray):
                 setattr(self, name, np.ascontiguousarray(a[order]))
         self.near_fluid_build = None
-

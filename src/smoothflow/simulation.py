@@ -15,9 +15,9 @@ import logging
 import signal
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -26,9 +26,9 @@ from ._core.update import axpy, fluid_extremes, wrap_periodic
 from .domain import Domain
 from .guard import BlowUp, Guard, describe
 from .integrators import INTEGRATORS
+from .measure import Integrals
 from .neighbours import CellList
 from .output import VTUSeries, plot_state, remove_partial, write_h5, write_vtu
-from .measure import Integrals
 from .particles import Particles
 from .scheme import Scheme, Workspace
 from .timestep import TimeStepPolicy, clip_to
@@ -120,19 +120,39 @@ class Simulation:
         after each step, ``x <- x + dt v``.
     """
 
-    def __init__(self, particles: Particles, domain: Domain, scheme: Scheme, t_end: float,
-                 policy: TimeStepPolicy, integrator: str = "kdk", walls: Planes | None = None,
-                 out: Path | None = None, output_interval: float = 0.0, reorder_every: int = 25,
-                 skin: float = 0.0, name: str = "run", guard: Guard | None = Guard(),
-                 checkpoint_steps: int = 0, checkpoint_seconds: float = 0.0, on_blowup: str = "stop",
-                 retries: int = 3, config: str = "", moving=None):
+    def __init__(
+        self,
+        particles: Particles,
+        domain: Domain,
+        scheme: Scheme,
+        t_end: float,
+        policy: TimeStepPolicy,
+        integrator: str = "kdk",
+        walls: Planes | None = None,
+        out: Path | None = None,
+        output_interval: float = 0.0,
+        reorder_every: int = 25,
+        skin: float = 0.0,
+        name: str = "run",
+        guard: Guard | None = Guard(),
+        checkpoint_steps: int = 0,
+        checkpoint_seconds: float = 0.0,
+        on_blowup: str = "stop",
+        retries: int = 3,
+        config: str = "",
+        moving=None,
+    ):
         if on_blowup not in ("stop", "rollback"):
             raise ValueError(f"on_blowup = {on_blowup!r}: allowed: stop, rollback")
         if particles.dim != domain.dim or scheme.dim != domain.dim:
-            raise ValueError(f"dimensions differ: particles {particles.dim}, domain {domain.dim}, scheme {scheme.dim}")
+            raise ValueError(
+                f"dimensions differ: particles {particles.dim}, domain {domain.dim}, scheme {scheme.dim}"
+            )
         if scheme.heat is not None and particles.T is None:
-            raise ValueError("the scheme conducts heat (scheme.heat) but the particles carry no temperature: "
-                             "give Particles T and k")
+            raise ValueError(
+                "the scheme conducts heat (scheme.heat) but the particles carry no temperature: "
+                "give Particles T and k"
+            )
         self.particles = particles
         self.domain = domain
         self.scheme = scheme
@@ -141,7 +161,9 @@ class Simulation:
         self.integrator = INTEGRATORS[integrator](scheme.evolved, scheme.kicked)
         if scheme.viscosity == "implicit":
             if integrator != "kdk":
-                raise ValueError("viscosity = 'implicit' needs integrator = 'kdk' (the solve follows each kick)")
+                raise ValueError(
+                    "viscosity = 'implicit' needs integrator = 'kdk' (the solve follows each kick)"
+                )
             self.integrator.after_kick = self._implicit_viscosity
         self.walls = walls
         self.out = Path(out) if out is not None else None
@@ -193,7 +215,9 @@ class Simulation:
             remove_partial(self.out)
             self.vtu = VTUSeries(self.out)
             (self.out / "h5").mkdir(exist_ok=True)
-            self.add_callback(output_interval if output_interval > 0 else self.t_end, self.write_snapshot)
+            self.add_callback(
+                output_interval if output_interval > 0 else self.t_end, self.write_snapshot
+            )
             self.finals.append(self._final_outputs)
         #: kinetic energy, mass, momentum, ... at every output time (runs with an output folder)
         self.integrals = None
@@ -219,8 +243,13 @@ class Simulation:
             except ValueError:  # the search grid would be huge: particles have flown off
                 dim = self.domain.dim
                 away = ((pa.x < self._lo_box[:dim]) | (pa.x > self._hi_box[:dim])).any(1) & pa.fluid
-                raise self.blow_up("outside domain", "particles left the domain during the step", away,
-                                   np.linalg.norm(pa.v, axis=1), "|u| [m/s]") from None
+                raise self.blow_up(
+                    "outside domain",
+                    "particles left the domain during the step",
+                    away,
+                    np.linalg.norm(pa.v, axis=1),
+                    "|u| [m/s]",
+                ) from None
             self.scheme.density_rate(pa, self.neighbours, self.period, self.work, self.clock)
         if "dv_dt" in names:
             self.scheme.acceleration(pa, self.neighbours, self.period, self.work, self.clock)
@@ -288,9 +317,22 @@ class Simulation:
             return
         self.vtu.write(self.particles, self.t)
         sc = self.scheme
-        write_h5(self.out / "h5" / f"snap_{self.snapshots:05d}.h5", self.particles, self.t, self.step_count,
-                 dim=sc.dim, dx=sc.dx, h=sc.h, kernel=sc.kernel, rho0=sc.rho0, c0=sc.c0, name=self.name,
-                 lo=self.domain.lo, hi=self.domain.hi, periodic=np.array(self.domain.periodic))
+        write_h5(
+            self.out / "h5" / f"snap_{self.snapshots:05d}.h5",
+            self.particles,
+            self.t,
+            self.step_count,
+            dim=sc.dim,
+            dx=sc.dx,
+            h=sc.h,
+            kernel=sc.kernel,
+            rho0=sc.rho0,
+            c0=sc.c0,
+            name=self.name,
+            lo=self.domain.lo,
+            hi=self.domain.hi,
+            periodic=np.array(self.domain.periodic),
+        )
         self.snapshots += 1
 
     def _final_outputs(self, sim=None) -> None:
@@ -304,9 +346,11 @@ class Simulation:
         schedules, the snapshot series, the recorder's samples) and scalars
         (time, step, time-step state, counters, configuration)."""
         pa = self.particles
-        groups = {"particles": {k: a.copy() for k, a in pa.arrays().items()},
-                  "schedule": {"next_t": np.array([c.next_t for c in self.callbacks], float)},
-                  "neighbours": self.neighbours.state()}
+        groups = {
+            "particles": {k: a.copy() for k, a in pa.arrays().items()},
+            "schedule": {"next_t": np.array([c.next_t for c in self.callbacks], float)},
+            "neighbours": self.neighbours.state(),
+        }
         if self.integrator.rates is not None:
             # the viscosities too: the implicit viscous solve after the next kick uses them
             groups["rates"] = {"dv_dt": self.work.dv_dt.copy(), "mu": self.work.mu.copy()}
@@ -317,9 +361,21 @@ class Simulation:
                 groups[f"recorder{k}"] = rec.state()
         stats = asdict(self.stats)
         del stats["session_steps"], stats["wall_s"]
-        attrs = dict(t=self.t, step=self.step_count, dt=self.dt, dt_limit=self.dt_limit, cfl=self.policy.cfl,
-                     dt_fixed=self.policy.dt_fixed, dt_first=self._dt_first, ke=self._ke, snapshots=self.snapshots,
-                     t_end=self.t_end, stats=stats, config=self.config, rollbacks=self.rollbacks)
+        attrs = dict(
+            t=self.t,
+            step=self.step_count,
+            dt=self.dt,
+            dt_limit=self.dt_limit,
+            cfl=self.policy.cfl,
+            dt_fixed=self.policy.dt_fixed,
+            dt_first=self._dt_first,
+            ke=self._ke,
+            snapshots=self.snapshots,
+            t_end=self.t_end,
+            stats=stats,
+            config=self.config,
+            rollbacks=self.rollbacks,
+        )
         return groups, attrs
 
     def restore(self, groups: dict, attrs: dict) -> None:
@@ -329,11 +385,15 @@ class Simulation:
         out at the old one."""
         n_cb = len(groups["schedule"]["next_t"])
         if n_cb != len(self.callbacks):
-            raise checkpoint.CheckpointError(f"the checkpoint has {n_cb} scheduled tasks and this run "
-                                             f"{len(self.callbacks)}: it was written by a run built differently")
+            raise checkpoint.CheckpointError(
+                f"the checkpoint has {n_cb} scheduled tasks and this run "
+                f"{len(self.callbacks)}: it was written by a run built differently"
+            )
         pa = Particles(**{k: np.array(a) for k, a in groups["particles"].items()})
         if pa.dim != self.domain.dim:
-            raise checkpoint.CheckpointError(f"the checkpoint is {pa.dim}D and this run {self.domain.dim}D")
+            raise checkpoint.CheckpointError(
+                f"the checkpoint is {pa.dim}D and this run {self.domain.dim}D"
+            )
         self.particles = pa
         self._moving = None
         self.work = Workspace(pa.n, pa.dim)
@@ -348,21 +408,36 @@ class Simulation:
         self.t, self.step_count = float(attrs["t"]), int(attrs["step"])
         for c, t in zip(self.callbacks, groups["schedule"]["next_t"]):
             c.next_t = float(t)
-            if attrs["t_end"] < self.t_end and not np.isfinite(c.next_t) and np.isfinite(c.interval):
+            if (
+                attrs["t_end"] < self.t_end
+                and not np.isfinite(c.next_t)
+                and np.isfinite(c.interval)
+            ):
                 c.next_t = self.t + c.interval
         if self.vtu is not None:
-            self.vtu.entries = [(float(t), self.vtu.filename(k)) for k, t in enumerate(groups["series"]["t"])]
+            self.vtu.entries = [
+                (float(t), self.vtu.filename(k)) for k, t in enumerate(groups["series"]["t"])
+            ]
         for k, rec in enumerate(self._measures()):
             if hasattr(rec, "restore"):
                 rec.restore(groups.get(f"recorder{k}", {}))
         self.dt, self.dt_limit = float(attrs["dt"]), attrs["dt_limit"]
         self.policy = replace(self.policy, cfl=attrs["cfl"], dt_fixed=attrs["dt_fixed"])
-        self._dt_first, self._ke, self.snapshots = attrs["dt_first"], attrs["ke"], int(attrs["snapshots"])
+        self._dt_first, self._ke, self.snapshots = (
+            attrs["dt_first"],
+            attrs["ke"],
+            int(attrs["snapshots"]),
+        )
         saved = dict(attrs["stats"], limit_counts=dict(attrs["stats"]["limit_counts"]))
-        self.stats = Stats(**saved, session_steps=self.stats.session_steps, wall_s=self.stats.wall_s)
+        self.stats = Stats(
+            **saved, session_steps=self.stats.session_steps, wall_s=self.stats.wall_s
+        )
         self.rollbacks = list(attrs["rollbacks"])
-        self._last_checkpoint = ((groups, attrs) if self.out is None
-                                 else checkpoint.path_for(self.out / "checkpoints", self.step_count))
+        self._last_checkpoint = (
+            (groups, attrs)
+            if self.out is None
+            else checkpoint.path_for(self.out / "checkpoints", self.step_count)
+        )
         self._backup = None
 
     def checkpoint(self) -> None:
@@ -375,7 +450,9 @@ class Simulation:
             return
         folder = self.out / "checkpoints"
         folder.mkdir(exist_ok=True)
-        self._last_checkpoint = checkpoint.write(checkpoint.path_for(folder, self.step_count), *self.state())
+        self._last_checkpoint = checkpoint.write(
+            checkpoint.path_for(folder, self.step_count), *self.state()
+        )
         checkpoint.prune(folder, KEEP_CHECKPOINTS)
 
     def _checkpoint_state(self) -> tuple[dict, dict]:
@@ -390,8 +467,14 @@ class Simulation:
         return by_steps or by_wall
 
     # ------------------------------------------------------------- blow-ups
-    def blow_up(self, check: str, what: str, bad: np.ndarray, value: np.ndarray | None = None,
-                label: str = "") -> BlowUp:
+    def blow_up(
+        self,
+        check: str,
+        what: str,
+        bad: np.ndarray,
+        value: np.ndarray | None = None,
+        label: str = "",
+    ) -> BlowUp:
         """The :class:`BlowUp` for a failed check (see :func:`.guard.describe`)."""
         return describe(check, what, self, bad, value, label)
 
@@ -404,18 +487,34 @@ class Simulation:
             self.integrator.rates = self.rhs()
         if self._extremes.shape[0] != pa.n:
             self._extremes = np.zeros((pa.n, 4))
-        u, a, err, ke, finite, outside = fluid_extremes(pa.x, pa.v, self.work.dv_dt, pa.m, pa.rho, pa.fluid,
-                                                        self.scheme.rho0, self._lo_box, self._hi_box,
-                                                        self._extremes)
+        u, a, err, ke, finite, outside = fluid_extremes(
+            pa.x,
+            pa.v,
+            self.work.dv_dt,
+            pa.m,
+            pa.rho,
+            pa.fluid,
+            self.scheme.rho0,
+            self._lo_box,
+            self._hi_box,
+            self._extremes,
+        )
         if not finite:
-            raise self.blow_up("non-finite", "non-finite velocity, acceleration or density",
-                               ~np.isfinite(self._extremes[:, :3]).all(1))
+            raise self.blow_up(
+                "non-finite",
+                "non-finite velocity, acceleration or density",
+                ~np.isfinite(self._extremes[:, :3]).all(1),
+            )
         if pa.T is not None and not np.isfinite(pa.T).all():
             raise self.blow_up("non-finite", "non-finite temperature", ~np.isfinite(pa.T))
         if outside:
-            raise self.blow_up("outside domain", f"{outside} fluid particles left the domain "
-                               f"{self.domain.lo}..{self.domain.hi}", self._extremes[:, 3] > 0,
-                               np.sqrt(self._extremes[:, 0]), "|u| [m/s]")
+            raise self.blow_up(
+                "outside domain",
+                f"{outside} fluid particles left the domain {self.domain.lo}..{self.domain.hi}",
+                self._extremes[:, 3] > 0,
+                np.sqrt(self._extremes[:, 0]),
+                "|u| [m/s]",
+            )
         if self.guard is not None:
             self.guard.check(self, err, ke, self._ke)
         self._ke = ke
@@ -428,7 +527,9 @@ class Simulation:
         first, so that the drift sees velocities near the viscous balance."""
         with self.clock("implicit_viscosity"):
             self.neighbours.update(self.particles.x)
-            it, _ = self.scheme.viscous_step(self.particles, self.neighbours, self.period, self.work, dt, v_before)
+            it, _ = self.scheme.viscous_step(
+                self.particles, self.neighbours, self.period, self.work, dt, v_before
+            )
             self.stats.cg_iterations += it
 
     def _nu_max(self) -> float | None:
@@ -438,9 +539,15 @@ class Simulation:
         for the viscosity expected: a shear-thickening fluid at rest has
         almost none, and its first steps would be unbounded); None for one
         viscosity (the policy's) and for the implicit solve (no limit)."""
-        if not self.scheme.variable_mu or self.scheme.viscosity == "implicit" or not self.particles.fluid.any():
+        if (
+            not self.scheme.variable_mu
+            or self.scheme.viscosity == "implicit"
+            or not self.particles.fluid.any()
+        ):
             return None
-        return max(self.policy.nu, float(self.work.mu[self.particles.fluid].max()) / self.scheme.rho0)
+        return max(
+            self.policy.nu, float(self.work.mu[self.particles.fluid].max()) / self.scheme.rho0
+        )
 
     def _keep_diagnosis(self, exc: BlowUp) -> None:
         """Write ``blowup/``: the diagnosis, the failed state and the last
@@ -452,13 +559,18 @@ class Simulation:
         folder.mkdir(exist_ok=True)
         groups, attrs = self._backup or self._checkpoint_state()
         good = Particles(**groups["particles"])
-        files = [write_vtu(folder / f"failed_step{self.step_count}.vtu", self.particles),
-                 write_vtu(folder / f"last_good_step{attrs['step']}.vtu", good)]
+        files = [
+            write_vtu(folder / f"failed_step{self.step_count}.vtu", self.particles),
+            write_vtu(folder / f"last_good_step{attrs['step']}.vtu", good),
+        ]
         files.append(folder / f"last_good_step{attrs['step']}.h5")
         write_h5(files[-1], good, attrs["t"], attrs["step"])
         if self.on_blowup != "rollback" or len(self.rollbacks) >= self.retries:
-            files.append(checkpoint.write(checkpoint.path_for(self.out / "checkpoints", attrs["step"]),
-                                          groups, attrs))
+            files.append(
+                checkpoint.write(
+                    checkpoint.path_for(self.out / "checkpoints", attrs["step"]), groups, attrs
+                )
+            )
         exc.files = [str(f) for f in files]
         text = folder / f"diagnosis_step{self.step_count}.txt"
         text.write_text(str(exc) + "\n")
@@ -471,20 +583,41 @@ class Simulation:
         self._keep_diagnosis(exc)
         if self.on_blowup != "rollback" or len(self.rollbacks) >= self.retries:
             if self.rollbacks:
-                tries = "; ".join(f"t = {r['t']:.6g} s ({r['check']}) -> back to t = {r['back_to']:.6g} s, "
-                                  f"cfl {r['cfl']:.4g}" for r in self.rollbacks)
-                exc.args = (f"{exc.args[0]}\ngave up after {len(self.rollbacks)} rollbacks: {tries}",)
+                tries = "; ".join(
+                    f"t = {r['t']:.6g} s ({r['check']}) -> back to t = {r['back_to']:.6g} s, "
+                    f"cfl {r['cfl']:.4g}"
+                    for r in self.rollbacks
+                )
+                exc.args = (
+                    f"{exc.args[0]}\ngave up after {len(self.rollbacks)} rollbacks: {tries}",
+                )
             raise exc
         cfl, dt_fixed = 0.5 * self.policy.cfl, 0.5 * self.policy.dt_fixed
         groups, attrs = self._checkpoint_state()
-        rollbacks = self.rollbacks + [dict(t=exc.t, step=exc.step, check=exc.check, cfl=cfl, dt_fixed=dt_fixed,
-                                           back_to=attrs["t"])]
+        rollbacks = self.rollbacks + [
+            dict(
+                t=exc.t,
+                step=exc.step,
+                check=exc.check,
+                cfl=cfl,
+                dt_fixed=dt_fixed,
+                back_to=attrs["t"],
+            )
+        ]
         self.restore(groups, attrs)
         self.policy = replace(self.policy, cfl=cfl, dt_fixed=dt_fixed)
         self.rollbacks = rollbacks
-        log.warning("blow-up (%s) at t = %.6g s, step %d; rollback %d of %d to t = %.6g s with cfl = %.4g%s",
-                    exc.check, exc.t, exc.step, len(rollbacks), self.retries, self.t, cfl,
-                    f", dt = {dt_fixed:.3g} s" if dt_fixed > 0 else "")
+        log.warning(
+            "blow-up (%s) at t = %.6g s, step %d; rollback %d of %d to t = %.6g s with cfl = %.4g%s",
+            exc.check,
+            exc.t,
+            exc.step,
+            len(rollbacks),
+            self.retries,
+            self.t,
+            cfl,
+            f", dt = {dt_fixed:.3g} s" if dt_fixed > 0 else "",
+        )
 
     # ------------------------------------------------------------------- run
     def step(self) -> None:
@@ -530,7 +663,9 @@ class Simulation:
             st.dt_max = max(st.dt_max, self.dt)
             st.limit_counts[limit] = st.limit_counts.get(limit, 0) + 1
             # cell order from the first step on (a lattice's own order is far from it in 3D)
-            if self.reorder_every and (self.step_count % self.reorder_every == 0 or self.step_count == 1):
+            if self.reorder_every and (
+                self.step_count % self.reorder_every == 0 or self.step_count == 1
+            ):
                 with clock("reorder"):
                     self.reorder()
 
@@ -553,12 +688,18 @@ class Simulation:
         if progress:
             from tqdm import tqdm
 
-            bar = tqdm(total=self.t_end, unit="s", unit_scale=False, bar_format=
-                       "{l_bar}{bar}| t={n:.3f}/{total:.3f} s [{elapsed}<{remaining}]{postfix}")
+            bar = tqdm(
+                total=self.t_end,
+                unit="s",
+                unit_scale=False,
+                bar_format="{l_bar}{bar}| t={n:.3f}/{total:.3f} s [{elapsed}<{remaining}]{postfix}",
+            )
         start = time.perf_counter()
         eps = 1e-12 * max(self.t_end, 1.0)
         try:
-            if self.integrator.rates is None:  # pressures of the initial state, for the first outputs
+            if (
+                self.integrator.rates is None
+            ):  # pressures of the initial state, for the first outputs
                 self.integrator.rates = self.rhs()
             self._run_due()
             if self._last_checkpoint is None:
@@ -577,8 +718,10 @@ class Simulation:
                     self.checkpoint()
                 if bar is not None and (self.step_count % 20 == 0 or self.t >= self.t_end - eps):
                     bar.n = self.t
-                    bar.set_postfix_str(f"step {self.step_count}, dt {self.dt:.2e} s, N {self.particles.n}",
-                                        refresh=False)
+                    bar.set_postfix_str(
+                        f"step {self.step_count}, dt {self.dt:.2e} s, N {self.particles.n}",
+                        refresh=False,
+                    )
                     bar.refresh()
             self.interrupted = bool(stop)
             self.checkpoint()

@@ -19,7 +19,7 @@ class Stopwatch:
         self._open: list[tuple[str, float]] = []
         self._next = ""
 
-    def __call__(self, name: str) -> "Stopwatch":
+    def __call__(self, name: str) -> Stopwatch:
         self._next = name
         return self
 

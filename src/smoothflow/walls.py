@@ -39,7 +39,7 @@ class Planes:
             raise ValueError(f"restitution: {self.restitution} is outside [0, 1]")
 
     @classmethod
-    def open_box(cls, size, restitution: float = 0.0) -> "Planes":
+    def open_box(cls, size, restitution: float = 0.0) -> Planes:
         """The inner faces of a tank ``[0, size]`` without a lid (axis 1 up)."""
         dim = len(size)
         pts, nrm = [], []

@@ -82,7 +82,9 @@ def _w_and_dw(q, kid, dim):
         # (1-q/2)^5 (1 + 5q/2 + 2q^2)
         return t4 * t * (1.0 + 2.5 * q + 2.0 * q * q), -3.5 * q * t4 * (1.0 + 2.0 * q)
     # (1-q/2)^6 (1 + 3q + 35q^2/12)
-    return t4 * t2 * (1.0 + 3.0 * q + 35.0 / 12.0 * q * q), -(14.0 / 3.0) * q * t4 * t * (1.0 + 2.5 * q)
+    return t4 * t2 * (1.0 + 3.0 * q + 35.0 / 12.0 * q * q), -(14.0 / 3.0) * q * t4 * t * (
+        1.0 + 2.5 * q
+    )
 
 
 @nb.njit(cache=True, inline="always", fastmath=FAST)

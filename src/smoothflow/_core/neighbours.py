@@ -9,9 +9,9 @@ no atomics, so the result is deterministic for any thread count.
 """
 
 import numba as nb
+import numpy as np
 
 from ._fast import FAST
-import numpy as np
 
 
 @nb.njit(cache=True, inline="always", fastmath=FAST)
@@ -78,7 +78,9 @@ def _axis_offsets(c, n, periodic):
 
 
 @nb.njit(cache=True, inline="always", fastmath=FAST)
-def _scan(i, x, radius2, period, ncell, periodic, cell_of, cell_start, cell_particles, out, k0, write):
+def _scan(
+    i, x, radius2, period, ncell, periodic, cell_of, cell_start, cell_particles, out, k0, write
+):
     """Visit the candidates of particle i; count them, and store them if
     ``write``. Returns the number found."""
     dim = x.shape[1]
@@ -116,7 +118,9 @@ def _scan(i, x, radius2, period, ncell, periodic, cell_of, cell_start, cell_part
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def build_neighbour_list(x, radius, period, ncell, periodic, cell_of, cell_start, cell_particles, nbr_start):
+def build_neighbour_list(
+    x, radius, period, ncell, periodic, cell_of, cell_start, cell_particles, nbr_start
+):
     """Count pass and fill pass; returns ``nbr_j`` and fills ``nbr_start``.
 
     ``period[d]`` is the box length on periodic axes and 0 elsewhere;
@@ -128,13 +132,39 @@ def build_neighbour_list(x, radius, period, ncell, periodic, cell_of, cell_start
     counts = np.zeros(n, np.int64)
     dummy = np.zeros(1, np.int32)
     for i in nb.prange(n):
-        counts[i] = _scan(i, x, radius2, period, ncell, periodic, cell_of, cell_start, cell_particles, dummy, 0, False)
+        counts[i] = _scan(
+            i,
+            x,
+            radius2,
+            period,
+            ncell,
+            periodic,
+            cell_of,
+            cell_start,
+            cell_particles,
+            dummy,
+            0,
+            False,
+        )
     nbr_start[0] = 0
     for i in range(n):
         nbr_start[i + 1] = nbr_start[i] + counts[i]
     nbr_j = np.empty(nbr_start[n], np.int32)
     for i in nb.prange(n):
-        _scan(i, x, radius2, period, ncell, periodic, cell_of, cell_start, cell_particles, nbr_j, nbr_start[i], True)
+        _scan(
+            i,
+            x,
+            radius2,
+            period,
+            ncell,
+            periodic,
+            cell_of,
+            cell_start,
+            cell_particles,
+            nbr_j,
+            nbr_start[i],
+            True,
+        )
     return nbr_j
 
 

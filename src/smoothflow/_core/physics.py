@@ -90,8 +90,29 @@ def walls_near_fluid(kind, nbr_start, nbr_j, near):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def adami_wall(x, v, m, rho, kind, nbr_start, nbr_j, period, h, kid, sigma_k, g, no_slip,
-               eos, rho0, c0, gamma, p, rho_out, v_visc, near):
+def adami_wall(
+    x,
+    v,
+    m,
+    rho,
+    kind,
+    nbr_start,
+    nbr_j,
+    period,
+    h,
+    kid,
+    sigma_k,
+    g,
+    no_slip,
+    eos,
+    rho0,
+    c0,
+    gamma,
+    p,
+    rho_out,
+    v_visc,
+    near,
+):
     """Generalised wall boundary condition, Adami, Hu & Adams (2012).
 
     For each wall particle w, from its fluid neighbours f (eqs. 22, 27 of
@@ -148,9 +169,32 @@ def adami_wall(x, v, m, rho, kind, nbr_start, nbr_j, period, h, kid, sigma_k, g,
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, period, h, kid, sigma_k,
-                      visc, mu, lam, diff, delta, c0, rho0, g, wall_continuity,
-                      grad_v, sigma, drho_dt):
+def velocity_gradient(
+    x,
+    v,
+    v_visc,
+    m,
+    rho,
+    kind,
+    nbr_start,
+    nbr_j,
+    period,
+    h,
+    kid,
+    sigma_k,
+    visc,
+    mu,
+    lam,
+    diff,
+    delta,
+    c0,
+    rho0,
+    g,
+    wall_continuity,
+    grad_v,
+    sigma,
+    drho_dt,
+):
     """Velocity gradient, Newtonian stress and continuity rate in one pass.
 
     Seed eq. (13) and (15)::
@@ -220,7 +264,9 @@ def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, period, h, k
             if diff != DIFF_NONE and is_fluid and kind[j] == FLUID:
                 drho = rho[j] - rho[i]
                 if diff == DIFF_FOURTAKAS:
-                    drho -= rho0 * -(g[0] * d0 + g[1] * d1 + g[2] * d2) / (c0 * c0)  # rho0 g . x_ji / c0^2
+                    drho -= (
+                        rho0 * -(g[0] * d0 + g[1] * d1 + g[2] * d2) / (c0 * c0)
+                    )  # rho0 g . x_ji / c0^2
                 # psi_ij . grad_i W = 2 drho (x_ji . x_ij) F / r^2 = -2 drho F r^2 / r^2
                 dd += -2.0 * drho * f * r2 / (r2 + eta2) * vj
         drho_dt[i] = -rho[i] * div + delta * h * c0 * dd
@@ -274,8 +320,9 @@ def viscosities(gd, model, reg, K, n, mu0, mu_inf, tau0, m, lam_t, mu_max, out):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def generalised_stress(grad_v, kind, model, reg, K, n, mu0, mu_inf, tau0, m, lam_t, mu_max, T, beta_T, T_ref,
-                       sigma, mu):
+def generalised_stress(
+    grad_v, kind, model, reg, K, n, mu0, mu_inf, tau0, m, lam_t, mu_max, T, beta_T, T_ref, sigma, mu
+):
     """Stress of a generalised Newtonian fluid from the velocity gradient
     of the last :func:`velocity_gradient` pass, for fluid rows::
 
@@ -299,7 +346,9 @@ def generalised_stress(grad_v, kind, model, reg, K, n, mu0, mu_inf, tau0, m, lam
             for b in range(dim):
                 d_ab = 0.5 * (grad_v[i, a, b] + grad_v[i, b, a])
                 dd += d_ab * d_ab
-        mu_i = apparent_viscosity(np.sqrt(2.0 * dd), model, reg, K, n, mu0, mu_inf, tau0, m, lam_t, mu_max)
+        mu_i = apparent_viscosity(
+            np.sqrt(2.0 * dd), model, reg, K, n, mu0, mu_inf, tau0, m, lam_t, mu_max
+        )
         if beta_T != 0.0 and T.shape[0] > 0:
             mu_i *= np.exp(-beta_T * (T[i] - T_ref))
         mu[i] = mu_i
@@ -308,12 +357,35 @@ def generalised_stress(grad_v, kind, model, reg, K, n, mu0, mu_inf, tau0, m, lam
             tr += grad_v[i, a, a]
         for a in range(dim):
             for b in range(dim):
-                sigma[i, a, b] = mu_i * (grad_v[i, a, b] + grad_v[i, b, a]) - (2.0 * mu_i / dim * tr if a == b else 0.0)
+                sigma[i, a, b] = mu_i * (grad_v[i, a, b] + grad_v[i, b, a]) - (
+                    2.0 * mu_i / dim * tr if a == b else 0.0
+                )
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, kid, sigma_k,
-             visc, mu, alpha, beta, c0, g, dv_dt):
+def momentum(
+    x,
+    v,
+    v_visc,
+    m,
+    rho,
+    p,
+    sigma,
+    kind,
+    nbr_start,
+    nbr_j,
+    period,
+    h,
+    kid,
+    sigma_k,
+    visc,
+    mu,
+    alpha,
+    beta,
+    c0,
+    g,
+    dv_dt,
+):
     """Acceleration of fluid particles, seed eq. (16) in symmetric form::
 
         du_i/dt = - sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad_i W_ij
@@ -515,7 +587,16 @@ def heat_conduction(x, m, rho, T, k, kind, nbr_start, nbr_j, period, h, kid, sig
                     continue
                 _, _, _, r2 = separation(x, i, j, period)
                 _, f = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
-                s += m[j] * k[i] * k[j] / ((k[i] + k[j]) * rho[j]) * (T[i] - T[j]) * f * r2 / (r2 + eta2)
+                s += (
+                    m[j]
+                    * k[i]
+                    * k[j]
+                    / ((k[i] + k[j]) * rho[j])
+                    * (T[i] - T[j])
+                    * f
+                    * r2
+                    / (r2 + eta2)
+                )
             s *= 4.0 / (rho[i] * c_p)
         dT_dt[i] = s
 
@@ -542,8 +623,25 @@ def _weighted_dot(a, b, w):
 
 
 @nb.njit(cache=True, fastmath=FAST)
-def implicit_viscosity(x, m, rho, kind, nbr_start, nbr_j, period, h, kid, sigma_k, mu, v_visc, dt, v_star, v, tol,
-                       max_iter):
+def implicit_viscosity(
+    x,
+    m,
+    rho,
+    kind,
+    nbr_start,
+    nbr_j,
+    period,
+    h,
+    kid,
+    sigma_k,
+    mu,
+    v_visc,
+    dt,
+    v_star,
+    v,
+    tol,
+    max_iter,
+):
     """Backward-Euler viscous step of the fluid velocities, solved by
     conjugate gradients::
 

@@ -32,9 +32,32 @@ def _separation(x, j, xi0, xi1, period, q0, q1):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, period, h, kid, sigma_k,
-                      visc, mu, lam, diff, delta, c0, rho0, g, wall_continuity,
-                      grad_v, sigma, drho_dt):
+def velocity_gradient(
+    x,
+    v,
+    v_visc,
+    m,
+    rho,
+    kind,
+    nbr_start,
+    nbr_j,
+    period,
+    h,
+    kid,
+    sigma_k,
+    visc,
+    mu,
+    lam,
+    diff,
+    delta,
+    c0,
+    rho0,
+    g,
+    wall_continuity,
+    grad_v,
+    sigma,
+    drho_dt,
+):
     """:func:`.physics.velocity_gradient` for ``dim = 2``."""
     n = x.shape[0]
     eta2 = 0.01 * h * h
@@ -85,8 +108,29 @@ def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, period, h, k
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, kid, sigma_k,
-             visc, mu, alpha, beta, c0, g, dv_dt):
+def momentum(
+    x,
+    v,
+    v_visc,
+    m,
+    rho,
+    p,
+    sigma,
+    kind,
+    nbr_start,
+    nbr_j,
+    period,
+    h,
+    kid,
+    sigma_k,
+    visc,
+    mu,
+    alpha,
+    beta,
+    c0,
+    g,
+    dv_dt,
+):
     """:func:`.physics.momentum` for ``dim = 2``: with the stress form, the
     stress term over fluid neighbours and the Morris term (the wall
     traction) over wall neighbours; with Morris viscosity, the Morris term
@@ -109,7 +153,12 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, 
         ri2 = rhoi * rhoi
         pi_ = p[i] / ri2
         mui = mu[i]
-        s00, s01, s10, s11 = sigma[i, 0, 0] / ri2, sigma[i, 0, 1] / ri2, sigma[i, 1, 0] / ri2, sigma[i, 1, 1] / ri2
+        s00, s01, s10, s11 = (
+            sigma[i, 0, 0] / ri2,
+            sigma[i, 0, 1] / ri2,
+            sigma[i, 1, 0] / ri2,
+            sigma[i, 1, 1] / ri2,
+        )
         a0 = a1 = 0.0
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
@@ -121,7 +170,9 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, 
             # pressure and Monaghan viscosity (zero for receding pairs) along grad W = f x_ij
             vx = (vi0 - v[j, 0]) * d0 + (vi1 - v[j, 1]) * d1
             mu_ij = h * min(vx, 0.0) / (r2 + eta2)
-            s = -(pi_ + p[j] / rj2) - (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (0.5 * (rhoi + rhoj))
+            s = -(pi_ + p[j] / rj2) - (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (
+                0.5 * (rhoi + rhoj)
+            )
             a0 += mf * s * d0
             a1 += mf * s * d1
             fluid_j = kind[j] == FLUID

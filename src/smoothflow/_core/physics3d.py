@@ -26,9 +26,32 @@ def _separation(x, j, xi0, xi1, xi2, period, q0, q1, q2):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, period, h, kid, sigma_k,
-                      visc, mu, lam, diff, delta, c0, rho0, g, wall_continuity,
-                      grad_v, sigma, drho_dt):
+def velocity_gradient(
+    x,
+    v,
+    v_visc,
+    m,
+    rho,
+    kind,
+    nbr_start,
+    nbr_j,
+    period,
+    h,
+    kid,
+    sigma_k,
+    visc,
+    mu,
+    lam,
+    diff,
+    delta,
+    c0,
+    rho0,
+    g,
+    wall_continuity,
+    grad_v,
+    sigma,
+    drho_dt,
+):
     """:func:`.physics.velocity_gradient` for ``dim = 3``."""
     n = x.shape[0]
     eta2 = 0.01 * h * h
@@ -93,8 +116,29 @@ def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, period, h, k
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, kid, sigma_k,
-             visc, mu, alpha, beta, c0, g, dv_dt):
+def momentum(
+    x,
+    v,
+    v_visc,
+    m,
+    rho,
+    p,
+    sigma,
+    kind,
+    nbr_start,
+    nbr_j,
+    period,
+    h,
+    kid,
+    sigma_k,
+    visc,
+    mu,
+    alpha,
+    beta,
+    c0,
+    g,
+    dv_dt,
+):
     """:func:`.physics.momentum` for ``dim = 3`` (term choices as in
     :func:`.physics2d.momentum`)."""
     n = x.shape[0]
@@ -129,16 +173,30 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, h, 
             mf = m[j] * f
             vx = (vi0 - v[j, 0]) * d0 + (vi1 - v[j, 1]) * d1 + (vi2 - v[j, 2]) * d2
             mu_ij = h * min(vx, 0.0) / (r2 + eta2)
-            s = -(pi_ + p[j] / rj2) - (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (0.5 * (rhoi + rhoj))
+            s = -(pi_ + p[j] / rj2) - (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (
+                0.5 * (rhoi + rhoj)
+            )
             a0 += mf * s * d0
             a1 += mf * s * d1
             a2 += mf * s * d2
             fluid_j = kind[j] == FLUID
             ws = on_fluid if fluid_j else 0.0
             wm = morris_fluid if fluid_j else morris_wall
-            t0 = (s00 + sigma[j, 0, 0] / rj2) * d0 + (s01 + sigma[j, 0, 1] / rj2) * d1 + (s02 + sigma[j, 0, 2] / rj2) * d2
-            t1 = (s10 + sigma[j, 1, 0] / rj2) * d0 + (s11 + sigma[j, 1, 1] / rj2) * d1 + (s12 + sigma[j, 1, 2] / rj2) * d2
-            t2 = (s20 + sigma[j, 2, 0] / rj2) * d0 + (s21 + sigma[j, 2, 1] / rj2) * d1 + (s22 + sigma[j, 2, 2] / rj2) * d2
+            t0 = (
+                (s00 + sigma[j, 0, 0] / rj2) * d0
+                + (s01 + sigma[j, 0, 1] / rj2) * d1
+                + (s02 + sigma[j, 0, 2] / rj2) * d2
+            )
+            t1 = (
+                (s10 + sigma[j, 1, 0] / rj2) * d0
+                + (s11 + sigma[j, 1, 1] / rj2) * d1
+                + (s12 + sigma[j, 1, 2] / rj2) * d2
+            )
+            t2 = (
+                (s20 + sigma[j, 2, 0] / rj2) * d0
+                + (s21 + sigma[j, 2, 1] / rj2) * d1
+                + (s22 + sigma[j, 2, 2] / rj2) * d2
+            )
             cm = wm * 2.0 * mui * r2 / (rhoi * rhoj * (r2 + eta2))
             a0 += mf * (ws * t0 + cm * (ui0 - v_visc[j, 0]))
             a1 += mf * (ws * t1 + cm * (ui1 - v_visc[j, 1]))

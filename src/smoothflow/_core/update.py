@@ -89,7 +89,9 @@ def fluid_extremes(x, v, a, m, rho, mask, rho0, lo, hi, out):
     finite = True
     outside = 0
     for i in range(n):
-        finite = finite and np.isfinite(out[i, 0]) and np.isfinite(out[i, 1]) and np.isfinite(out[i, 2])
+        finite = (
+            finite and np.isfinite(out[i, 0]) and np.isfinite(out[i, 1]) and np.isfinite(out[i, 2])
+        )
         m0 = max(m0, out[i, 0])
         m1 = max(m1, out[i, 1])
         m2 = max(m2, out[i, 2])

@@ -61,9 +61,14 @@ def build(p: Params, out=None):
     )
     scheme = scheme_for(p, dx, p.U, g=(0.0, -p.g))
     domain = Domain([-pad - dx, -pad - dx], [p.L + pad + dx, p.L + pad + dx], [False, False])
-    faces = Planes([[0.0, 0.0], [0.0, 0.0], [p.L, 0.0], [0.0, p.L]],
-                   [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]], p.restitution)
-    sim = simulation_for(p, pa, domain, scheme, out, f"lid-driven cavity, Re = {p.Re:g}", walls=faces)
+    faces = Planes(
+        [[0.0, 0.0], [0.0, 0.0], [p.L, 0.0], [0.0, p.L]],
+        [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]],
+        p.restitution,
+    )
+    sim = simulation_for(
+        p, pa, domain, scheme, out, f"lid-driven cavity, Re = {p.Re:g}", walls=faces
+    )
     if sim.out is not None:
         sim.finals.append(lambda s: write_centrelines(s, p))
     return sim
@@ -93,4 +98,6 @@ def write_centrelines(sim, p: Params) -> None:
     with atomic(Path(sim.out) / "centrelines.csv") as f:
         w = csv.writer(f)
         w.writerow(["component", "s", "sph_over_U", "ghia_over_U"])
-        w.writerows([(c, f"{a:.5g}", f"{b:.6g}", "" if np.isnan(r) else f"{r:.6g}") for c, a, b, r in rows])
+        w.writerows(
+            [(c, f"{a:.5g}", f"{b:.6g}", "" if np.isnan(r) else f"{r:.6g}") for c, a, b, r in rows]
+        )

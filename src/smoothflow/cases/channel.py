@@ -34,8 +34,11 @@ EXPECTED_RUNTIME = {"channel": "about 20 s on 2 cores (L/dx = 40 to t = 1 s)"}
 
 @dataclass(frozen=True)
 class Params(NumericsParams):
-    flow: str = param("poiseuille", "driven by a body force or by the moving upper plate",
-                      choices=("poiseuille", "couette"))
+    flow: str = param(
+        "poiseuille",
+        "driven by a body force or by the moving upper plate",
+        choices=("poiseuille", "couette"),
+    )
     L: float = param(1.0e-3, "distance between the plates", "m", lo=0.0, lo_open=True)
     resolution: int = param(40, "particles across the channel, L / dx", lo=4, hi=2000)
     length: int = param(12, "periodic length of the channel in particle spacings", lo=4, hi=10000)
@@ -46,7 +49,9 @@ class Params(NumericsParams):
     g: float = default(NumericsParams, "g", 0.0)
     end_time: float = default(NumericsParams, "end_time", 1.0)
     output_interval: float = default(NumericsParams, "output_interval", 0.25)
-    sample_times: str = param("0.0225,0.045,0.1125,1.0", "comma-separated times of the velocity profiles", "s")
+    sample_times: str = param(
+        "0.0225,0.045,0.1125,1.0", "comma-separated times of the velocity profiles", "s"
+    )
 
 
 def sample_times(p: Params) -> list[float]:
@@ -54,7 +59,9 @@ def sample_times(p: Params) -> list[float]:
     try:
         times = sorted(float(t) for t in p.sample_times.split(",") if t.strip())
     except ValueError:
-        raise ValueError(f"sample_times = {p.sample_times!r}: expected comma-separated numbers")
+        raise ValueError(
+            f"sample_times = {p.sample_times!r}: expected comma-separated numbers"
+        ) from None
     return [t for t in times if 0 < t <= p.end_time + 1e-12]
 
 
@@ -118,7 +125,9 @@ class ProfileRecorder:
         return out
 
     def restore(self, state: dict) -> None:
-        self.profiles = {float(t): (state[f"y{k}"], state[f"u{k}"]) for k, t in enumerate(state["t"])}
+        self.profiles = {
+            float(t): (state[f"y{k}"], state[f"u{k}"]) for k, t in enumerate(state["t"])
+        }
 
     def exact(self, y, t):
         from ..validation.analytic import couette, poiseuille
@@ -132,7 +141,9 @@ class ProfileRecorder:
     def errors(self) -> dict[float, float]:
         """``max_i |u_i - u_exact(y_i, t)| / u_max`` at each sampled time."""
         U = u_max(self.p)
-        return {t: float(np.abs(u - self.exact(y, t)).max() / U) for t, (y, u) in self.profiles.items()}
+        return {
+            t: float(np.abs(u - self.exact(y, t)).max() / U) for t, (y, u) in self.profiles.items()
+        }
 
     def write(self, sim) -> None:
         if sim.out is None:

@@ -44,12 +44,28 @@ def scheme_for(params, dx: float, u_ref: float, g: tuple | None = None) -> Schem
     """The scheme the numerical parameters describe; ``g`` replaces gravity
     as the body force."""
     return Scheme(
-        dim=params.dim, h=params.h_factor * dx, c0=sound_speed(params, u_ref), rho0=params.rho0,
-        kernel=params.kernel, eos=params.eos, gamma=params.gamma, viscosity=params.viscosity,
-        mu=params.mu, lam=params.lam, alpha=params.alpha, beta=params.beta,
-        diffusion=params.diffusion, delta=params.delta, wall=params.wall,
-        no_slip=params.slip == "no_slip", g=gravity(params) if g is None else g, shifting=params.shifting,
-        dx=dx, u_ref=u_ref, rheology=params.rheology_model(), heat=params.heat_model(),
+        dim=params.dim,
+        h=params.h_factor * dx,
+        c0=sound_speed(params, u_ref),
+        rho0=params.rho0,
+        kernel=params.kernel,
+        eos=params.eos,
+        gamma=params.gamma,
+        viscosity=params.viscosity,
+        mu=params.mu,
+        lam=params.lam,
+        alpha=params.alpha,
+        beta=params.beta,
+        diffusion=params.diffusion,
+        delta=params.delta,
+        wall=params.wall,
+        no_slip=params.slip == "no_slip",
+        g=gravity(params) if g is None else g,
+        shifting=params.shifting,
+        dx=dx,
+        u_ref=u_ref,
+        rheology=params.rheology_model(),
+        heat=params.heat_model(),
     )
 
 
@@ -58,35 +74,68 @@ def density_from_pressure(scheme: Scheme, p: np.ndarray) -> np.ndarray:
     from .._core.physics import eos_rho
     from ..scheme import EOS
 
-    return np.array([eos_rho(pk, EOS[scheme.eos], scheme.rho0, scheme.c0, scheme.gamma) for pk in p])
+    return np.array(
+        [eos_rho(pk, EOS[scheme.eos], scheme.rho0, scheme.c0, scheme.gamma) for pk in p]
+    )
 
 
 def hydrostatic_density(scheme: Scheme, y: np.ndarray, surface: float) -> np.ndarray:
     """rho from p = rho0 g (surface - y), so a column starts near equilibrium."""
-    return density_from_pressure(scheme, scheme.rho0 * -scheme.g[1] * np.clip(surface - y, 0.0, None))
+    return density_from_pressure(
+        scheme, scheme.rho0 * -scheme.g[1] * np.clip(surface - y, 0.0, None)
+    )
 
 
-def tank_run(params, fluid_x: np.ndarray, surface: float, tank: list, tank_height: float, dx: float,
-             u_ref: float, out, name: str) -> Simulation:
+def tank_run(
+    params,
+    fluid_x: np.ndarray,
+    surface: float,
+    tank: list,
+    tank_height: float,
+    dx: float,
+    u_ref: float,
+    out,
+    name: str,
+) -> Simulation:
     """A fluid block in an open box tank ``[0, tank]`` with wall particles and
     collision planes on its inner faces."""
     scheme = scheme_for(params, dx, u_ref)
     wall_x = tank_walls(tank, tank_height, dx, params.wall_layers)
     mass = params.rho0 * dx**params.dim
-    fluid = Particles(x=fluid_x, v=0.0, m=mass, rho=hydrostatic_density(scheme, fluid_x[:, 1], surface),
-                      kind=FLUID)
+    fluid = Particles(
+        x=fluid_x,
+        v=0.0,
+        m=mass,
+        rho=hydrostatic_density(scheme, fluid_x[:, 1], surface),
+        kind=FLUID,
+    )
     walls = Particles(x=wall_x, v=0.0, m=mass, rho=params.rho0, kind=WALL)
     pad = (params.wall_layers + 1) * dx
     lo = [-pad] * params.dim
     hi = [t + pad for t in tank]
     hi[1] = max(tank_height, surface) + 4.0 * surface  # room for splashes above the walls
     domain = Domain(lo, hi, [False] * params.dim)
-    return simulation_for(params, Particles.concat(fluid, walls), domain, scheme, out, name,
-                          walls=Planes.open_box(tank, params.restitution))
+    return simulation_for(
+        params,
+        Particles.concat(fluid, walls),
+        domain,
+        scheme,
+        out,
+        name,
+        walls=Planes.open_box(tank, params.restitution),
+    )
 
 
-def simulation_for(params, particles: Particles, domain: Domain, scheme: Scheme, out, name: str,
-                   walls: Planes | None = None, moving=None) -> Simulation:
+def simulation_for(
+    params,
+    particles: Particles,
+    domain: Domain,
+    scheme: Scheme,
+    out,
+    name: str,
+    walls: Planes | None = None,
+    moving=None,
+) -> Simulation:
     """The run the numerical parameters describe: time-step policy (with the
     viscous limit unless the viscous term is off), integrator, outputs and
     neighbour-list settings. With heat conduction, particles without a
@@ -97,11 +146,31 @@ def simulation_for(params, particles: Particles, domain: Domain, scheme: Scheme,
         particles.k = np.where(particles.kind == FLUID, params.conductivity, 0.0)
     nu = params.mu / params.rho0 if params.viscosity not in ("none", "implicit") else 0.0
     chi = scheme.heat.diffusivity(params.rho0) if scheme.heat is not None else 0.0
-    policy = TimeStepPolicy(h=scheme.h, c0=scheme.c0, nu=nu, chi=chi, cfl=params.cfl, dt_fixed=params.dt)
-    guard = Guard(density=params.guard_density, energy_jump=params.guard_energy_jump,
-                  dt_floor=params.guard_dt_floor)
-    return Simulation(particles, domain, scheme, params.end_time, policy, integrator=params.integrator,
-                      walls=walls, out=out, output_interval=params.output_interval,
-                      reorder_every=params.reorder_every, skin=params.skin, name=name, guard=guard,
-                      checkpoint_steps=params.checkpoint_steps, checkpoint_seconds=params.checkpoint_seconds,
-                      on_blowup=params.on_blowup, retries=params.retries, moving=moving)
+    policy = TimeStepPolicy(
+        h=scheme.h, c0=scheme.c0, nu=nu, chi=chi, cfl=params.cfl, dt_fixed=params.dt
+    )
+    guard = Guard(
+        density=params.guard_density,
+        energy_jump=params.guard_energy_jump,
+        dt_floor=params.guard_dt_floor,
+    )
+    return Simulation(
+        particles,
+        domain,
+        scheme,
+        params.end_time,
+        policy,
+        integrator=params.integrator,
+        walls=walls,
+        out=out,
+        output_interval=params.output_interval,
+        reorder_every=params.reorder_every,
+        skin=params.skin,
+        name=name,
+        guard=guard,
+        checkpoint_steps=params.checkpoint_steps,
+        checkpoint_seconds=params.checkpoint_seconds,
+        on_blowup=params.on_blowup,
+        retries=params.retries,
+        moving=moving,
+    )

@@ -36,7 +36,9 @@ class Params(NumericsParams):
     tank_length: float = param(4.0, "tank length / a", lo=1.0, hi=100.0)
     tank_height: float = param(2.5, "height of the tank walls / a", lo=0.1, hi=100.0)
     depth: float = param(1.0, "tank and column depth / a (3D only)", lo=0.0, lo_open=True)
-    front_interval: float = param(0.01, "sampling interval of the surge front", "s", lo=0.0, lo_open=True)
+    front_interval: float = param(
+        0.01, "sampling interval of the surge front", "s", lo=0.0, lo_open=True
+    )
 
 
 @dataclass(frozen=True)
@@ -51,8 +53,10 @@ class Params3D(Params):
 #: time shift in T = t sqrt(2g/a) applied to the shifted comparison (stated wherever used)
 TIME_SHIFT = 0.175
 
-EXPECTED_RUNTIME = {"dam_break": "about 1 min on 2 cores (6.4k particles to t = 1 s)",
-                    "dam_break_3d": "about 5 min on 2 cores (50k particles to t = 0.5 s)"}
+EXPECTED_RUNTIME = {
+    "dam_break": "about 1 min on 2 cores (6.4k particles to t = 1 s)",
+    "dam_break_3d": "about 5 min on 2 cores (50k particles to t = 0.5 s)",
+}
 
 
 def build(p: Params, out=None):
@@ -89,10 +93,21 @@ class FrontRecorder(Table):
         TZ = rows[:, 2:4]
         fig, ax = pyplot().subplots(figsize=(6, 4.5), dpi=120)
         ax.plot(TZ[:, 0], TZ[:, 1], "-", label=f"smoothflow, a/dx = {self.p.resolution}")
-        ax.plot(TZ[:, 0] + TIME_SHIFT, TZ[:, 1], "--", label=f"same, shifted by $\\Delta T$ = {TIME_SHIFT}")
+        ax.plot(
+            TZ[:, 0] + TIME_SHIFT,
+            TZ[:, 1],
+            "--",
+            label=f"same, shifted by $\\Delta T$ = {TIME_SHIFT}",
+        )
         for which, mk in (("pysph", "o"), ("lethe", "s")):
             ref = martin_moyce(which)
-            ax.plot(ref[:, 0], ref[:, 1], mk, mfc="none", label=f"Martin & Moyce 1952 ({which} digitisation)")
+            ax.plot(
+                ref[:, 0],
+                ref[:, 1],
+                mk,
+                mfc="none",
+                label=f"Martin & Moyce 1952 ({which} digitisation)",
+            )
         ax.set_xlim(0, TZ[-1, 0])
         ax.set_ylim(1, self.p.tank_length + 0.2)
         ax.set_xlabel(r"$T = t\sqrt{2g/a}$")

@@ -20,8 +20,10 @@ from ..particles import FLUID, WALL
 from .common import tank_run
 
 SUMMARY = "water at rest in a tank; pressure profile vs rho g (H - y)"
-EXPECTED_RUNTIME = {"hydrostatic": "about 15 s on 2 cores (2.2k particles to t = 2 s)",
-                    "hydrostatic_3d": "about 1 min on 2 cores (10k particles to t = 1 s)"}
+EXPECTED_RUNTIME = {
+    "hydrostatic": "about 15 s on 2 cores (2.2k particles to t = 2 s)",
+    "hydrostatic_3d": "about 1 min on 2 cores (10k particles to t = 1 s)",
+}
 
 
 @dataclass(frozen=True)

@@ -37,13 +37,19 @@ EXPECTED_RUNTIME = {"melting": "about 2 min on one core (400 fluid particles to 
 class Params(NumericsParams):
     a: float = param(0.1, "block side a", "m", lo=0.0, lo_open=True)
     resolution: int = param(20, "particles across the block, a / dx", lo=4, hi=1000)
-    floor_length: float = param(8.0, "floor length / a (the block stands in the middle)", lo=1.0, hi=100.0)
+    floor_length: float = param(
+        8.0, "floor length / a (the block stands in the middle)", lo=1.0, hi=100.0
+    )
     T_floor: float = param(373.15, "temperature the floor is held at", "K", lo=0.0)
     heat: str = default(NumericsParams, "heat", "cleary_monaghan")
     conductivity: float = default(NumericsParams, "conductivity", 500.0)
     heat_capacity: float = default(NumericsParams, "heat_capacity", 1000.0)
-    T0: float = default(NumericsParams, "T0", 273.15,
-                        help="initial temperature of the block (and of insulating walls)")
+    T0: float = default(
+        NumericsParams,
+        "T0",
+        273.15,
+        help="initial temperature of the block (and of insulating walls)",
+    )
     T_ref: float = default(NumericsParams, "T_ref", 273.15)
     beta_T: float = default(NumericsParams, "beta_T", 0.05)
     rheology: str = default(NumericsParams, "rheology", "mendes_dutra")
@@ -54,8 +60,9 @@ class Params(NumericsParams):
     alpha: float = default(NumericsParams, "alpha", 0.0)
     end_time: float = default(NumericsParams, "end_time", 3.0)
     output_interval: float = default(NumericsParams, "output_interval", 0.05)
-    shape_interval: float = param(0.02, "sampling interval of the block's height and spread", "s", lo=0.0,
-                                  lo_open=True)
+    shape_interval: float = param(
+        0.02, "sampling interval of the block's height and spread", "s", lo=0.0, lo_open=True
+    )
 
 
 def build(p: Params, out=None):
@@ -81,8 +88,12 @@ class SlumpRecorder(Table):
     largest speed, into ``slump.csv``; ``slump.png`` at the end."""
 
     def __init__(self, sim, p: Params, dx: float):
-        super().__init__(sim, "slump", ["t_s", "height_m", "spread_m", "mean_T_K", "max_speed_m_s"],
-                         p.shape_interval)
+        super().__init__(
+            sim,
+            "slump",
+            ["t_s", "height_m", "spread_m", "mean_T_K", "max_speed_m_s"],
+            p.shape_interval,
+        )
         self.p, self.dx = p, dx
 
     def sample(self, sim) -> None:
@@ -90,8 +101,15 @@ class SlumpRecorder(Table):
         f = pa.fluid
         x = pa.x[f]
         mean_T = pa.T[f].mean() if pa.T is not None else np.nan
-        self.add([sim.t, x[:, 1].max() + 0.5 * self.dx, np.ptp(x[:, 0]) + self.dx, mean_T,
-                  np.linalg.norm(pa.v[f], axis=1).max()])
+        self.add(
+            [
+                sim.t,
+                x[:, 1].max() + 0.5 * self.dx,
+                np.ptp(x[:, 0]) + self.dx,
+                mean_T,
+                np.linalg.norm(pa.v[f], axis=1).max(),
+            ]
+        )
 
     def figure(self, sim, rows: np.ndarray):
         fig, (ax, ax_T) = pyplot().subplots(2, 1, figsize=(7, 6), dpi=110, sharex=True)

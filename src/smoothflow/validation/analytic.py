@@ -23,8 +23,14 @@ def poiseuille(y, t, F: float, nu: float, L: float, terms: int = 200):
     """
     y = np.asarray(y, float)
     k = (2 * np.arange(terms) + 1)[:, None]
-    series = (4 * F * L**2 / (nu * np.pi**3 * k**3) * np.sin(k * np.pi * y[None] / L)
-              * np.exp(-(k**2) * np.pi**2 * nu * t / L**2)).sum(0)
+    series = (
+        4
+        * F
+        * L**2
+        / (nu * np.pi**3 * k**3)
+        * np.sin(k * np.pi * y[None] / L)
+        * np.exp(-(k**2) * np.pi**2 * nu * t / L**2)
+    ).sum(0)
     return F / (2 * nu) * y * (L - y) - series
 
 
@@ -39,8 +45,14 @@ def couette(y, t, V0: float, nu: float, L: float, terms: int = 400):
     """
     y = np.asarray(y, float)
     n = np.arange(1, terms + 1)[:, None]
-    series = (2 * V0 / (n * np.pi) * (-1.0) ** n * np.sin(n * np.pi * y[None] / L)
-              * np.exp(-nu * n**2 * np.pi**2 * t / L**2)).sum(0)
+    series = (
+        2
+        * V0
+        / (n * np.pi)
+        * (-1.0) ** n
+        * np.sin(n * np.pi * y[None] / L)
+        * np.exp(-nu * n**2 * np.pi**2 * t / L**2)
+    ).sum(0)
     return V0 * y / L + series
 
 
@@ -79,7 +91,9 @@ def bingham_poiseuille(y, G: float, mu_p: float, tau0: float, L: float):
     return G / (2.0 * mu_p) * ((b - y0) ** 2 - np.clip(s - y0, 0.0, None) ** 2)
 
 
-def channel_fd(viscosity, G: float, rho: float, L: float, t: float, cells: int = 100, steps: int = 0):
+def channel_fd(
+    viscosity, G: float, rho: float, L: float, t: float, cells: int = 100, steps: int = 0
+):
     """Start-up plane Poiseuille flow of a generalised Newtonian fluid by
     finite differences: the reference for models without a closed form.
 

@@ -36,7 +36,11 @@ class Metric:
     wall_s: float
 
     def __post_init__(self):
-        self.value, self.tolerance, self.wall_s = float(self.value), float(self.tolerance), float(self.wall_s)
+        self.value, self.tolerance, self.wall_s = (
+            float(self.value),
+            float(self.tolerance),
+            float(self.wall_s),
+        )
         self.passed = bool(self.passed)
 
     def as_json(self) -> dict:
@@ -93,8 +97,13 @@ def _channel(flow: str, viscosity: str, quick: bool, out: Path) -> list[Metric]:
     Quick: L/dx = 20; the same targets doubled, since the error of the
     second-order kernel sums grows about twofold from L/dx = 40 to 20."""
     res = 20 if quick else 40
-    sim, p, wall = _run("channel", flow=flow, viscosity=viscosity, resolution=res,
-                        sample_times=",".join(map(str, CHANNEL_TIMES)))
+    sim, p, wall = _run(
+        "channel",
+        flow=flow,
+        viscosity=viscosity,
+        resolution=res,
+        sample_times=",".join(map(str, CHANNEL_TIMES)),
+    )
     rec = sim.recorder
     errs = rec.errors()
     steady_tol = 0.01 if flow == "poiseuille" else 0.005
@@ -104,7 +113,9 @@ def _channel(flow: str, viscosity: str, quick: bool, out: Path) -> list[Metric]:
     for t, e in errs.items():
         tol = scale * (steady_tol if t == max(errs) else 0.02)
         label = "steady" if t == max(errs) else f"t={t:g}s"
-        rows.append(Metric(name, f"max|u-u_exact|/u_max {label}", e, tol, e < tol, f"L/dx={res}", wall))
+        rows.append(
+            Metric(name, f"max|u-u_exact|/u_max {label}", e, tol, e < tol, f"L/dx={res}", wall)
+        )
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(5, 4), dpi=110)
     from ..cases.channel import u_max
@@ -114,24 +125,55 @@ def _channel(flow: str, viscosity: str, quick: bool, out: Path) -> list[Metric]:
     for t, (y, u) in rec.profiles.items():
         ax.plot(rec.exact(yy, t) / U, yy / p.L, "k-", lw=1)
         ax.plot(u / U, y / p.L, ".", ms=3, label=f"t = {t:g} s")
-    _save(fig, ax, out / f"{name}.png", "u / u_max", "y / L",
-          f"{flow} ({viscosity} viscosity), L/dx = {res}; lines: Morris et al. 1997")
+    _save(
+        fig,
+        ax,
+        out / f"{name}.png",
+        "u / u_max",
+        "y / L",
+        f"{flow} ({viscosity} viscosity), L/dx = {res}; lines: Morris et al. 1997",
+    )
     return rows
 
 
-def _orders(case: str, what: str, resolutions, errors: dict, walls: dict, ax, xlabel: str) -> list[Metric]:
+def _orders(
+    case: str, what: str, resolutions, errors: dict, walls: dict, ax, xlabel: str
+) -> list[Metric]:
     """Metrics and log-log plot of a convergence study: the error at each
     resolution (reported) and the observed order between the two finest,
     which must be positive (the error decreases)."""
     rows = []
     for variant, errs in errors.items():
-        orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:])) / np.log2(resolutions[1] / resolutions[0])
+        orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:])) / np.log2(
+            resolutions[1] / resolutions[0]
+        )
         label = ",".join(map(str, resolutions))
         for res, e in zip(resolutions, errs):
-            rows.append(Metric(case, f"{what}, {variant}", e, float("nan"), True, f"{xlabel}={res}", walls[variant]))
-        rows.append(Metric(case, f"observed order (two finest), {variant}, must be > 0", orders[-1], 0.0,
-                           orders[-1] > 0.0, label, walls[variant]))
-        ax.loglog(resolutions, errs, "o-", label=f"{variant}: orders {np.round(orders, 2).tolist()}")
+            rows.append(
+                Metric(
+                    case,
+                    f"{what}, {variant}",
+                    e,
+                    float("nan"),
+                    True,
+                    f"{xlabel}={res}",
+                    walls[variant],
+                )
+            )
+        rows.append(
+            Metric(
+                case,
+                f"observed order (two finest), {variant}, must be > 0",
+                orders[-1],
+                0.0,
+                orders[-1] > 0.0,
+                label,
+                walls[variant],
+            )
+        )
+        ax.loglog(
+            resolutions, errs, "o-", label=f"{variant}: orders {np.round(orders, 2).tolist()}"
+        )
     ref = np.array(resolutions, float)
     first = next(iter(errors.values()))[0]
     ax.loglog(ref, first * (ref[0] / ref), "k:", lw=1, label="slope 1")
@@ -151,14 +193,26 @@ def convergence_poiseuille(quick: bool, out: Path) -> list[Metric]:
     for viscosity in ("stress", "morris"):
         errors[viscosity], walls[viscosity] = [], 0.0
         for res in resolutions:
-            sim, p, wall = _run("channel", flow="poiseuille", viscosity=viscosity, resolution=res,
-                                sample_times="1.0", end_time=1.0)
+            sim, p, wall = _run(
+                "channel",
+                flow="poiseuille",
+                viscosity=viscosity,
+                resolution=res,
+                sample_times="1.0",
+                end_time=1.0,
+            )
             errors[viscosity].append(sim.recorder.errors()[1.0])
             walls[viscosity] += wall
     fig, ax = pyplot().subplots(figsize=(5, 4), dpi=110)
     rows = _orders("convergence_poiseuille", "steady error", resolutions, errors, walls, ax, "L/dx")
-    _save(fig, ax, out / "convergence_poiseuille.png", "L / dx", "max|u - u_exact| / u_max (steady)",
-          "Poiseuille flow: convergence")
+    _save(
+        fig,
+        ax,
+        out / "convergence_poiseuille.png",
+        "L / dx",
+        "max|u - u_exact| / u_max (steady)",
+        "Poiseuille flow: convergence",
+    )
     return rows
 
 
@@ -176,9 +230,17 @@ def convergence_taylor_green(quick: bool, out: Path) -> list[Metric]:
             errors[viscosity].append(e_l2)
             walls[viscosity] += wall
     fig, ax = pyplot().subplots(figsize=(5, 4), dpi=110)
-    rows = _orders("convergence_taylor_green", "L2 velocity error at t=1", resolutions, errors, walls, ax, "N")
-    _save(fig, ax, out / "convergence_taylor_green.png", "particles per side N",
-          "L2 velocity error at t = 1", "Taylor-Green vortex, Re = 100: convergence")
+    rows = _orders(
+        "convergence_taylor_green", "L2 velocity error at t=1", resolutions, errors, walls, ax, "N"
+    )
+    _save(
+        fig,
+        ax,
+        out / "convergence_taylor_green.png",
+        "particles per side N",
+        "L2 velocity error at t = 1",
+        "Taylor-Green vortex, Re = 100: convergence",
+    )
     return rows
 
 
@@ -197,7 +259,9 @@ def _taylor_green_run(res: int, viscosity: str):
 
     sim, params = _build("taylor_green", resolution=res, viscosity=viscosity, c0=TAYLOR_GREEN_C0)
     hist = []
-    sim.add_callback(0.02, lambda s: hist.append((s.t, np.linalg.norm(s.particles.v, axis=1).max())))
+    sim.add_callback(
+        0.02, lambda s: hist.append((s.t, np.linalg.norm(s.particles.v, axis=1).max()))
+    )
     wall = _timed(sim)
     pa = sim.particles
     ue = exact_velocity(pa.x, sim.t, params.U, params.Re)
@@ -226,14 +290,37 @@ def taylor_green(quick: bool, out: Path) -> list[Metric]:
         judged = viscosity == "morris"
         tol1, tol2 = ((0.015 if quick else 0.01), 0.05) if judged else (float("nan"), float("nan"))
         label = f"{res}x{res}, {viscosity}, shifting sun2017"
-        rows += [Metric("taylor_green", f"|max|u| / U e^(bt) - 1| at t=1 ({viscosity})", e_max, tol1,
-                        e_max < tol1 if judged else True, label, wall),
-                 Metric("taylor_green", f"L2 velocity error at t=1 ({viscosity})", e_l2, tol2,
-                        e_l2 < tol2 if judged else True, label, wall)]
+        rows += [
+            Metric(
+                "taylor_green",
+                f"|max|u| / U e^(bt) - 1| at t=1 ({viscosity})",
+                e_max,
+                tol1,
+                e_max < tol1 if judged else True,
+                label,
+                wall,
+            ),
+            Metric(
+                "taylor_green",
+                f"L2 velocity error at t=1 ({viscosity})",
+                e_l2,
+                tol2,
+                e_l2 < tol2 if judged else True,
+                label,
+                wall,
+            ),
+        ]
         ax.semilogy(hist[:, 0], hist[:, 1], "-", label=f"smoothflow, {viscosity}")
     tt = np.linspace(0, 1, 50)
     ax.semilogy(tt, np.exp(-8 * np.pi**2 / 100 * tt), "k--", label="U exp(-8 pi^2 t / Re)")
-    _save(fig, ax, out / "taylor_green.png", "t", "max |u|", f"Taylor-Green vortex, Re = 100, {res} x {res}")
+    _save(
+        fig,
+        ax,
+        out / "taylor_green.png",
+        "t",
+        "max |u|",
+        f"Taylor-Green vortex, Re = 100, {res} x {res}",
+    )
     return rows
 
 
@@ -257,15 +344,18 @@ def hydrostatic(quick: bool, out: Path) -> list[Metric]:
     from ..cases.hydrostatic import profile
 
     rows = []
-    for res in ((20,) if quick else (40, 80)):
+    for res in (20,) if quick else (40, 80):
         end, window = (2.0, 1.0) if quick else (5.0, 2.0)
         module, cls = RUN_CASES["hydrostatic"]
         p = make(cls, dict(resolution=res, end_time=end))
         p = replace(p, c0=HYDROSTATIC_MACH_FACTOR * np.sqrt(2 * p.g * p.H))
         sim = module.build(p)
         before, bottom = {}, []
-        sim.add_callback(np.inf, lambda s: before.update(x=s.particles.x.copy(), id=s.particles.id.copy()),
-                         start=end - window)
+        sim.add_callback(
+            np.inf,
+            lambda s: before.update(x=s.particles.x.copy(), id=s.particles.id.copy()),
+            start=end - window,
+        )
         sim.add_callback(0.05, lambda s: bottom.append(profile(s, p, n=2)[1][0]), start=end - 1.0)
         speeds = []  # (t, max, mean) fluid speed, for the figure
 
@@ -286,10 +376,29 @@ def hydrostatic(quick: bool, out: Path) -> list[Metric]:
         moved = np.linalg.norm(pa.x[fluid] - x0[pa.id[fluid]], axis=1).max() / (p.H / res)
         tol_p, tol_u = (0.02, 0.02) if quick else (0.005, 1e-3)
         resl = f"H/dx={res}"
-        rows += [Metric("hydrostatic", "|mean p_bottom (last 1 s) - rho g H| / rho g H", e_p, tol_p, e_p < tol_p, resl, wall),
-                 Metric("hydrostatic", "max|u| / sqrt(g H) at end", speed, tol_u, speed < tol_u, resl, wall),
-                 Metric("hydrostatic", f"max displacement / dx over the last {window:g} s", moved, 0.1,
-                        moved < 0.1, resl, wall)]
+        rows += [
+            Metric(
+                "hydrostatic",
+                "|mean p_bottom (last 1 s) - rho g H| / rho g H",
+                e_p,
+                tol_p,
+                e_p < tol_p,
+                resl,
+                wall,
+            ),
+            Metric(
+                "hydrostatic", "max|u| / sqrt(g H) at end", speed, tol_u, speed < tol_u, resl, wall
+            ),
+            Metric(
+                "hydrostatic",
+                f"max displacement / dx over the last {window:g} s",
+                moved,
+                0.1,
+                moved < 0.1,
+                resl,
+                wall,
+            ),
+        ]
         plt = pyplot()
         fig, (ax, ax_u, ax_q) = plt.subplots(1, 3, figsize=(12, 4.2), dpi=110)
         ax.plot(p.rho0 * p.g * (p.H - y) / scale, y / p.H, "k-", label="rho g (H - y)")
@@ -305,7 +414,14 @@ def hydrostatic(quick: bool, out: Path) -> list[Metric]:
         ax_u.set_ylabel("fluid speed / sqrt(g H)")
         ax_u.legend(fontsize=8)
         xf, vf = pa.x[fluid], pa.v[fluid]
-        ax_q.quiver(xf[:, 0] / p.H, xf[:, 1] / p.H, vf[:, 0], vf[:, 1], np.linalg.norm(vf, axis=1), width=0.003)
+        ax_q.quiver(
+            xf[:, 0] / p.H,
+            xf[:, 1] / p.H,
+            vf[:, 0],
+            vf[:, 1],
+            np.linalg.norm(vf, axis=1),
+            width=0.003,
+        )
         ax_q.set_aspect("equal")
         ax_q.set(xlabel="x / H", ylabel="y / H", title=f"fluid velocity at t = {sim.t:g} s")
         fig.tight_layout()
@@ -328,8 +444,15 @@ def _rheology_run(quick: bool, resolution: int | None = None, **model):
     """A channel run with a non-Newtonian model: (final profile (y, u), the
     earlier profile's u at the same y, simulation, params, wall seconds)."""
     res = resolution or (20 if quick else 40)
-    sim, p, wall = _run("channel", flow="poiseuille", viscosity="stress", resolution=res, end_time=RHEO_END,
-                        sample_times=f"{RHEO_EARLIER},{RHEO_END}", **model)
+    sim, p, wall = _run(
+        "channel",
+        flow="poiseuille",
+        viscosity="stress",
+        resolution=res,
+        end_time=RHEO_END,
+        sample_times=f"{RHEO_EARLIER},{RHEO_END}",
+        **model,
+    )
     prof = sim.recorder.profiles
     y1, u1 = prof[RHEO_EARLIER]  # particles may have been reordered in between: match by height
     order = np.argsort(y1)
@@ -356,18 +479,45 @@ def power_law(quick: bool, out: Path) -> list[Metric]:
     for n in (0.5, 1.5):
         K = RHEO_G / ((RHEO_U * (n + 1) / n) / RHEO_B ** ((n + 1) / n)) ** n
         mu_wall = K * (RHEO_G * RHEO_B / K) ** ((n - 1) / n)
-        (y, u), (_, u1), sim, p, wall = _rheology_run(quick, rheology="power_law", K=K, n_index=n,
-                                                       mu_max=10 * mu_wall if n < 1 else 0.0)
+        (y, u), (_, u1), sim, p, wall = _rheology_run(
+            quick, rheology="power_law", K=K, n_index=n, mu_max=10 * mu_wall if n < 1 else 0.0
+        )
         exact = power_law_poiseuille(y, RHEO_G, K, n, p.L)
         err = np.abs(u - exact).max() / exact.max()
         drift = np.abs(u - u1).max() / exact.max()
         resl = f"L/dx={p.resolution}"
-        rows += [Metric("power_law", f"max|u-u_exact|/u_max, n={n:g}, t={RHEO_END:g}s", err, tol, err < tol, resl, wall),
-                 Metric("power_law", f"max|u(t={RHEO_END:g}) - u(t={RHEO_EARLIER:g})|/u_max, n={n:g}", drift,
-                        np.nan, True, resl, wall)]
+        rows += [
+            Metric(
+                "power_law",
+                f"max|u-u_exact|/u_max, n={n:g}, t={RHEO_END:g}s",
+                err,
+                tol,
+                err < tol,
+                resl,
+                wall,
+            ),
+            Metric(
+                "power_law",
+                f"max|u(t={RHEO_END:g}) - u(t={RHEO_EARLIER:g})|/u_max, n={n:g}",
+                drift,
+                np.nan,
+                True,
+                resl,
+                wall,
+            ),
+        ]
         yy = np.linspace(0, p.L, 200)
-        _profile_plot(ax, y, u, yy, power_law_poiseuille(yy, RHEO_G, K, n, p.L), exact.max(), f"n = {n:g}")
-    _save(fig, ax, out / "power_law.png", "u / u_max", "y / L", "Power-law Poiseuille; lines: closed form")
+        _profile_plot(
+            ax, y, u, yy, power_law_poiseuille(yy, RHEO_G, K, n, p.L), exact.max(), f"n = {n:g}"
+        )
+    _save(
+        fig,
+        ax,
+        out / "power_law.png",
+        "u / u_max",
+        "y / L",
+        "Power-law Poiseuille; lines: closed form",
+    )
     return rows
 
 
@@ -385,8 +535,9 @@ def bingham(quick: bool, out: Path) -> list[Metric]:
 
     mu_p, tau0 = 1e-3, 0.3 * RHEO_G * RHEO_B
     res = 10 if quick else 20
-    (y, u), (_, u1), sim, p, wall = _rheology_run(quick, resolution=res, rheology="bingham", K=mu_p, tau0=tau0,
-                                                   m_reg=50 * mu_p / tau0)
+    (y, u), (_, u1), sim, p, wall = _rheology_run(
+        quick, resolution=res, rheology="bingham", K=mu_p, tau0=tau0, m_reg=50 * mu_p / tau0
+    )
     exact = bingham_poiseuille(y, RHEO_G, mu_p, tau0, p.L)
     err = np.abs(u - exact).max() / exact.max()
     drift = np.abs(u - u1).max() / exact.max()
@@ -402,16 +553,36 @@ def bingham(quick: bool, out: Path) -> list[Metric]:
     off = abs(edge - tau0 / RHEO_G) / dx
     tol = 0.06 if quick else 0.03
     resl = f"L/dx={res}"
-    rows = [Metric("bingham", f"max|u-u_exact|/u_max, t={RHEO_END:g}s", err, tol, err < tol, resl, wall),
-            Metric("bingham", "plug edge |y_edge - y0| / dx", off, 2.0, off <= 2.0, resl, wall),
-            Metric("bingham", f"max|u(t={RHEO_END:g}) - u(t={RHEO_EARLIER:g})|/u_max", drift, np.nan, True, resl,
-                   wall)]
+    rows = [
+        Metric(
+            "bingham", f"max|u-u_exact|/u_max, t={RHEO_END:g}s", err, tol, err < tol, resl, wall
+        ),
+        Metric("bingham", "plug edge |y_edge - y0| / dx", off, 2.0, off <= 2.0, resl, wall),
+        Metric(
+            "bingham",
+            f"max|u(t={RHEO_END:g}) - u(t={RHEO_EARLIER:g})|/u_max",
+            drift,
+            np.nan,
+            True,
+            resl,
+            wall,
+        ),
+    ]
     fig, ax = pyplot().subplots(figsize=(5, 4), dpi=110)
     yy = np.linspace(0, p.L, 400)
-    _profile_plot(ax, y, u, yy, bingham_poiseuille(yy, RHEO_G, mu_p, tau0, p.L), exact.max(), "smoothflow")
+    _profile_plot(
+        ax, y, u, yy, bingham_poiseuille(yy, RHEO_G, mu_p, tau0, p.L), exact.max(), "smoothflow"
+    )
     for sign in (-1, 1):
         ax.axhline(0.5 + sign * tau0 / RHEO_G / p.L, color="0.5", ls="--", lw=1)
-    _save(fig, ax, out / "bingham.png", "u / u_max", "y / L", f"Bingham, L/dx = {res}; dashed: yield surfaces")
+    _save(
+        fig,
+        ax,
+        out / "bingham.png",
+        "u / u_max",
+        "y / L",
+        f"Bingham, L/dx = {res}; dashed: yield surfaces",
+    )
     return rows
 
 
@@ -434,11 +605,27 @@ def carreau(quick: bool, out: Path) -> list[Metric]:
         yf, uf = channel_fd(r, RHEO_G, p.rho0, p.L, t, cells=400)
         ref = np.interp(y, yf, uf)
         err = np.abs(uu - ref).max() / uf.max()
-        rows.append(Metric("carreau", f"max|u-u_fd|/u_max, t={t:g}s", err, tol, err < tol, f"L/dx={p.resolution}",
-                           wall))
+        rows.append(
+            Metric(
+                "carreau",
+                f"max|u-u_fd|/u_max, t={t:g}s",
+                err,
+                tol,
+                err < tol,
+                f"L/dx={p.resolution}",
+                wall,
+            )
+        )
         ax.plot(uf / uf.max(), yf / p.L, "k-", lw=1)
         ax.plot(uu / uf.max(), y / p.L, ".", ms=3, label=f"t = {t:g} s")
-    _save(fig, ax, out / "carreau.png", "u / u_max", "y / L", "Carreau channel start-up; lines: finite differences")
+    _save(
+        fig,
+        ax,
+        out / "carreau.png",
+        "u / u_max",
+        "y / L",
+        "Carreau channel start-up; lines: finite differences",
+    )
     return rows
 
 
@@ -458,19 +645,41 @@ def mendes_dutra(quick: bool, out: Path) -> list[Metric]:
 
     tau0, K, J = 0.3 * RHEO_G * RHEO_B, 1e-3, 50.0
     res, tol = (20, 0.06) if quick else (40, 0.03)
-    sim, p, wall = _run("channel", flow="poiseuille", viscosity="implicit", resolution=res, end_time=RHEO_END,
-                        sample_times=f"{RHEO_END}", rheology="mendes_dutra", K=K, tau0=tau0, jump_number=J,
-                        n_index=1.0)
+    sim, p, wall = _run(
+        "channel",
+        flow="poiseuille",
+        viscosity="implicit",
+        resolution=res,
+        end_time=RHEO_END,
+        sample_times=f"{RHEO_END}",
+        rheology="mendes_dutra",
+        K=K,
+        tau0=tau0,
+        jump_number=J,
+        n_index=1.0,
+    )
     y, u = sim.recorder.profiles[RHEO_END]
-    yf, uf = channel_fd(Rheology.mendes_dutra(tau0, K, 1.0, J), RHEO_G, p.rho0, p.L, RHEO_END, cells=400, steps=3000)
+    yf, uf = channel_fd(
+        Rheology.mendes_dutra(tau0, K, 1.0, J), RHEO_G, p.rho0, p.L, RHEO_END, cells=400, steps=3000
+    )
     err = np.abs(u - np.interp(y, yf, uf)).max() / uf.max()
     resl = f"L/dx={res}, {sim.stats.steps} steps"
     fig, ax = pyplot().subplots(figsize=(5, 4), dpi=110)
     ax.plot(uf / uf.max(), yf / p.L, "k-", lw=1, label="finite differences")
     ax.plot(u / uf.max(), y / p.L, ".", ms=3, label=f"smoothflow, implicit, L/dx = {res}")
-    _save(fig, ax, out / "mendes_dutra.png", "u / u_max", "y / L",
-          f"Mendes-Dutra channel (J = {J:g}), t = {RHEO_END:g} s")
-    return [Metric("mendes_dutra", f"max|u-u_fd|/u_max, t={RHEO_END:g}s", err, tol, err < tol, resl, wall)]
+    _save(
+        fig,
+        ax,
+        out / "mendes_dutra.png",
+        "u / u_max",
+        "y / L",
+        f"Mendes-Dutra channel (J = {J:g}), t = {RHEO_END:g} s",
+    )
+    return [
+        Metric(
+            "mendes_dutra", f"max|u-u_fd|/u_max, t={RHEO_END:g}s", err, tol, err < tol, resl, wall
+        )
+    ]
 
 
 def implicit_viscosity(quick: bool, out: Path) -> list[Metric]:
@@ -496,28 +705,83 @@ def implicit_viscosity(quick: bool, out: Path) -> list[Metric]:
     explicit = None
     for mu, label in ((1e-3, "water"), (10.0, "1e4 x water")):
         F = 8 * (mu / 1000.0) * 1.25e-5 / 1e-6
-        sim, p, wall = _run("channel", flow="poiseuille", viscosity="implicit", resolution=res, mu=mu, F=F,
-                            sample_times="1.0")
+        sim, p, wall = _run(
+            "channel",
+            flow="poiseuille",
+            viscosity="implicit",
+            resolution=res,
+            mu=mu,
+            F=F,
+            sample_times="1.0",
+        )
         err = sim.recorder.errors()[1.0]
         h = p.h_factor * p.L / res
         gain = sim.stats.dt_max / (0.125 * h * h / (mu / p.rho0))
         resl = f"L/dx={res}, {sim.stats.steps} steps"
-        rows += [Metric("implicit_viscosity", f"max|u-u_exact|/u_max steady, {label}", err, tol, err < tol, resl, wall),
-                 Metric("implicit_viscosity", f"dt / explicit viscous limit, {label}", gain, np.nan, True, resl, wall),
-                 Metric("implicit_viscosity", f"CG iterations per step, {label}",
-                        sim.stats.cg_iterations / sim.stats.steps, np.nan, True, resl, wall)]
+        rows += [
+            Metric(
+                "implicit_viscosity",
+                f"max|u-u_exact|/u_max steady, {label}",
+                err,
+                tol,
+                err < tol,
+                resl,
+                wall,
+            ),
+            Metric(
+                "implicit_viscosity",
+                f"dt / explicit viscous limit, {label}",
+                gain,
+                np.nan,
+                True,
+                resl,
+                wall,
+            ),
+            Metric(
+                "implicit_viscosity",
+                f"CG iterations per step, {label}",
+                sim.stats.cg_iterations / sim.stats.steps,
+                np.nan,
+                True,
+                resl,
+                wall,
+            ),
+        ]
         if explicit is None:
-            ref, _, ref_wall = _run("channel", flow="poiseuille", viscosity="morris", resolution=res, mu=mu, F=F,
-                                    sample_times="1.0")
+            ref, _, ref_wall = _run(
+                "channel",
+                flow="poiseuille",
+                viscosity="morris",
+                resolution=res,
+                mu=mu,
+                F=F,
+                sample_times="1.0",
+            )
             explicit = ref_wall / ref.stats.steps
-            rows.append(Metric("implicit_viscosity", "wall time per step, implicit / explicit Morris (water)",
-                               (wall / sim.stats.steps) / explicit, np.nan, True, resl, wall))
+            rows.append(
+                Metric(
+                    "implicit_viscosity",
+                    "wall time per step, implicit / explicit Morris (water)",
+                    (wall / sim.stats.steps) / explicit,
+                    np.nan,
+                    True,
+                    resl,
+                    wall,
+                )
+            )
         y, u = sim.recorder.profiles[1.0]
         U = F * p.L**2 / (8 * mu / p.rho0)
         ax.plot(u / U, y / p.L, ".", ms=3, label=f"{label}, {sim.stats.steps} steps")
     yy = np.linspace(0, p.L, 200)
     ax.plot(4 * yy / p.L * (1 - yy / p.L), yy / p.L, "k-", lw=1, label="steady solution")
-    _save(fig, ax, out / "implicit_viscosity.png", "u / u_max", "y / L", f"Implicit viscosity, Poiseuille L/dx = {res}")
+    _save(
+        fig,
+        ax,
+        out / "implicit_viscosity.png",
+        "u / u_max",
+        "y / L",
+        f"Implicit viscosity, Poiseuille L/dx = {res}",
+    )
     return rows
 
 
@@ -527,14 +791,37 @@ def _heat_scene(res: int, periodic_y: bool, end_time: float) -> dict:
     and an insulating lid. Thermal diffusivity k / (rho c_p) = 1e-3 m^2/s."""
     dx = 1.0 / res
     pad = 0.0 if periodic_y else 4 * dx
-    walls = [] if periodic_y else [{"box": {"lo": [0.0, -pad], "hi": [0.4, 0.0]}, "temperature": HEAT_T_WALL},
-                                   {"box": {"lo": [0.0, 1.0], "hi": [0.4, 1.0 + pad]}}]
-    return {"dim": 2, "dx": dx, "u_ref": 0.1, "gravity": [0.0, 0.0], "name": "heat conduction",
-            "domain": {"lo": [0.0, -pad], "hi": [0.4, 1.0 + pad], "periodic": [True, periodic_y]},
-            "material": {"heat": "cleary_monaghan", "conductivity": 1.0, "heat_capacity": 1.0, "T0": HEAT_T0,
-                         "viscosity": "none"},
-            "numerics": {"end_time": end_time, "output_interval": 0.0, "diffusion": "none", "alpha": 0.0},
-            "fluid": [{"box": {"lo": [0.0, 0.0], "hi": [0.4, 1.0]}}], "wall": walls}
+    walls = (
+        []
+        if periodic_y
+        else [
+            {"box": {"lo": [0.0, -pad], "hi": [0.4, 0.0]}, "temperature": HEAT_T_WALL},
+            {"box": {"lo": [0.0, 1.0], "hi": [0.4, 1.0 + pad]}},
+        ]
+    )
+    return {
+        "dim": 2,
+        "dx": dx,
+        "u_ref": 0.1,
+        "gravity": [0.0, 0.0],
+        "name": "heat conduction",
+        "domain": {"lo": [0.0, -pad], "hi": [0.4, 1.0 + pad], "periodic": [True, periodic_y]},
+        "material": {
+            "heat": "cleary_monaghan",
+            "conductivity": 1.0,
+            "heat_capacity": 1.0,
+            "T0": HEAT_T0,
+            "viscosity": "none",
+        },
+        "numerics": {
+            "end_time": end_time,
+            "output_interval": 0.0,
+            "diffusion": "none",
+            "alpha": 0.0,
+        },
+        "fluid": [{"box": {"lo": [0.0, 0.0], "hi": [0.4, 1.0]}}],
+        "wall": walls,
+    }
 
 
 #: initial fluid temperature and floor temperature of the heat conduction case [K]
@@ -571,17 +858,37 @@ def heat_conduction(quick: bool, out: Path) -> list[Metric]:
     pa.T[:] = HEAT_T0 + 10.0 * np.sin(k_wave * pa.x[:, 1])
     heat0 = pa.T.sum()
     samples = []
-    sim.add_callback(t_wave / 20, lambda s: samples.append(
-        (s.t, 2 * np.mean((s.particles.T - HEAT_T0) * np.sin(k_wave * s.particles.x[:, 1])))))
+    sim.add_callback(
+        t_wave / 20,
+        lambda s: samples.append(
+            (s.t, 2 * np.mean((s.particles.T - HEAT_T0) * np.sin(k_wave * s.particles.x[:, 1])))
+        ),
+    )
     wall = _timed(sim)
     t, amp = np.array(samples).T
     err = abs(amp[-1] - 10.0 * np.exp(-1.0)) / 10.0
     drift = abs(sim.particles.T.sum() / heat0 - 1.0)
     resl = f"1 m/dx={res}, {sim.stats.steps} steps"
-    rows += [Metric("heat_conduction", "wave amplitude error at t = 1/(chi k^2), / initial amplitude", err, 0.01,
-                    err < 0.01, resl, wall),
-             Metric("heat_conduction", "wave: change of the fluid's heat, relative", drift, 1e-12, drift < 1e-12,
-                    resl, wall)]
+    rows += [
+        Metric(
+            "heat_conduction",
+            "wave amplitude error at t = 1/(chi k^2), / initial amplitude",
+            err,
+            0.01,
+            err < 0.01,
+            resl,
+            wall,
+        ),
+        Metric(
+            "heat_conduction",
+            "wave: change of the fluid's heat, relative",
+            drift,
+            1e-12,
+            drift < 1e-12,
+            resl,
+            wall,
+        ),
+    ]
     tt = np.linspace(0, t_wave, 100)
     ax_a.plot(t, amp, "o", mfc="none", label=f"smoothflow, 1 m/dx = {res}")
     ax_a.plot(tt, 10.0 * np.exp(-chi * k_wave**2 * tt), "k-", lw=1, label="10 exp(-chi k^2 t)")
@@ -596,15 +903,36 @@ def heat_conduction(quick: bool, out: Path) -> list[Metric]:
     y = pa.x[f, 1]
     exact = HEAT_T_WALL - (HEAT_T_WALL - HEAT_T0) * erf(y / (2 * np.sqrt(chi * sim.t)))
     err = np.abs(pa.T[f] - exact).max() / (HEAT_T_WALL - HEAT_T0)
-    rows.append(Metric("heat_conduction", "heated floor: max|T - T_erf| / (T_wall - T0), t = 25 s", err, 0.01,
-                       err < 0.01, f"1 m/dx={res}, {sim.stats.steps} steps", wall))
+    rows.append(
+        Metric(
+            "heat_conduction",
+            "heated floor: max|T - T_erf| / (T_wall - T0), t = 25 s",
+            err,
+            0.01,
+            err < 0.01,
+            f"1 m/dx={res}, {sim.stats.steps} steps",
+            wall,
+        )
+    )
     order = np.argsort(y)
     ax_b.plot(pa.T[f][order], y[order], ".", ms=2, label=f"smoothflow, 1 m/dx = {res}")
     yy = np.linspace(0, 0.6, 200)
-    ax_b.plot(HEAT_T_WALL - (HEAT_T_WALL - HEAT_T0) * erf(yy / (2 * np.sqrt(chi * sim.t))), yy, "k-", lw=1,
-              label="350 - 50 erf(y / 2 sqrt(chi t))")
+    ax_b.plot(
+        HEAT_T_WALL - (HEAT_T_WALL - HEAT_T0) * erf(yy / (2 * np.sqrt(chi * sim.t))),
+        yy,
+        "k-",
+        lw=1,
+        label="350 - 50 erf(y / 2 sqrt(chi t))",
+    )
     ax_b.set_ylim(0, 0.6)
-    _save(fig, ax_b, out / "heat_conduction.png", "T [K]", "y [m]", "(b) floor held at 350 K, t = 25 s")
+    _save(
+        fig,
+        ax_b,
+        out / "heat_conduction.png",
+        "T [K]",
+        "y [m]",
+        "(b) floor held at 350 K, t = 25 s",
+    )
     return rows
 
 
@@ -626,15 +954,31 @@ def melting(quick: bool, out: Path) -> list[Metric]:
     against the explicit viscous limit of the cold plug."""
     res = 10 if quick else 20
     plt = pyplot()
-    cold, p, cold_wall = _run("melting", resolution=res, heat="none", beta_T=0.0, end_time=1.0, output_interval=0.0)
+    cold, p, cold_wall = _run(
+        "melting", resolution=res, heat="none", beta_T=0.0, end_time=1.0, output_interval=0.0
+    )
     h_cold = cold.recorder.array()[-1, 1] / p.a
-    rows = [Metric("melting", "without heat: height after 1 s / a", h_cold, 0.98, h_cold >= 0.98,
-                   f"a/dx={res}", cold_wall)]
+    rows = [
+        Metric(
+            "melting",
+            "without heat: height after 1 s / a",
+            h_cold,
+            0.98,
+            h_cold >= 0.98,
+            f"a/dx={res}",
+            cold_wall,
+        )
+    ]
     sim, p = _build("melting", resolution=res, end_time=MELT_FRAMES[-1])
     frames = []
     for t in MELT_FRAMES:
-        sim.add_callback(np.inf, lambda s: frames.append((s.t, s.particles.x.copy(), s.particles.T.copy(),
-                                                          s.particles.fluid.copy())), start=t)
+        sim.add_callback(
+            np.inf,
+            lambda s: frames.append(
+                (s.t, s.particles.x.copy(), s.particles.T.copy(), s.particles.fluid.copy())
+            ),
+            start=t,
+        )
     wall = _timed(sim)
     shape = sim.recorder.array()
     T = sim.particles.T[sim.particles.fluid]
@@ -645,18 +989,45 @@ def melting(quick: bool, out: Path) -> list[Metric]:
     dx = p.a / res
     mu0 = sim.scheme.rheology.mu0
     gain = sim.stats.dt_max / (0.125 * dx * dx / (mu0 / p.rho0))
-    rows += [Metric("melting", "heated: height at t = 3 s / a", h, 0.7, h < 0.7, resl, wall),
-             Metric("melting", "temperature outside [T0, T_floor], / (T_floor - T0)", over, 0.01, over < 0.01, resl,
-                    wall),
-             Metric("melting", "heated: spread at t = 3 s / a", spread, np.nan, True, resl, wall),
-             Metric("melting", "mean temperature gained [K]", shape[-1, 3] - p.T0, np.nan, True, resl, wall),
-             Metric("melting", "dt / explicit viscous limit of the cold plug (mu0)", gain, np.nan, True, resl, wall)]
+    rows += [
+        Metric("melting", "heated: height at t = 3 s / a", h, 0.7, h < 0.7, resl, wall),
+        Metric(
+            "melting",
+            "temperature outside [T0, T_floor], / (T_floor - T0)",
+            over,
+            0.01,
+            over < 0.01,
+            resl,
+            wall,
+        ),
+        Metric("melting", "heated: spread at t = 3 s / a", spread, np.nan, True, resl, wall),
+        Metric(
+            "melting", "mean temperature gained [K]", shape[-1, 3] - p.T0, np.nan, True, resl, wall
+        ),
+        Metric(
+            "melting",
+            "dt / explicit viscous limit of the cold plug (mu0)",
+            gain,
+            np.nan,
+            True,
+            resl,
+            wall,
+        ),
+    ]
     fig, axes = plt.subplots(len(frames), 1, figsize=(8, 1.6 * len(frames)), dpi=110, sharex=True)
     for ax, (t, x, Tk, fl) in zip(axes, frames):
         size = 12.0 * (10 / res) ** 2
         ax.scatter(x[~fl, 0] / p.a, x[~fl, 1] / p.a, s=size, c="0.8", marker="s", linewidths=0)
-        sc = ax.scatter(x[fl, 0] / p.a, x[fl, 1] / p.a, s=size, c=Tk[fl], cmap="inferno", vmin=p.T0, vmax=p.T_floor,
-                        linewidths=0)
+        sc = ax.scatter(
+            x[fl, 0] / p.a,
+            x[fl, 1] / p.a,
+            s=size,
+            c=Tk[fl],
+            cmap="inferno",
+            vmin=p.T0,
+            vmax=p.T_floor,
+            linewidths=0,
+        )
         ax.set_aspect("equal")
         ax.set_xlim(0.0, p.floor_length)
         ax.set_ylim(-0.3, 1.1)
@@ -696,10 +1067,25 @@ def column_collapse(quick: bool, out: Path) -> list[Metric]:
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 3.5), dpi=110)
     for tau0 in COLLAPSE_TAU0:
-        sim, p = _build("dam_break", a=a, column_ratio=1.0, tank_length=6.0, tank_height=1.5, resolution=res,
-                           rheology="bingham", viscosity="implicit", K=1.0, tau0=tau0, m_reg=100.0, end_time=2.0)
+        sim, p = _build(
+            "dam_break",
+            a=a,
+            column_ratio=1.0,
+            tank_length=6.0,
+            tank_height=1.5,
+            resolution=res,
+            rheology="bingham",
+            viscosity="implicit",
+            K=1.0,
+            tau0=tau0,
+            m_reg=100.0,
+            end_time=2.0,
+        )
         peak = []
-        sim.add_callback(0.02, lambda s: peak.append(np.linalg.norm(s.particles.v[s.particles.fluid], axis=1).max()))
+        sim.add_callback(
+            0.02,
+            lambda s: peak.append(np.linalg.norm(s.particles.v[s.particles.fluid], axis=1).max()),
+        )
         wall = _timed(sim)
         pa = sim.particles
         xf_pts = pa.x[pa.fluid]
@@ -708,11 +1094,25 @@ def column_collapse(quick: bool, out: Path) -> list[Metric]:
         runouts.append(x_f)
         rest = peak[-1] / max(peak)
         resl = f"a/dx={res}, tau0={tau0:g} Pa"
-        rows.append(Metric("column_collapse", f"max speed at end / peak, tau0={tau0:g} Pa", rest, 0.02, rest < 0.02,
-                           resl, wall))
+        rows.append(
+            Metric(
+                "column_collapse",
+                f"max speed at end / peak, tau0={tau0:g} Pa",
+                rest,
+                0.02,
+                rest < 0.02,
+                resl,
+                wall,
+            )
+        )
         edges = np.arange(0.0, x_f + dx, 2 * dx)
         idx = np.digitize(xf_pts[:, 0], edges) - 1
-        top = np.array([xf_pts[idx == k, 1].max() + 0.5 * dx if (idx == k).any() else 0.0 for k in range(len(edges) - 1)])
+        top = np.array(
+            [
+                xf_pts[idx == k, 1].max() + 0.5 * dx if (idx == k).any() else 0.0
+                for k in range(len(edges) - 1)
+            ]
+        )
         xc = 0.5 * (edges[:-1] + edges[1:])
         ax.plot(xc / a, top / a, "-", label=f"tau0 = {tau0:g} Pa")
         if tau0 == COLLAPSE_SHALLOW:
@@ -722,16 +1122,54 @@ def column_collapse(quick: bool, out: Path) -> list[Metric]:
             err = np.abs(top[sel] - nye[sel]).mean() / (k * np.sqrt(x_f))
             x_nye = (3 * a * a / (2 * k)) ** (2 / 3)
             xx = np.linspace(0, x_nye, 200)
-            ax.plot(xx / a, k * np.sqrt(x_nye - xx) / a, "k--", lw=1, label=f"Nye (1951), tau0 = {tau0:g} Pa")
-            rows += [Metric("column_collapse", f"mean |h - h_Nye| / h_Nye(0), tau0={tau0:g} Pa", err, np.nan, True,
-                            resl, wall),
-                     Metric("column_collapse", f"run-out x_f / x_f,Nye, tau0={tau0:g} Pa", x_f / x_nye, np.nan, True,
-                            resl, wall)]
+            ax.plot(
+                xx / a,
+                k * np.sqrt(x_nye - xx) / a,
+                "k--",
+                lw=1,
+                label=f"Nye (1951), tau0 = {tau0:g} Pa",
+            )
+            rows += [
+                Metric(
+                    "column_collapse",
+                    f"mean |h - h_Nye| / h_Nye(0), tau0={tau0:g} Pa",
+                    err,
+                    np.nan,
+                    True,
+                    resl,
+                    wall,
+                ),
+                Metric(
+                    "column_collapse",
+                    f"run-out x_f / x_f,Nye, tau0={tau0:g} Pa",
+                    x_f / x_nye,
+                    np.nan,
+                    True,
+                    resl,
+                    wall,
+                ),
+            ]
     shrinks = all(b < c for c, b in zip(runouts, runouts[1:]))
-    rows.append(Metric("column_collapse", "run-out decreases with tau0 (1 = yes)", float(shrinks), 1.0, shrinks,
-                       f"a/dx={res}, x_f/a = " + ", ".join(f"{x / a:.2f}" for x in runouts), 0.0))
+    rows.append(
+        Metric(
+            "column_collapse",
+            "run-out decreases with tau0 (1 = yes)",
+            float(shrinks),
+            1.0,
+            shrinks,
+            f"a/dx={res}, x_f/a = " + ", ".join(f"{x / a:.2f}" for x in runouts),
+            0.0,
+        )
+    )
     ax.set_aspect("equal")
-    _save(fig, ax, out / "column_collapse.png", "x / a", "h / a", "Bingham column collapse, deposits at t = 2 s")
+    _save(
+        fig,
+        ax,
+        out / "column_collapse.png",
+        "x / a",
+        "h / a",
+        "Bingham column collapse, deposits at t = 2 s",
+    )
     return rows
 
 
@@ -764,30 +1202,79 @@ def hydrostatic_long(quick: bool, out: Path) -> list[Metric]:
 
     sim.add_callback(np.inf, lambda s: com.update(start=centre(s)), start=2.0)
     sim.add_callback(0.05, lambda s: bottom.append(profile(s, p, n=2)[1][0]), start=end - 1.0)
-    sim.add_callback(end / 200, lambda s: hist.append((s.t, s.step_count, centre(s)[1],
-                                                       np.linalg.norm(s.particles.v[s.particles.fluid], axis=1).max())))
+    sim.add_callback(
+        end / 200,
+        lambda s: hist.append(
+            (
+                s.t,
+                s.step_count,
+                centre(s)[1],
+                np.linalg.norm(s.particles.v[s.particles.fluid], axis=1).max(),
+            )
+        ),
+    )
     wall = _timed(sim)
     pa, dx = sim.particles, p.H / p.resolution
     xf = pa.x[pa.fluid]
     W = p.width * p.H
-    leaked = int(((xf[:, 0] < 0) | (xf[:, 0] > W) | (xf[:, 1] < 0) | (xf[:, 1] > p.H + 2 * dx)).sum())
+    leaked = int(
+        ((xf[:, 0] < 0) | (xf[:, 0] > W) | (xf[:, 1] < 0) | (xf[:, 1] > p.H + 2 * dx)).sum()
+    )
     drift = np.linalg.norm(centre(sim) - com["start"]) / dx
     scale = p.rho0 * p.g * p.H
     e_p = abs(np.mean(bottom) - scale) / scale
     speed = np.linalg.norm(pa.v[pa.fluid], axis=1).max() / np.sqrt(p.g * p.H)
     resl = f"H/dx=10, {sim.step_count} steps, t={sim.t:.4g} s"
-    rows = [Metric("hydrostatic_long", "steps run", sim.step_count, steps, sim.step_count >= steps, resl, wall),
-            Metric("hydrostatic_long", "fluid particles outside the tank at the end", leaked, 0, leaked == 0, resl, wall),
-            Metric("hydrostatic_long", "centre-of-mass drift / dx from t = 2 s to the end", drift, 0.1, drift < 0.1,
-                   resl, wall),
-            Metric("hydrostatic_long", "|mean p_bottom (last 1 s) - rho g H| / rho g H", e_p, 0.02, e_p < 0.02, resl,
-                   wall),
-            Metric("hydrostatic_long", "max|u| / sqrt(g H) at end", speed, 0.02, speed < 0.02, resl, wall)]
+    rows = [
+        Metric(
+            "hydrostatic_long",
+            "steps run",
+            sim.step_count,
+            steps,
+            sim.step_count >= steps,
+            resl,
+            wall,
+        ),
+        Metric(
+            "hydrostatic_long",
+            "fluid particles outside the tank at the end",
+            leaked,
+            0,
+            leaked == 0,
+            resl,
+            wall,
+        ),
+        Metric(
+            "hydrostatic_long",
+            "centre-of-mass drift / dx from t = 2 s to the end",
+            drift,
+            0.1,
+            drift < 0.1,
+            resl,
+            wall,
+        ),
+        Metric(
+            "hydrostatic_long",
+            "|mean p_bottom (last 1 s) - rho g H| / rho g H",
+            e_p,
+            0.02,
+            e_p < 0.02,
+            resl,
+            wall,
+        ),
+        Metric(
+            "hydrostatic_long", "max|u| / sqrt(g H) at end", speed, 0.02, speed < 0.02, resl, wall
+        ),
+    ]
     h = np.array([(t, n, y, u) for t, n, y, u in hist])
     plt = pyplot()
     fig, (ax, ax_u) = plt.subplots(1, 2, figsize=(10, 4), dpi=110)
     ax.plot(h[:, 1], (h[:, 2] - h[0, 2]) / dx, label="centre of mass height - initial")
-    ax.set(xlabel="step", ylabel="displacement / dx", title=f"Hydrostatic tank, H/dx = 10, {sim.step_count} steps")
+    ax.set(
+        xlabel="step",
+        ylabel="displacement / dx",
+        title=f"Hydrostatic tank, H/dx = 10, {sim.step_count} steps",
+    )
     ax.legend(fontsize=8)
     ax_u.semilogy(h[:, 1], h[:, 3] / np.sqrt(p.g * p.H), label="max fluid speed")
     ax_u.axhline(0.02, color="k", ls="--", lw=1, label="target at the end")
@@ -819,14 +1306,33 @@ def dam_break(quick: bool, out: Path) -> list[Metric]:
                 # resolution; the other rows are reported without a tolerance
                 judged = shift > 0 and res == resolutions[-1]
                 tol = 0.05 if judged else float("nan")
-                rows.append(Metric("dam_break", label, e, tol, e <= tol if judged else True, f"a/dx={res}", wall))
+                rows.append(
+                    Metric(
+                        "dam_break",
+                        label,
+                        e,
+                        tol,
+                        e <= tol if judged else True,
+                        f"a/dx={res}",
+                        wall,
+                    )
+                )
                 if shift:
                     shifted.append((res, which, e))
     for which in ("pysph", "lethe"):
         errs = [e for r, w, e in shifted if w == which]
         shrinks = all(b <= a * 1.02 for a, b in zip(errs, errs[1:]))
-        rows.append(Metric("dam_break", f"shifted error shrinks with resolution ({which})",
-                           float(shrinks), 1.0, shrinks, ",".join(map(str, resolutions)), 0.0))
+        rows.append(
+            Metric(
+                "dam_break",
+                f"shifted error shrinks with resolution ({which})",
+                float(shrinks),
+                1.0,
+                shrinks,
+                ",".join(map(str, resolutions)),
+                0.0,
+            )
+        )
     plt = pyplot()
     from ..reference import martin_moyce
 
@@ -838,7 +1344,14 @@ def dam_break(quick: bool, out: Path) -> list[Metric]:
         ax.plot(ref[:, 0], ref[:, 1], mk, mfc="none", label=f"Martin & Moyce ({which})")
     ax.set_xlim(0, 3.2)
     ax.set_ylim(1, 4.2)
-    _save(fig, ax, out / "dam_break.png", "T = t sqrt(2g/a)", "Z = x/a", "Dam break surge front (unshifted)")
+    _save(
+        fig,
+        ax,
+        out / "dam_break.png",
+        "T = t sqrt(2g/a)",
+        "Z = x/a",
+        "Dam break surge front (unshifted)",
+    )
     return rows
 
 
@@ -874,8 +1387,16 @@ def buchner(quick: bool, out: Path) -> list[Metric]:
     H = 0.6
     res = 20 if quick else 40
     g = 9.81
-    sim, params = _build("dam_break", a=2 * H, column_ratio=0.5, resolution=2 * res, tank_length=5.366 / 2,
-                         tank_height=1.5, end_time=6.0 * np.sqrt(H / g), front_interval=1.0)
+    sim, params = _build(
+        "dam_break",
+        a=2 * H,
+        column_ratio=0.5,
+        resolution=2 * res,
+        tank_length=5.366 / 2,
+        tank_height=1.5,
+        end_time=6.0 * np.sqrt(H / g),
+        front_interval=1.0,
+    )
     L = 5.366 * H
     probe = np.array([[L, BUCHNER_PROBE * H]])
     samples = []
@@ -900,10 +1421,26 @@ def buchner(quick: bool, out: Path) -> list[Metric]:
     mean_sim = P[(T >= 3) & (T <= 5)].mean()
     e_mean = abs(mean_sim - mean_ref) / abs(mean_ref)
     resl = f"H/dx={res}, probe {BUCHNER_PROBE}H"
-    rows = [Metric("buchner", f"impact time (P=0.3): sim {t_imp:.3f} vs exp {t_imp_ref:.3f}", e_imp, 0.05,
-                   e_imp < 0.05, resl, wall),
-            Metric("buchner", f"mean P, T in [3,5]: sim {mean_sim:.3f} vs exp {mean_ref:.3f}", e_mean, 0.10,
-                   e_mean < 0.10, resl, wall)]
+    rows = [
+        Metric(
+            "buchner",
+            f"impact time (P=0.3): sim {t_imp:.3f} vs exp {t_imp_ref:.3f}",
+            e_imp,
+            0.05,
+            e_imp < 0.05,
+            resl,
+            wall,
+        ),
+        Metric(
+            "buchner",
+            f"mean P, T in [3,5]: sim {mean_sim:.3f} vs exp {mean_ref:.3f}",
+            e_mean,
+            0.10,
+            e_mean < 0.10,
+            resl,
+            wall,
+        ),
+    ]
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4), dpi=110)
     ax.plot(ref[:, 0], ref[:, 1], "o", mfc="none", ms=4, label="Buchner 2002 (P1)")
@@ -911,8 +1448,14 @@ def buchner(quick: bool, out: Path) -> list[Metric]:
     ax.plot(T, P, "-", label=f"smoothflow, +-{BUCHNER_WINDOW * 1e3:g} ms average")
     ax.set_xlim(0, 6)
     ax.set_ylim(-0.2, 1.5)
-    _save(fig, ax, out / "buchner.png", "T = t sqrt(g/H)", "P = p / (rho g H)",
-          f"Dam break impact pressure at y = {BUCHNER_PROBE} H, H/dx = {res}")
+    _save(
+        fig,
+        ax,
+        out / "buchner.png",
+        "T = t sqrt(g/H)",
+        "P = p / (rho g H)",
+        f"Dam break impact pressure at y = {BUCHNER_PROBE} H, H/dx = {res}",
+    )
     return rows
 
 
@@ -945,7 +1488,7 @@ def cavity(quick: bool, out: Path) -> list[Metric]:
     rows = []
     plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(9, 4), dpi=110)
-    for Re in ((100.0,) if quick else (100.0, 1000.0)):
+    for Re in (100.0,) if quick else (100.0, 1000.0):
         end = CAVITY_END[Re]
         sim, params = _build("cavity", Re=Re, resolution=res, end_time=end, output_interval=0.0)
         (su, ru), (sv, rv) = ghia("u", Re), ghia("v", Re)
@@ -958,22 +1501,57 @@ def cavity(quick: bool, out: Path) -> list[Metric]:
         wall = _timed(sim)
         u, v = (np.mean(c, axis=0) for c in zip(*samples))
         half = len(samples) // 2
-        drift = max(np.abs(np.mean([a[k] for a in samples[:half]], axis=0)
-                           - np.mean([a[k] for a in samples[half:]], axis=0)).max() for k in (0, 1))
+        drift = max(
+            np.abs(
+                np.mean([a[k] for a in samples[:half]], axis=0)
+                - np.mean([a[k] for a in samples[half:]], axis=0)
+            ).max()
+            for k in (0, 1)
+        )
         tol = 0.05 if quick else CAVITY_TOL[Re]
         label = f"{res}x{res}, Re={Re:g}, t={end:g}"
         for name, e in (("u(x=1/2)", np.abs(u - ru).max()), ("v(y=1/2)", np.abs(v - rv).max())):
-            rows.append(Metric("cavity", f"Linf (sph - Ghia)/U, {name}, Re={Re:g}", e, tol, e < tol, label, wall))
-        rows.append(Metric("cavity", f"unsteadiness of the mean profiles, Re={Re:g}", drift, float("nan"), True,
-                           label, wall))
+            rows.append(
+                Metric(
+                    "cavity",
+                    f"Linf (sph - Ghia)/U, {name}, Re={Re:g}",
+                    e,
+                    tol,
+                    e < tol,
+                    label,
+                    wall,
+                )
+            )
+        rows.append(
+            Metric(
+                "cavity",
+                f"unsteadiness of the mean profiles, Re={Re:g}",
+                drift,
+                float("nan"),
+                True,
+                label,
+                wall,
+            )
+        )
         line = axes[0].plot(u, su, "-", label=f"smoothflow Re = {Re:g}")[0]
-        axes[0].plot(ru, su, "o", mfc="none", color=line.get_color(), label=f"Ghia et al. Re = {Re:g}")
+        axes[0].plot(
+            ru, su, "o", mfc="none", color=line.get_color(), label=f"Ghia et al. Re = {Re:g}"
+        )
         axes[1].plot(sv, v, "-", color=line.get_color(), label=f"smoothflow Re = {Re:g}")
-        axes[1].plot(sv, rv, "o", mfc="none", color=line.get_color(), label=f"Ghia et al. Re = {Re:g}")
+        axes[1].plot(
+            sv, rv, "o", mfc="none", color=line.get_color(), label=f"Ghia et al. Re = {Re:g}"
+        )
     axes[0].set_xlabel("u / U on x = 1/2")
     axes[0].set_ylabel("y / L")
     axes[0].legend(fontsize=8)
-    _save(fig, axes[1], out / "cavity.png", "x / L", "v / U on y = 1/2", f"Lid-driven cavity, {res} x {res}")
+    _save(
+        fig,
+        axes[1],
+        out / "cavity.png",
+        "x / L",
+        "v / U on y = 1/2",
+        f"Lid-driven cavity, {res} x {res}",
+    )
     return rows
 
 
@@ -1036,7 +1614,7 @@ CHOICES = {
     "column_collapse": "the dam-break case with a = 0.1 m, a square column, Bingham rheology, viscosity = implicit",
     "heat_conduction": "a scene at rest: no gravity, viscosity = none, heat = cleary_monaghan, chi = 1e-3 m^2/s",
     "melting": "the melting case: Mendes-Dutra block, viscosity = implicit, alpha = 0, heat = cleary_monaghan, "
-               "beta_T = 0.05 1/K",
+    "beta_T = 0.05 1/K",
     "dam_break": "default scheme; comparison delayed by the stated time shift 0.175 in T",
     "cavity": "alpha = 0 (viscous flow); particle shifting sun2017; mu from Re; mean of the last 20 % of the run",
     "buchner": f"default scheme; probe at {BUCHNER_PROBE} H on the impact wall, +-{BUCHNER_WINDOW * 1e3:g} ms average",
@@ -1046,21 +1624,34 @@ CHOICES = {
 def load_metrics(path: Path) -> list[Metric]:
     """Metrics back from a ``metrics.json``."""
     rows = json.loads(Path(path).read_text())
-    return [Metric(**{**r, "tolerance": float("nan") if r["tolerance"] is None else r["tolerance"]}) for r in rows]
+    return [
+        Metric(**{**r, "tolerance": float("nan") if r["tolerance"] is None else r["tolerance"]})
+        for r in rows
+    ]
 
 
 def write_report(metrics: list[Metric], out: Path, quick: bool) -> None:
     (out / "metrics.json").write_text(json.dumps([m.as_json() for m in metrics], indent=1))
-    lines = [f"# smoothflow validation ({'quick' if quick else 'full'})", "",
-             "| case | metric | value | tolerance | pass | resolution | wall s |", "|---|---|---|---|---|---|---|"]
+    lines = [
+        f"# smoothflow validation ({'quick' if quick else 'full'})",
+        "",
+        "| case | metric | value | tolerance | pass | resolution | wall s |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for m in metrics:
         tol = "-" if np.isnan(m.tolerance) else f"{m.tolerance:.4g}"
         metric = m.metric.replace("|", "\\|")  # a literal bar inside a table cell
-        lines.append(f"| {m.case} | {metric} | {m.value:.4g} | {tol} | "
-                     f"{'yes' if m.passed else '**no**'} | {m.resolution} | {m.wall_s:.1f} |")
-    lines += ["", "Default scheme: quintic kernel h = dx, Tait EOS (c0 = 10 x expected max speed), seed stress",
-              "viscosity, Monaghan alpha = 0.02, Fourtakas density diffusion delta = 0.1, Adami no-slip walls,",
-              "kick-drift-kick, C = 0.25. Case choices:", ""]
+        lines.append(
+            f"| {m.case} | {metric} | {m.value:.4g} | {tol} | "
+            f"{'yes' if m.passed else '**no**'} | {m.resolution} | {m.wall_s:.1f} |"
+        )
+    lines += [
+        "",
+        "Default scheme: quintic kernel h = dx, Tait EOS (c0 = 10 x expected max speed), seed stress",
+        "viscosity, Monaghan alpha = 0.02, Fourtakas density diffusion delta = 0.1, Adami no-slip walls,",
+        "kick-drift-kick, C = 0.25. Case choices:",
+        "",
+    ]
     for case in dict.fromkeys(m.case for m in metrics):
         lines.append(f"- {case}: {CHOICES.get(case, 'default scheme')}")
     lines.append("")
