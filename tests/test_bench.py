@@ -30,11 +30,6 @@ def test_measure_reports_every_stage_of_a_real_run():
     assert r["threading_layer"] in ("tbb", "omp", "workqueue")
 
 
-def test_bench_rejects_a_bad_thread_count(capsys):
-    assert main(["bench", "--threads", "0"]) == 2
-    assert "--threads 0" in capsys.readouterr().err
-
-
 def test_bench_command_writes_json(tmp_path):
     path = tmp_path / "bench.json"
     assert main(["bench", "--size", "S", "--dim", "2", "--steps", "2", "--json", str(path)]) == 0

@@ -1,6 +1,8 @@
 """Configuration errors: named key, value and what is allowed; exit code 2
 before any compute (tier 1)."""
 
+import importlib.metadata
+import os
 import subprocess
 import sys
 
@@ -92,6 +94,21 @@ def test_case_level_inconsistency_is_a_config_error(tmp_path, capsys):
     assert "dim = 3: the channel case is 2D" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize(
+    "command", ["run hydrostatic --out R", "validate hydrostatic --out R", "bench"]
+)
+def test_threads_are_checked_by_every_command(command, tmp_path, capsys):
+    """--threads outside 1..the threads numba can start: exit 2 before any work."""
+    import numba
+
+    most = numba.config.NUMBA_NUM_THREADS
+    args = [str(tmp_path / "r") if a == "R" else a for a in command.split()]
+    for bad in (0, most + 1):
+        assert main([*args, "--threads", str(bad)]) == 2
+        assert f"--threads {bad}: allowed 1 to {most}" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
+
+
 def test_values_that_clash_are_reported_with_the_others():
     with pytest.raises(ConfigError) as exc:
         make(CASES["dam_break"][1], {"alpha": "-1", "dt": "2", "end_time": "1"})
@@ -112,3 +129,32 @@ def test_version_and_info(capsys):
     assert main(["info"]) == 0
     out = capsys.readouterr().out
     assert "threading layer" in out and "compilation cache:" in out and "h5py" in out
+
+
+def _tbb_installed() -> bool:
+    try:
+        importlib.metadata.version("tbb")
+    except importlib.metadata.PackageNotFoundError:
+        return False
+    return True
+
+
+@pytest.mark.skipif(
+    not _tbb_installed(),
+    reason="no tbb package in this environment (a dependency on x86_64 only)",
+)
+def test_info_reports_tbb_in_this_environment():
+    """Where the tbb wheel is installed (a dependency on x86_64), numba must
+    use it, also in a virtual environment (.ci/run tests in a fresh one),
+    without the user setting any variable."""
+    env = {
+        k: v for k, v in os.environ.items() if k not in ("NUMBA_THREADING_LAYER", "LD_LIBRARY_PATH")
+    }
+    out = subprocess.run(
+        [sys.executable, "-m", "smoothflow.cli", "info"],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=True,
+    ).stdout
+    assert "threading layer 'tbb'" in out, out

@@ -35,9 +35,6 @@ def test_temperature_scales_every_viscosity_parameter():
     np.testing.assert_allclose(mu[:3], expected, rtol=1e-12)
     np.testing.assert_allclose(sigma[:3, 0, 1], expected * 0.3, rtol=1e-12)
     assert mu[3] == 0.0
-    np.testing.assert_allclose(
-        Heat(beta_T=0.05, T_ref=273.0).factor(T[:3]), expected / r(0.3), rtol=1e-12
-    )
 
 
 def _wave(res: int):

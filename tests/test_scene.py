@@ -192,6 +192,20 @@ def test_scene_run_restarts(tmp_path, capsys):
     assert t[-1] == pytest.approx(0.04) and np.all(np.diff(t) > 0)
 
 
+def test_config_beside_a_scene_is_refused_not_ignored(tmp_path, capsys):
+    path, config = tmp_path / "tank.toml", tmp_path / "more.toml"
+    path.write_text(TANK)
+    config.write_text("mu = 0.5\n")
+    run = tmp_path / "run"
+    assert main(["run", str(path), "--config", str(config), "--quiet", "--out", str(run)]) == 2
+    assert f"--config {config}: a scene run takes its values from the scene file" in (
+        capsys.readouterr().err
+    )
+    assert main(["run", str(path), "--quiet", "--out", str(run)]) == 0
+    assert main(["run", "--restart", str(run), "--config", str(config), "--quiet"]) == 2
+    assert "a scene run takes its values from the scene file" in capsys.readouterr().err
+
+
 PISTON = """
 dim = 2
 dx = 0.025

@@ -6,6 +6,7 @@ Each case states its quick tolerances and why in
 
 import json
 
+import numpy as np
 import pytest
 
 from smoothflow.validation import suite
@@ -16,8 +17,10 @@ GUARDED = list(suite.CASES)
 @pytest.mark.parametrize("case", GUARDED)
 def test_quick_case_meets_its_tolerances(case, tmp_path):
     metrics = suite.run([case], quick=True, out=tmp_path)
-    failed = [m for m in metrics if not m.passed]
+    failed = [m for m in metrics if m.status == "fail"]
     assert metrics and not failed, failed
+    # a judged metric has a tolerance; a reported one has none and no verdict
+    assert all((m.passed is None) == np.isnan(m.tolerance) for m in metrics)
     rows = json.loads((tmp_path / "metrics.json").read_text())
     assert {r["case"] for r in rows} == {case}
     assert set(rows[0]) == {
@@ -26,11 +29,27 @@ def test_quick_case_meets_its_tolerances(case, tmp_path):
         "value",
         "tolerance",
         "passed",
+        "status",
         "resolution",
         "wall_s",
     }
     assert "| case | metric |" in (tmp_path / "report.md").read_text()
     assert list(tmp_path.glob("*.png"))
+
+
+def test_report_counts_judged_metrics_only(tmp_path):
+    rows = [
+        suite.Metric("a", "judged, passes", 0.1, 0.2, True, "r", 1.0),
+        suite.Metric("a", "judged, fails", 0.3, 0.2, False, "r", 1.0),
+        suite.Metric("a", "reported", 0.3, float("nan"), True, "r", 1.0),
+    ]
+    assert [m.status for m in rows] == ["pass", "fail", "reported"]
+    assert suite.summary(rows) == "1 of 2 judged metrics pass (1 reported without a tolerance)"
+    suite.write_report(rows, tmp_path, quick=True)
+    text = (tmp_path / "report.md").read_text()
+    assert "1 of 2 judged metrics pass" in text and "| reported |" in text
+    saved = json.loads((tmp_path / "metrics.json").read_text())
+    assert [r["passed"] for r in saved] == [True, False, None]
 
 
 def test_unknown_case_is_a_clear_error(tmp_path):

@@ -35,6 +35,37 @@ if "NUMBA_CACHE_DIR" not in os.environ and _writable(Path(_numba_cache_dir())):
 # avoids burning the cores while waiting. `smoothflow info` says which.
 os.environ.setdefault("GOMP_SPINCOUNT", "20000")
 
+
+def _load_tbb() -> str | None:
+    """Load the TBB library that the ``tbb`` wheel puts in the environment's
+    ``lib/`` folder, so that numba finds it.
+
+    numba opens ``libtbb.so.12`` by name, and the dynamic loader does not
+    look in a virtual environment's ``lib/``: without this, numba falls back
+    to OpenMP in a venv (measured: 2.32 M particle-steps/s against 3.06 M
+    with TBB, 2D M bench, 2 threads). Loaded once with global symbols, the
+    library is found by name. Returns the path loaded, or None (no such file:
+    no tbb wheel, or another platform; numba then chooses as it would)."""
+    import ctypes
+    import sys
+
+    if os.environ.get("NUMBA_THREADING_LAYER", "tbb") not in ("tbb", "default", "threadsafe"):
+        return None
+    for prefix in dict.fromkeys((sys.prefix, sys.base_prefix)):
+        for name in ("libtbb.so.12", "libtbb.12.dylib"):
+            path = Path(prefix) / "lib" / name
+            if path.exists():
+                try:
+                    ctypes.CDLL(str(path), mode=ctypes.RTLD_GLOBAL)
+                except OSError:
+                    return None
+                return str(path)
+    return None
+
+
+#: the TBB library loaded for numba's threading layer (None: not from here)
+TBB_LIBRARY = _load_tbb()
+
 __version__ = "0.1.0"
 
 from .domain import Domain  # noqa: E402

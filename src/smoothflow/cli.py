@@ -1,4 +1,4 @@
-"""Command line: ``smoothflow run|list|info``."""
+"""Command line: ``smoothflow run|validate|bench|render|list|info``."""
 
 from __future__ import annotations
 
@@ -83,11 +83,30 @@ def resolve(case: str | None, config: str | None, sets: list[str], base: dict | 
     return case, params
 
 
+def _threads_problem(threads: int | None) -> str | None:
+    """What is wrong with ``--threads`` (None if unset or possible here)."""
+    if threads is None:
+        return None
+    import numba
+
+    most = numba.config.NUMBA_NUM_THREADS
+    if not 1 <= threads <= most:
+        return f"--threads {threads}: allowed 1 to {most} (the threads numba can start here)"
+    return None
+
+
 def _bad_config(problems: list[str]) -> int:
     print("smoothflow: bad configuration:", file=sys.stderr)
     for prob in problems:
         print(f"  - {prob}", file=sys.stderr)
     return EXIT_CONFIG
+
+
+#: a scene file holds every value of its run; a --config beside it would be ignored
+_SCENE_CONFIG = (
+    "--config {config}: a scene run takes its values from the scene file; put them in its "
+    "[numerics] or [material] table, or give them with --set KEY=VALUE"
+)
 
 
 def _from_checkpoint(args, sets: list[str]):
@@ -101,6 +120,8 @@ def _from_checkpoint(args, sets: list[str]):
     if args.case and args.case != case:
         raise ConfigError([f"--restart {run_dir}: the run is a {case} run, not {args.case}"])
     if case == "scene":
+        if args.config:
+            raise ConfigError([_SCENE_CONFIG.format(config=args.config)])
         params = scene.load(saved, sets)
     else:
         case, params = resolve(case, args.config, sets, base=saved)
@@ -118,6 +139,8 @@ def cmd_run(args) -> int:
         print(f"{name}: {module.SUMMARY}\n\nparameters (--set key=value):")
         print(help_table(cls))
         return 0
+    if problem := _threads_problem(args.threads):
+        return _bad_config([problem])
     sets = (
         (args.set or [])
         + ([f"on_blowup={args.on_blowup}"] if args.on_blowup else [])
@@ -128,6 +151,8 @@ def cmd_run(args) -> int:
         if args.restart:
             case, params, saved, out = _from_checkpoint(args, sets)
         elif args.case and args.case.endswith(".toml"):
+            if args.config:
+                raise ConfigError([_SCENE_CONFIG.format(config=args.config)])
             case, params = "scene", scene.load(args.case, sets)
         else:
             case, params = resolve(args.case, args.config, sets)
@@ -213,6 +238,8 @@ def cmd_validate(args) -> int:
             file=sys.stderr,
         )
         return EXIT_CONFIG
+    if problem := _threads_problem(args.threads):
+        return _bad_config([problem])
     if args.threads:
         import numba
 
@@ -222,15 +249,14 @@ def cmd_validate(args) -> int:
     except KeyboardInterrupt:
         print(f"interrupted; the report so far is in {Path(args.out).resolve()}", file=sys.stderr)
         return EXIT_INTERRUPTED
-    failed = [m for m in metrics if not m.passed]
+    failed = [m for m in metrics if m.status == "fail"]
     for m in metrics:
-        verdict = "pass" if m.passed else "FAIL"
+        tol = "reported" if m.passed is None else f"tol {m.tolerance:.3g}"
         print(
-            f"{verdict}  {m.case:<18} {m.metric:<48} {m.value:.4g} (tol {m.tolerance:.3g}, {m.resolution})"
+            f"{m.status.upper() if m.status == 'fail' else m.status:<8}  {m.case:<18} "
+            f"{m.metric:<48} {m.value:.4g} ({tol}, {m.resolution})"
         )
-    print(
-        f"{len(metrics) - len(failed)}/{len(metrics)} metrics pass; report: {Path(args.out).resolve() / 'report.md'}"
-    )
+    print(f"{suite.summary(metrics)}; report: {Path(args.out).resolve() / 'report.md'}")
     return 1 if failed else 0
 
 
@@ -252,7 +278,7 @@ def _version(dist: str) -> str:
 def cmd_info(args) -> int:
     import numba
 
-    from . import __version__
+    from . import TBB_LIBRARY, __version__
 
     print(f"smoothflow {__version__}, numba {numba.__version__}, numpy {np.__version__}")
     import os
@@ -265,6 +291,8 @@ def cmd_info(args) -> int:
         f"threads: {numba.get_num_threads()}, threading layer {numba.threading_layer()!r}, "
         f"GOMP_SPINCOUNT={os.environ.get('GOMP_SPINCOUNT')}, OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')}"
     )
+    if TBB_LIBRARY:
+        print(f"TBB library: {TBB_LIBRARY}")
     print(f"compilation cache: {numba.config.CACHE_DIR or '(beside the sources, numba default)'}")
     import h5py
 
@@ -278,12 +306,10 @@ def cmd_info(args) -> int:
 def cmd_bench(args) -> int:
     from .bench import run
 
-    if args.threads is not None and args.threads < 1:
-        print(f"error: --threads {args.threads}: must be at least 1", file=sys.stderr)
-        return 2
+    if problem := _threads_problem(args.threads):
+        return _bad_config([problem])
     if args.steps is not None and args.steps < 1:
-        print(f"error: --steps {args.steps}: must be at least 1", file=sys.stderr)
-        return 2
+        return _bad_config([f"--steps {args.steps}: must be at least 1"])
     run(
         sizes=args.size or ("S", "M"),
         dims=args.dim or (2, 3),

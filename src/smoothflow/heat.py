@@ -27,8 +27,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 
 @dataclass(frozen=True)
 class Heat:
@@ -61,7 +59,3 @@ class Heat:
     def diffusivity(self, rho0: float) -> float:
         """Thermal diffusivity ``k / (rho0 c_p)`` [m^2/s]."""
         return self.k / (rho0 * self.c_p)
-
-    def factor(self, T):
-        """The viscosity factor ``exp(-beta_T (T - T_ref))`` at temperatures ``T``."""
-        return np.exp(-self.beta_T * (np.asarray(T, float) - self.T_ref))

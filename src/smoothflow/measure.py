@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .checkpoint import CheckpointError
 from .diagnostics import interpolate
 from .output import atomic, pyplot, save_figure
 from .particles import FLUID, WALL
@@ -63,9 +64,18 @@ class Table:
         return np.array(self.rows, float).reshape(-1, len(self.header))
 
     def state(self) -> dict[str, np.ndarray]:
-        return {"rows": self.array()}
+        return {"rows": self.array(), "header": np.array([h.encode() for h in self.header])}
 
     def restore(self, state: dict) -> None:
+        """Rows back from :meth:`state`; a checkpoint whose columns differ
+        from this table's was written by a run measuring something else."""
+        if "rows" in state:
+            header = [h.decode() for h in np.asarray(state.get("header", []), bytes)]
+            if header != self.header:
+                raise CheckpointError(
+                    f"{self.path.name if self.path else 'a table'}: the checkpoint's columns "
+                    f"{header} differ from this run's {self.header}"
+                )
         self.rows = state["rows"].tolist() if "rows" in state else []
         self.write()
 

@@ -181,7 +181,7 @@ class Shape:
     moving: bool = False
     temperature: float | None = None
 
-    def contains(self, x: np.ndarray, dx: float) -> np.ndarray:
+    def contains(self, x: np.ndarray) -> np.ndarray:
         s = self.spec
         if self.kind == "box":
             return np.all((x >= s["lo"]) & (x <= s["hi"]), axis=1)
@@ -502,7 +502,7 @@ def build(scene: Scene, out=None):
     T = np.full(len(grid), p.T0)
     k = np.zeros(len(grid))  # walls insulate unless held at a temperature
     for shape in scene.walls:
-        inside = shape.contains(grid, dx)
+        inside = shape.contains(grid)
         in_wall |= inside
         moves[inside] = shape.moving
         v[inside] = shape.velocity
@@ -516,7 +516,7 @@ def build(scene: Scene, out=None):
         1
     ].ravel()
     for shape in scene.fluid:
-        inside = shape.contains(grid, dx) & ~in_wall
+        inside = shape.contains(grid) & ~in_wall
         in_fluid |= inside
         v[inside] = shape.velocity
         k[inside] = p.conductivity

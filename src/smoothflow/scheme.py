@@ -202,8 +202,10 @@ class Scheme:
     #: the drift-type fields); the others are drift-type
     kicked = ("v",)
 
-    def _pressure_and_walls(self, pa: Particles, nbrs, period, work) -> None:
-        """EOS (seed eq. 14), then the wall model's pressure and ghost velocity."""
+    def _pressure_and_walls(self, pa: Particles, nbrs, period, work, v=None) -> None:
+        """EOS (seed eq. 14), then the wall model's pressure and ghost
+        velocity, from the velocities ``v`` (default ``pa.v``)."""
+        v = pa.v if v is None else v
         W = self.W
         eos = EOS[self.eos]
         core.pressure(pa.rho, eos, self.rho0, self.c0, self.gamma, pa.p)
@@ -213,7 +215,7 @@ class Scheme:
                 work.near_fluid_build = (id(nbrs), nbrs.builds)
             core.adami_wall(
                 pa.x,
-                pa.v,
+                v,
                 pa.m,
                 pa.rho,
                 pa.kind,
@@ -235,7 +237,7 @@ class Scheme:
                 work.near_fluid,
             )
         else:
-            work.v_visc[:] = pa.v
+            work.v_visc[:] = v
 
     def density_rate(
         self, pa: Particles, nbrs, period: np.ndarray, work: Workspace, clock=NO_CLOCK
@@ -370,10 +372,7 @@ class Scheme:
         off by as much (16 % low, measured); from ``v_before`` the steady
         state is exact. Returns (CG iterations, residual)."""
         W = self.W
-        v_star = pa.v
-        pa.v = v_before
-        self._pressure_and_walls(pa, nbrs, period, work)
-        pa.v = v_star
+        self._pressure_and_walls(pa, nbrs, period, work, v=v_before)
         return core.implicit_viscosity(
             pa.x,
             pa.m,
@@ -388,7 +387,7 @@ class Scheme:
             work.mu,
             work.v_visc,
             dt,
-            v_star.copy(),
+            pa.v.copy(),
             pa.v,
             IMPLICIT_TOL,
             IMPLICIT_MAX_ITER,

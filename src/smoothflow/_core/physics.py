@@ -142,7 +142,9 @@ def adami_wall(
         sw = 0.0
         sp = 0.0
         sg = 0.0
-        su = np.zeros(3)
+        su0 = 0.0  # Shepard sum of the fluid velocity, by component (no allocation per particle)
+        su1 = 0.0
+        su2 = 0.0
         for k in range(nbr_start[i], nbr_start[i + 1] if near[i] else nbr_start[i]):
             j = nbr_j[k]
             if kind[j] != FLUID:
@@ -153,13 +155,16 @@ def adami_wall(
             sw += w
             sp += p[j] * w
             sg += rho[j] * gx * w
-            for d in range(dim):
-                su[d] += v[j, d] * w
+            su0 += v[j, 0] * w
+            if dim > 1:
+                su1 += v[j, 1] * w
+            if dim > 2:
+                su2 += v[j, 2] * w
         if sw > 0.0:
             p[i] = (sp + sg) / sw
             rho_out[i] = eos_rho(p[i], eos, rho0, c0, gamma)
             for d in range(dim):
-                ut = su[d] / sw
+                ut = (su0 if d == 0 else (su1 if d == 1 else su2)) / sw
                 v_visc[i, d] = 2.0 * v[i, d] - ut if no_slip else ut
         else:
             p[i] = 0.0

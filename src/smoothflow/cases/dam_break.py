@@ -20,6 +20,7 @@ import numpy as np
 from ..diagnostics import front_position
 from ..geometry import lattice
 from ..measure import Table
+from ..neighbours import CellList
 from ..output import pyplot
 from ..params import NumericsParams, default, param
 from ..reference import martin_moyce
@@ -79,10 +80,12 @@ class FrontRecorder(Table):
     def __init__(self, sim, p: Params):
         super().__init__(sim, "front", ["t_s", "front_x_m", "T", "Z"], p.front_interval)
         self.p = p
+        #: its own neighbour list: rebuilding the run's would change when the run rebuilds it
+        self.nbrs = CellList(sim.domain, sim.scheme.support)
 
     def sample(self, sim) -> None:
-        sim.neighbours.update(sim.particles.x)
-        x = front_position(sim.particles, sim.neighbours)
+        self.nbrs.update(sim.particles.x)
+        x = front_position(sim.particles, self.nbrs)
         self.add([sim.t, x, sim.t * np.sqrt(2 * self.p.g / self.p.a), x / self.p.a])
 
     def TZ(self) -> np.ndarray:

@@ -27,11 +27,18 @@ from ..params import make
 
 @dataclass
 class Metric:
+    """One measured quantity of a validation case.
+
+    A metric with a tolerance is judged (``passed`` True or False); one
+    without (``tolerance`` NaN) is reported only: ``passed`` is None and its
+    :attr:`status` is ``reported``, and it counts neither as passed nor as
+    failed."""
+
     case: str
     metric: str
     value: float
     tolerance: float
-    passed: bool
+    passed: bool | None
     resolution: str
     wall_s: float
 
@@ -41,13 +48,29 @@ class Metric:
             float(self.tolerance),
             float(self.wall_s),
         )
-        self.passed = bool(self.passed)
+        self.passed = None if np.isnan(self.tolerance) else bool(self.passed)
+
+    @property
+    def status(self) -> str:
+        """``pass``, ``fail`` or ``reported`` (no tolerance: not judged)."""
+        return "reported" if self.passed is None else ("pass" if self.passed else "fail")
 
     def as_json(self) -> dict:
-        """The fields, with a missing tolerance (NaN) as null."""
+        """The fields and the status, with a missing tolerance (NaN) as null."""
         d = asdict(self)
         d["tolerance"] = None if np.isnan(self.tolerance) else self.tolerance
+        d["status"] = self.status
         return d
+
+
+def summary(metrics: list[Metric]) -> str:
+    """``N of M judged metrics pass (K reported without a tolerance)``."""
+    judged = [m for m in metrics if m.passed is not None]
+    passed = sum(m.passed for m in judged)
+    return (
+        f"{passed} of {len(judged)} judged metrics pass "
+        f"({len(metrics) - len(judged)} reported without a tolerance)"
+    )
 
 
 def _save(fig, ax, path: Path, xlabel: str, ylabel: str, title: str = "") -> None:
@@ -1191,10 +1214,9 @@ def hydrostatic_long(quick: bool, out: Path) -> list[Metric]:
     steps = LONG_STEPS // 10 if quick else LONG_STEPS
     module, cls = RUN_CASES["hydrostatic"]
     p = make(cls, dict(resolution=10))
-    sim = module.build(p)
-    dt0, _ = sim.policy(0.0, p.g)
+    dt0, _ = module.build(p).policy(0.0, p.g)
     end = 1.02 * steps * dt0  # the adaptive step is at most dt0 in a column at rest
-    sim.t_end = end
+    sim = module.build(replace(p, end_time=end))
     com, bottom, hist = {}, [], []
 
     def centre(s):
@@ -1621,21 +1643,14 @@ CHOICES = {
 }
 
 
-def load_metrics(path: Path) -> list[Metric]:
-    """Metrics back from a ``metrics.json``."""
-    rows = json.loads(Path(path).read_text())
-    return [
-        Metric(**{**r, "tolerance": float("nan") if r["tolerance"] is None else r["tolerance"]})
-        for r in rows
-    ]
-
-
 def write_report(metrics: list[Metric], out: Path, quick: bool) -> None:
     (out / "metrics.json").write_text(json.dumps([m.as_json() for m in metrics], indent=1))
     lines = [
         f"# smoothflow validation ({'quick' if quick else 'full'})",
         "",
-        "| case | metric | value | tolerance | pass | resolution | wall s |",
+        summary(metrics) + ".",
+        "",
+        "| case | metric | value | tolerance | status | resolution | wall s |",
         "|---|---|---|---|---|---|---|",
     ]
     for m in metrics:
@@ -1643,7 +1658,7 @@ def write_report(metrics: list[Metric], out: Path, quick: bool) -> None:
         metric = m.metric.replace("|", "\\|")  # a literal bar inside a table cell
         lines.append(
             f"| {m.case} | {metric} | {m.value:.4g} | {tol} | "
-            f"{'yes' if m.passed else '**no**'} | {m.resolution} | {m.wall_s:.1f} |"
+            f"{'**fail**' if m.status == 'fail' else m.status} | {m.resolution} | {m.wall_s:.1f} |"
         )
     lines += [
         "",
