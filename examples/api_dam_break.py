@@ -31,7 +31,7 @@ sim = Simulation(
     Domain([-0.1, -0.1], [2.1, 4.0], [False, False]),
     scheme,
     end_time,
-    TimeStepPolicy(h=dx, c0=c0, nu=1e-6),
+    TimeStepPolicy(cfl=0.25),
     walls=Planes.open_box([2.0, 1.5]),
     out=out,
     output_interval=0.05,

@@ -9,10 +9,10 @@ from smoothflow._core import physics as core
 from smoothflow.cli import main
 from smoothflow.domain import Domain
 from smoothflow.geometry import lattice
-from smoothflow.heat import Heat
 from smoothflow.output import read_h5
 from smoothflow.params import ConfigError, NumericsParams, make
 from smoothflow.particles import FLUID, WALL, Particles
+from smoothflow.physics import Heat
 from smoothflow.render import snapshots
 from smoothflow.rheology import Rheology
 from smoothflow.scheme import Scheme
@@ -94,7 +94,7 @@ def test_heat_conduction_in_3d():
         Domain([0.0] * 3, [1.0] * 3, [True] * 3),
         scheme,
         1 / (chi * (2 * np.pi) ** 2),
-        TimeStepPolicy(h=dx, c0=1.0, nu=0.0, chi=chi),
+        TimeStepPolicy(),
     )
     heat0 = pa.T.sum()
     sim.run()
@@ -128,8 +128,7 @@ def test_a_wall_at_fixed_temperature_sits_on_the_wall_surface():
 def test_the_thermal_time_step_limit_binds_when_conduction_is_fast():
     sim = _wave(20)
     k = 20.0  # chi = 0.02 m^2/s: 0.125 h^2 / chi = 3.1e-4 s, below the acoustic 0.05 / 1 s
-    sim.policy = TimeStepPolicy(h=sim.policy.h, c0=sim.policy.c0, nu=0.0, chi=k / 1000.0, cfl=0.25)
-    sim.particles.k[:] = k
+    sim.particles.k[:] = k  # the thermal limit takes the largest conductivity of the fluid
     sim.t_end = 0.01
     sim.run()
     assert set(sim.stats.limit_counts) == {"thermal"}

@@ -1,9 +1,13 @@
 """Observed order of the time integrators on a 0-D problem (tier 1)."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
 from smoothflow.integrators import INTEGRATORS
+from smoothflow.physics import ViscousLimit
+from smoothflow.scheme import Scheme
 from smoothflow.timestep import TimeStepPolicy, clip_to
 
 OMEGA = 3.0
@@ -67,11 +71,16 @@ def test_kick_drift_kick_is_stable_for_the_acoustic_pair():
 
 
 def test_time_step_policy_and_clipping():
-    pol = TimeStepPolicy(h=0.01, c0=10.0, nu=1e-6, cfl=0.25)
-    dt, which = pol(u_max=1.0, a_max=9.81)
+    scheme = Scheme(dim=2, h=0.01, c0=10.0)
+    pol = TimeStepPolicy(cfl=0.25)
+    dt, which = pol(scheme.step_limits(u_max=1.0, a_max=9.81))
     assert which == "acoustic" and dt == pytest.approx(0.25 * 0.01 / 11.0)
-    dt, which = TimeStepPolicy(h=0.01, c0=10.0, nu=1.0, cfl=0.25)(0.0, 0.0)
+    limits = scheme.step_limits(0.0, 0.0) | ViscousLimit(nu=1.0, variable=False).limits(
+        SimpleNamespace(scheme=scheme, particles=None)
+    )
+    dt, which = pol(limits)
     assert which == "viscous" and dt == pytest.approx(0.25 * 0.125 * 1e-4)
+    assert TimeStepPolicy(dt_fixed=1e-3)(limits) == (1e-3, "fixed")
     assert clip_to(0.0, 0.3, 0.25) == 0.25
     assert clip_to(0.0, 0.2, 0.25) == 0.125  # two equal steps, no sliver
     assert clip_to(0.0, 0.1, 0.25) == 0.1

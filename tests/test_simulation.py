@@ -26,7 +26,7 @@ def _periodic_box(n_side=12, u=(0.7, -0.4), integrator="kdk"):
         wall="dynamic",
         g=(0.0, 0.0),
     )
-    policy = TimeStepPolicy(h=dx, c0=10.0, nu=1e-5, cfl=0.25)
+    policy = TimeStepPolicy(cfl=0.25)
     return Simulation(
         pa,
         Domain([0, 0], [1, 1], [True, True]),

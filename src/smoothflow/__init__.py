@@ -12,7 +12,9 @@ def _numba_cache_dir() -> str:
     when an inlined helper in another file does; keying the whole cache on
     the hash of every file with compiled code makes any edit recompile."""
     here = Path(__file__).parent
-    sources = sorted(here.glob("_core/*.py")) + [here / "kernels.py"]
+    sources = (
+        sorted(here.glob("_core/*.py")) + sorted(here.glob("physics/*.py")) + [here / "kernels.py"]
+    )
     digest = hashlib.sha1(b"".join(f.read_bytes() for f in sources)).hexdigest()[:16]
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
     return str(base / "smoothflow" / f"numba-{digest}")

@@ -156,8 +156,8 @@ def describe(
             f"{counts[i]} neighbours{val}"
         )
     pol = sim.policy
-    if pol.dt_fixed > 0 and pol.dt_fixed > 0.25 * pol.limits(0.0, 0.0)["acoustic"]:
-        limit = 0.25 * pol.limits(0.0, 0.0)["acoustic"]
+    limit = 0.25 * sim.scheme.step_limits(0.0, 0.0)["acoustic"]
+    if pol.dt_fixed > limit:
         lines.append(
             f"first suspect: the fixed dt = {pol.dt_fixed:.3g} s is {pol.dt_fixed / limit:.3g} x the acoustic "
             f"limit 0.25 h / c0 = {limit:.3g} s; lower dt, or set dt = 0 for the adaptive step"

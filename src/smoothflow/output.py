@@ -15,6 +15,8 @@ import numpy as np
 from pyevtk.hl import pointsToVTK
 from pyevtk.vtk import VtkGroup
 
+from .fields import FIELDS, Field
+
 
 @contextmanager
 def atomic(path: Path, mode: str = "w"):
@@ -39,31 +41,14 @@ def remove_partial(out: Path) -> int:
     return len(stale)
 
 
-#: field name -> (name in ParaView files, unit); HDF5 keeps the short name
-#: and stores the unit as the dataset's ``unit`` attribute
-FIELDS = {
-    "x": ("position", "m"),
-    "v": ("velocity", "m/s"),
-    "m": ("mass", "kg (per unit depth in 2D: kg/m)"),
-    "rho": ("density", "kg/m^3"),
-    "kind": ("kind", "0 fluid, 1 wall"),
-    "id": ("id", ""),
-    "p": ("pressure", "Pa"),
-    "speed": ("speed", "m/s"),
-    "T": ("temperature", "K"),
-    "k": ("conductivity", "W/(m K)"),
-}
+#: a derived snapshot field, besides the declared ones (:mod:`smoothflow.fields`)
+SPEED = Field("speed", "|u|", "m/s")
 
 
-def vtk_name(key: str) -> str:
-    """``density [kg/m^3]``: the field's ParaView name, with its unit."""
-    name, unit = FIELDS.get(key, (key, ""))
-    return f"{name} [{unit}]" if unit and key not in ("kind",) else name
-
-
-def _fields(pa) -> dict[str, np.ndarray]:
-    out = pa.arrays()
-    out["speed"] = np.linalg.norm(pa.v, axis=1)
+def _fields(pa) -> dict[str, tuple[Field, np.ndarray]]:
+    """The snapshot fields of ``pa`` (declared ``snapshot``) and the speed."""
+    out = {k: (FIELDS[k], a) for k, a in pa.arrays("snapshot").items()}
+    out["speed"] = (SPEED, np.linalg.norm(pa.v, axis=1))
     return out
 
 
@@ -99,7 +84,7 @@ def write_vtu(path: Path, pa) -> Path:
     tmp = path.with_name("." + path.stem + ".tmp")
     xyz = [np.ascontiguousarray(pa.x[:, d]) if d < pa.dim else np.zeros(pa.n) for d in range(3)]
     data = {}
-    for key, a in _fields(pa).items():
+    for key, (f, a) in _fields(pa).items():
         if key == "x":
             continue
         if a.ndim == 2:
@@ -108,7 +93,7 @@ def write_vtu(path: Path, pa) -> Path:
             )
         else:
             value = np.ascontiguousarray(a, dtype=np.float64 if a.dtype.kind == "f" else np.int32)
-        data[vtk_name(key)] = value
+        data[f.label] = value
     pointsToVTK(str(tmp), *xyz, data=data)
     os.replace(str(tmp) + ".vtu", path)
     return path
@@ -120,8 +105,8 @@ def write_h5(path: Path, pa, t: float, step: int, **attrs) -> None:
     path = Path(path)
     tmp = path.with_name("." + path.name + ".tmp")
     with h5py.File(tmp, "w") as f:
-        for key, a in _fields(pa).items():
-            f.create_dataset(key, data=a).attrs["unit"] = FIELDS.get(key, (key, ""))[1]
+        for key, (field, a) in _fields(pa).items():
+            f.create_dataset(key, data=a).attrs["unit"] = field.unit
         f.attrs["t"] = t
         f.attrs["step"] = step
         for k, v in attrs.items():

@@ -8,11 +8,12 @@ import difflib
 import math
 import types
 import typing
-from dataclasses import MISSING, dataclass, field, fields, replace
+from dataclasses import MISSING, dataclass, field, fields, make_dataclass, replace
 
-from .heat import Heat
 from .integrators import INTEGRATORS
 from .kernels import KERNELS
+from .physics import TERMS
+from .physics.heat import Heat
 from .rheology import MODELS, REGULARISATIONS, Rheology
 from .scheme import DIFFUSION, EOS, SHIFTING, VISCOSITY, WALLS
 
@@ -259,6 +260,27 @@ class NumericsParams:
             self.mu_max,
             self.regularisation,
         )
+
+
+def _with_term_keys(base):
+    """``base`` with one field per configuration key a physics term declares
+    (:attr:`smoothflow.physics.term.Term.params`): a term brings its keys
+    with it, and every case, the CLI, scene files and the docs take them."""
+    extra = []
+    taken = {f.name for f in fields(base)}
+    for T in TERMS:
+        for key, spec in T.params.items():
+            if key in taken:
+                raise ValueError(f"the physics term {T.name!r} declares the key {key!r} again")
+            taken.add(key)
+            extra.append((key, type(spec["default"]), param(**spec)))
+    if not extra:
+        return base
+    namespace = {"__doc__": base.__doc__, "__module__": base.__module__}
+    return make_dataclass(base.__name__, extra, bases=(base,), frozen=True, namespace=namespace)
+
+
+NumericsParams = _with_term_keys(NumericsParams)
 
 
 def _base_type(tp):

@@ -2,67 +2,49 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
-
 import numpy as np
+
+from .fields import FIELDS, of_role
 
 FLUID, WALL = 0, 1
 
 
-@dataclass
 class Particles:
     """Fluid and wall particles, told apart by ``kind``.
 
-    Attributes
-    ----------
-    x : (N, dim) float64
-        Position [m].
-    v : (N, dim) float64
-        Velocity [m/s]; for walls the prescribed wall velocity.
-    m : (N,) float64
-        Mass [kg] (per unit depth in 2D).
-    rho : (N,) float64
-        Density [kg/m^3].
-    kind : (N,) int8
-        0 fluid, 1 wall.
-    id : (N,) int64
-        Permanent particle number, unchanged by reordering.
-    p : (N,) float64
-        Pressure [Pa], from the equation of state (derived each step).
-    T : (N,) float64 or None
-        Temperature [K] (runs with heat conduction, :mod:`smoothflow.heat`).
-    k : (N,) float64 or None
-        Thermal conductivity [W/(m K)]; a wall particle with k > 0 holds its
-        temperature, with k = 0 it insulates.
+    One attribute per state field of :mod:`smoothflow.fields` (``x``, ``v``,
+    ``m``, ``rho``, ``kind``, ``id``, ``p`` and, with heat conduction, ``T``
+    and ``k``), each an array with the particles along its first axis. A
+    field not given takes its declared default; ``x``, ``m``, ``rho`` and
+    ``kind`` must be given; a field of an optional group (``T``, ``k``) is
+    None unless the whole group is given. Scalars broadcast.
     """
 
-    x: np.ndarray
-    v: np.ndarray
-    m: np.ndarray
-    rho: np.ndarray
-    kind: np.ndarray
-    id: np.ndarray = field(default=None)
-    p: np.ndarray = field(default=None)
-    T: np.ndarray = field(default=None)
-    k: np.ndarray = field(default=None)
-
-    def __post_init__(self):
-        self.x = np.array(self.x, dtype=np.float64)
-        n, dim = self.x.shape
-        if dim not in (1, 2, 3):
-            raise ValueError(f"positions must have 1, 2 or 3 columns, got {dim}")
-        self.v = np.array(np.broadcast_to(self.v, (n, dim)), dtype=np.float64)
-        self.m = np.array(np.broadcast_to(self.m, (n,)), dtype=np.float64)
-        self.rho = np.array(np.broadcast_to(self.rho, (n,)), dtype=np.float64)
-        self.kind = np.array(np.broadcast_to(self.kind, (n,)), dtype=np.int8)
-        self.id = np.arange(n, dtype=np.int64) if self.id is None else np.asarray(self.id, np.int64)
-        self.p = np.zeros(n) if self.p is None else np.asarray(self.p, np.float64)
-        if (self.T is None) != (self.k is None):
-            raise ValueError("T and k go together: give both (heat conduction) or neither")
-        if self.T is not None:
-            self.T = np.array(np.broadcast_to(self.T, (n,)), dtype=np.float64)
-            self.k = np.array(np.broadcast_to(self.k, (n,)), dtype=np.float64)
+    def __init__(self, **arrays):
+        unknown = [k for k in arrays if k not in FIELDS or FIELDS[k].role != "state"]
+        if unknown:
+            names = ", ".join(f.name for f in of_role("state", groups=_all_groups()))
+            raise ValueError(f"unknown particle field(s) {unknown}; fields: {names}")
+        x = np.asarray(arrays["x"], dtype=np.float64) if "x" in arrays else None
+        if x is None or x.ndim != 2 or x.shape[1] not in (1, 2, 3):
+            raise ValueError(
+                f"positions x must have shape (N, dim) with dim 1, 2 or 3, got "
+                f"{None if x is None else x.shape}"
+            )
+        n, dim = x.shape
+        groups = {f.group for f in FIELDS.values() if f.group and arrays.get(f.name) is not None}
+        for group in groups:
+            members = [f.name for f in of_role("state", (group,)) if f.group == group]
+            if any(arrays.get(m) is None for m in members):
+                raise ValueError(f"{' and '.join(members)} go together ({group}): give all or none")
+        self.groups = frozenset(groups)
+        for f in of_role("state", _all_groups()):
+            present = not f.group or f.group in groups
+            setattr(self, f.name, f.make(arrays.get(f.name), n, dim) if present else None)
         self._fluid = None
+
+    def __repr__(self) -> str:
+        return f"Particles(n={self.n}, dim={self.dim}, fields={list(self.arrays())})"
 
     @property
     def n(self) -> int:
@@ -80,35 +62,49 @@ class Particles:
             self._fluid = self.kind == FLUID
         return self._fluid
 
-    def arrays(self) -> dict[str, np.ndarray]:
-        """Every per-particle field by name (T and k only with heat conduction)."""
+    def add_group(self, group: str, **arrays) -> None:
+        """Give the particles an optional group of fields (``heat``: ``T``
+        and ``k``), each from ``arrays`` or its default."""
+        for f in of_role("state", (group,)):
+            if f.group == group:
+                setattr(self, f.name, f.make(arrays.get(f.name), self.n, self.dim))
+        self.groups = self.groups | {group}
+
+    def arrays(self, flag: str | None = None) -> dict[str, np.ndarray]:
+        """Every state field present by name; with ``flag`` (``checkpoint``,
+        ``snapshot`` or ``permute``) only those declared so."""
         return {
-            f.name: getattr(self, f.name) for f in fields(self) if getattr(self, f.name) is not None
+            f.name: getattr(self, f.name)
+            for f in of_role("state", self.groups)
+            if flag is None or getattr(f, flag)
         }
 
     def permute(self, order: np.ndarray) -> None:
         """Reorder every array by ``order`` (e.g. a cell sort, for locality)."""
-        for name, a in self.arrays().items():
+        for name, a in self.arrays("permute").items():
             setattr(self, name, np.ascontiguousarray(a[order]))
         self._fluid = None
 
     @classmethod
     def concat(cls, *parts: Particles) -> Particles:
-        """Join particle sets (ids renumbered from 0). If some carry a
-        temperature, the others get T = 0 K and k = 0 (insulating)."""
-        heat = {}
-        if any(q.T is not None for q in parts):
-            heat = {
-                f: np.concatenate(
-                    [getattr(q, f) if q.T is not None else np.zeros(q.n) for q in parts]
-                )
-                for f in ("T", "k")
-            }
-        return cls(
-            x=np.concatenate([q.x for q in parts]),
-            v=np.concatenate([q.v for q in parts]),
-            m=np.concatenate([q.m for q in parts]),
-            rho=np.concatenate([q.rho for q in parts]),
-            kind=np.concatenate([q.kind for q in parts]),
-            **heat,
-        )
+        """Join particle sets (ids renumbered from 0). A field of an optional
+        group that some parts carry takes its default in the others (no
+        temperature: T = 0 K and k = 0, insulating)."""
+        groups = set().union(*(q.groups for q in parts))
+        names = [f.name for f in of_role("state", groups) if f.name not in ("id", "p")]
+        out = {}
+        for name in names:
+            f = FIELDS[name]
+            out[name] = np.concatenate(
+                [
+                    getattr(q, name)
+                    if getattr(q, name, None) is not None
+                    else f.make(None, q.n, q.dim)
+                    for q in parts
+                ]
+            )
+        return cls(**out)
+
+
+def _all_groups() -> set[str]:
+    return {f.group for f in FIELDS.values() if f.group}

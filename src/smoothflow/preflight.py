@@ -106,7 +106,7 @@ def warnings(sim) -> list[str]:
                 )
     pol = sim.policy
     if pol.dt_fixed > 0:
-        limits = pol.limits(sc.u_ref, float(np.linalg.norm(sc.g)))
+        limits = sim.step_limits(sc.u_ref, float(np.linalg.norm(sc.g)))
         name = min(limits, key=limits.get)
         stable = CFL_STABLE * limits[name]
         if pol.dt_fixed > stable:

@@ -14,9 +14,10 @@ import numpy as np
 
 from ._core import physics as core
 from ._core import physics2d, physics3d
-from .heat import Heat
+from .fields import evolved, of_role
 from .kernels import Kernel
 from .particles import Particles
+from .physics.heat import Heat
 from .rheology import Rheology
 from .timing import Stopwatch
 
@@ -30,15 +31,13 @@ NO_T = np.zeros(0)
 
 EOS = {"tait": core.TAIT, "linear": core.LINEAR}
 #: viscous term -> what the explicit passes compute (``implicit``: none; the
-#: Morris term is solved after each kick instead, :meth:`Scheme.viscous_step`)
+#: Morris term is solved after each kick instead, :class:`~smoothflow.physics.ImplicitViscosity`)
 VISCOSITY = {
     "stress": core.VISC_STRESS,
     "morris": core.VISC_MORRIS,
     "implicit": core.VISC_NONE,
     "none": core.VISC_NONE,
 }
-#: tolerance (relative residual) and iteration cap of the implicit viscous solve
-IMPLICIT_TOL, IMPLICIT_MAX_ITER = 1e-8, 2000
 DIFFUSION = {"none": core.DIFF_NONE, "molteni": core.DIFF_MOLTENI, "fourtakas": core.DIFF_FOURTAKAS}
 WALLS = ("adami", "dynamic")
 SHIFTING = ("none", "sun2017")
@@ -178,13 +177,20 @@ class Scheme:
 
     @property
     def evolved(self) -> dict:
-        """State field <- its rate; a rate naming a particle field is a
-        drift. With heat conduction the temperature is advanced like the
-        density."""
-        out = {"x": "v", "rho": "drho_dt", "v": "dv_dt"}
-        if self.heat is not None:
-            out["T"] = "dT_dt"
-        return out
+        """State field <- its rate (declared in :mod:`smoothflow.fields`); a
+        rate naming a particle field is a drift. With heat conduction the
+        temperature is advanced like the density."""
+        return evolved(("heat",) if self.heat is not None else ())
+
+    def step_limits(self, u_max: float, a_max: float) -> dict[str, float]:
+        """The core's time-step limits [s], before the safety factor C: the
+        acoustic (CFL) limit ``h / (c0 + |u|max)`` of Monaghan (1992) and the
+        force limit ``sqrt(h / |a|max)``; the terms add theirs
+        (:mod:`smoothflow.physics`)."""
+        return {
+            "acoustic": self.h / (self.c0 + u_max),
+            "force": np.sqrt(self.h / a_max) if a_max > 0 else np.inf,
+        }
 
     def hydrostatic_g(self, period: np.ndarray) -> np.ndarray:
         """The part of the body force a pressure gradient balances at rest:
@@ -202,7 +208,7 @@ class Scheme:
     #: the drift-type fields); the others are drift-type
     kicked = ("v",)
 
-    def _pressure_and_walls(self, pa: Particles, nbrs, period, work, v=None) -> None:
+    def pressure_and_walls(self, pa: Particles, nbrs, period, work, v=None) -> None:
         """EOS (seed eq. 14), then the wall model's pressure and ghost
         velocity, from the velocities ``v`` (default ``pa.v``)."""
         v = pa.v if v is None else v
@@ -242,12 +248,11 @@ class Scheme:
     def density_rate(
         self, pa: Particles, nbrs, period: np.ndarray, work: Workspace, clock=NO_CLOCK
     ) -> None:
-        """Stages EOS, wall model, velocity gradient (and heat conduction):
-        writes ``drho_dt``, ``grad_v``, ``sigma`` (seed eqs. 12, 13, 15),
-        ``mu`` and ``dT_dt``. ``clock`` (a
+        """Stages EOS, wall model, velocity gradient: writes ``drho_dt``,
+        ``grad_v``, ``sigma`` (seed eqs. 12, 13, 15) and ``mu``. ``clock`` (a
         :class:`~smoothflow.timing.Stopwatch`) times each stage."""
         with clock("eos_walls"):
-            self._pressure_and_walls(pa, nbrs, period, work)
+            self.pressure_and_walls(pa, nbrs, period, work)
         W = self.W
         with clock("velocity_gradient"):
             PASSES.get(self.dim, core).velocity_gradient(
@@ -289,36 +294,6 @@ class Scheme:
             elif work.mu_value != self.mu:
                 work.mu[:] = self.mu
                 work.mu_value = self.mu
-        if self.heat is not None:
-            with clock("heat"):
-                args = (pa.x, pa.m, pa.rho)
-                core.wall_temperature(
-                    *args,
-                    pa.T,
-                    pa.k,
-                    pa.kind,
-                    nbrs.nbr_start,
-                    nbrs.nbr_j,
-                    period,
-                    self.h,
-                    W.id,
-                    W.sigma,
-                    work.T_seen,
-                )
-                core.heat_conduction(
-                    *args,
-                    work.T_seen,
-                    pa.k,
-                    pa.kind,
-                    nbrs.nbr_start,
-                    nbrs.nbr_j,
-                    period,
-                    self.h,
-                    W.id,
-                    W.sigma,
-                    self.heat.c_p,
-                    work.dT_dt,
-                )
 
     def acceleration(
         self, pa: Particles, nbrs, period: np.ndarray, work: Workspace, clock=NO_CLOCK
@@ -326,7 +301,7 @@ class Scheme:
         """Stages EOS, wall model, momentum: writes ``dv_dt`` (seed eq. 16),
         using the ``sigma`` of the last :meth:`density_rate`."""
         with clock("eos_walls"):
-            self._pressure_and_walls(pa, nbrs, period, work)
+            self.pressure_and_walls(pa, nbrs, period, work)
         W = self.W
         with clock("momentum"):
             PASSES.get(self.dim, core).momentum(
@@ -353,110 +328,33 @@ class Scheme:
                 work.dv_dt,
             )
 
-    def viscous_step(
-        self,
-        pa: Particles,
-        nbrs,
-        period: np.ndarray,
-        work: Workspace,
-        dt: float,
-        v_before: np.ndarray,
-    ) -> tuple:
-        """``viscosity = implicit``: advance the fluid velocities by the
-        viscous term over ``dt``, backward Euler
-        (:func:`~smoothflow._core.physics.implicit_viscosity`), with the
-        viscosities of the last evaluation; needs a neighbour list valid for
-        ``pa.x``. The walls' ghost velocities come from the velocities
-        before the kick, ``v_before``: from the kicked ones they would lead
-        the solution by the kick (F dt) and leave a channel's steady profile
-        off by as much (16 % low, measured); from ``v_before`` the steady
-        state is exact. Returns (CG iterations, residual)."""
-        W = self.W
-        self._pressure_and_walls(pa, nbrs, period, work, v=v_before)
-        return core.implicit_viscosity(
-            pa.x,
-            pa.m,
-            pa.rho,
-            pa.kind,
-            nbrs.nbr_start,
-            nbrs.nbr_j,
-            period,
-            self.h,
-            W.id,
-            W.sigma,
-            work.mu,
-            work.v_visc,
-            dt,
-            pa.v.copy(),
-            pa.v,
-            IMPLICIT_TOL,
-            IMPLICIT_MAX_ITER,
-        )
-
-    def shift(self, pa: Particles, nbrs, period: np.ndarray, work: Workspace) -> None:
-        """Particle shifting (``shifting = sun2017``): writes ``work.dr``;
-        the caller moves the fluid by it. Needs a neighbour list valid for
-        ``pa.x``."""
-        W = self.W
-        w_dx = W(np.array([self.dx]), self.h)[0][0]
-        core.shifting(
-            pa.x,
-            pa.m,
-            pa.rho,
-            pa.kind,
-            nbrs.nbr_start,
-            nbrs.nbr_j,
-            period,
-            self.h,
-            W.id,
-            W.sigma,
-            w_dx,
-            self.shift_coef,
-            0.1 * self.dx,
-            work.dr,
-        )
-
 
 class Workspace:
-    """Rate and scratch arrays, allocated once for N particles.
+    """Rate and scratch arrays for N particles: one attribute per ``work``
+    field of :mod:`smoothflow.fields` (``dv_dt``, ``drho_dt``, ``dT_dt``,
+    ``grad_v``, ``sigma``, ``mu``, ``v_visc``, ``dr``, ``near_fluid``,
+    ``T_seen``), allocated once.
 
-    Attributes
-    ----------
-    dv_dt : (N, dim)   acceleration [m/s^2]
-    drho_dt : (N,)     density rate [kg/m^3/s]
-    grad_v : (N, dim, dim)  <grad u>, ``grad_v[i, a, b] = du_a/dx_b`` [1/s]
-    sigma : (N, dim, dim)   viscous stress [Pa]
-    v_visc : (N, dim)  velocity seen by viscous terms (ghost velocity on walls)
-    dr : (N, dim)      particle shift of the last :meth:`Scheme.shift` [m]
-    near_fluid : (N,)  wall particles with a fluid neighbour, for the neighbour
-                       list build ``near_fluid_build`` (list id, build count)
-    mu : (N,)          viscosity of each fluid particle [Pa s] (the constant
-                       ``mu_value`` for a Newtonian fluid)
-    dT_dt : (N,)       temperature rate [K/s] (heat conduction)
-    T_seen : (N,)      temperature the heat equation sees (ghost values on
-                       walls held at a temperature) [K]
+    Besides the fields, ``near_fluid_build`` is the neighbour-list build
+    (list id, build count) that ``near_fluid`` belongs to, and ``mu_value``
+    the constant viscosity ``mu`` holds for a Newtonian fluid.
     """
 
     def __init__(self, n: int, dim: int):
-        self.dv_dt = np.zeros((n, dim))
-        self.drho_dt = np.zeros(n)
-        self.grad_v = np.zeros((n, dim, dim))
-        self.sigma = np.zeros((n, dim, dim))
-        self.v_visc = np.zeros((n, dim))
-        self.dr = np.zeros((n, dim))
-        self.near_fluid = np.ones(n, np.bool_)
+        for f in of_role("work"):
+            setattr(self, f.name, f.make(None, n, dim))
         self.near_fluid_build = None
-        self.mu = np.zeros(n)
         self.mu_value = None
-        self.dT_dt = np.zeros(n)
-        self.T_seen = np.zeros(n)
 
     def rates(self) -> dict[str, np.ndarray]:
-        """The rate arrays by the names used in :attr:`Scheme.evolved`."""
-        return {"dv_dt": self.dv_dt, "drho_dt": self.drho_dt, "dT_dt": self.dT_dt}
+        """The rate arrays by the names the state fields declare."""
+        return {r: getattr(self, r) for r in evolved(("heat",)).values() if hasattr(self, r)}
+
+    def arrays(self, flag: str) -> dict[str, np.ndarray]:
+        """The work fields declared ``flag`` (``checkpoint``, ``permute``)."""
+        return {f.name: getattr(self, f.name) for f in of_role("work") if getattr(f, flag)}
 
     def permute(self, order: np.ndarray) -> None:
-        for name, a in vars(self).items():
-            if isinstance(a, np.ndarray):
-                setattr(self, name, np.ascontiguousarray(a[order]))
+        for name, a in self.arrays("permute").items():
+            setattr(self, name, np.ascontiguousarray(a[order]))
         self.near_fluid_build = None

@@ -22,14 +22,16 @@ from pathlib import Path
 import numpy as np
 
 from . import checkpoint
-from ._core.update import axpy, fluid_extremes, wrap_periodic
+from ._core.update import fluid_extremes, wrap_periodic
 from .domain import Domain
+from .fields import of_role
 from .guard import BlowUp, Guard, describe
 from .integrators import INTEGRATORS
 from .measure import Integrals
 from .neighbours import CellList
 from .output import VTUSeries, plot_state, remove_partial, write_h5, write_vtu
 from .particles import Particles
+from .physics import terms_for
 from .scheme import Scheme, Workspace
 from .timestep import TimeStepPolicy, clip_to
 from .timing import Stopwatch
@@ -114,10 +116,9 @@ class Simulation:
         Rollbacks allowed before giving up.
     config : str
         The run's configuration (TOML text), stored in every checkpoint.
-    moving : array of int or None
-        Ids of wall particles that move with their velocity (a piston); the
-        other walls carry their velocity in place (a lid). They are moved
-        after each step, ``x <- x + dt v``.
+    terms : sequence of Term
+        Physics terms besides those the scheme's options call for
+        (:func:`smoothflow.physics.terms_for`): moving walls, XSPH, ...
     """
 
     def __init__(
@@ -140,7 +141,7 @@ class Simulation:
         on_blowup: str = "stop",
         retries: int = 3,
         config: str = "",
-        moving=None,
+        terms=(),
     ):
         if on_blowup not in ("stop", "rollback"):
             raise ValueError(f"on_blowup = {on_blowup!r}: allowed: stop, rollback")
@@ -148,23 +149,12 @@ class Simulation:
             raise ValueError(
                 f"dimensions differ: particles {particles.dim}, domain {domain.dim}, scheme {scheme.dim}"
             )
-        if scheme.heat is not None and particles.T is None:
-            raise ValueError(
-                "the scheme conducts heat (scheme.heat) but the particles carry no temperature: "
-                "give Particles T and k"
-            )
         self.particles = particles
         self.domain = domain
         self.scheme = scheme
         self.t_end = float(t_end)
         self.policy = policy
         self.integrator = INTEGRATORS[integrator](scheme.evolved, scheme.kicked)
-        if scheme.viscosity == "implicit":
-            if integrator != "kdk":
-                raise ValueError(
-                    "viscosity = 'implicit' needs integrator = 'kdk' (the solve follows each kick)"
-                )
-            self.integrator.after_kick = self._implicit_viscosity
         self.walls = walls
         self.out = Path(out) if out is not None else None
         self.output_interval = output_interval
@@ -203,8 +193,27 @@ class Simulation:
         self.config = config
         #: one entry per rollback: time, step, check that failed, new cfl
         self.rollbacks: list[dict] = []
-        self.moving_ids = np.asarray([] if moving is None else moving, np.int64)
-        self._moving = None
+        #: the physics terms, in the order their hooks run
+        self.terms = terms_for(scheme, extra=terms)
+        for term in self.terms:
+            for group in term.groups:
+                if group not in particles.groups:
+                    need = " and ".join(f.name for f in of_role("state", (group,)) if f.group)
+                    raise ValueError(
+                        f"the physics term {term.name!r} needs the particle fields {need} "
+                        f"({group}): give them to Particles"
+                    )
+        self._hooks = {
+            hook: [t for t in self.terms if t.overrides(hook)]
+            for hook in ("limits", "rates", "after_kick", "after_step")
+        }
+        if self._hooks["after_kick"]:
+            names = ", ".join(repr(t.name) for t in self._hooks["after_kick"])
+            if integrator != "kdk":
+                raise ValueError(
+                    f"the physics term(s) {names} act after each kick: they need integrator = 'kdk'"
+                )
+            self.integrator.after_kick = self._after_kick
         self._ke = 0.0
         self._dt_first = 0.0
         self._backup = None
@@ -251,6 +260,9 @@ class Simulation:
                     "|u| [m/s]",
                 ) from None
             self.scheme.density_rate(pa, self.neighbours, self.period, self.work, self.clock)
+            for term in self._hooks["rates"]:
+                with self.clock(term.name):
+                    term.rates(self)
         if "dv_dt" in names:
             self.scheme.acceleration(pa, self.neighbours, self.period, self.work, self.clock)
             self.stats.rhs_evaluations += 1
@@ -270,7 +282,8 @@ class Simulation:
         order = self.neighbours.order
         self.particles.permute(order)
         self.work.permute(order)
-        self._moving = None
+        for term in self.terms:
+            term.reset()
         self.neighbours.invalidate()
         if self.integrator.rates is not None:
             self.integrator.rates = self.work.rates()
@@ -347,18 +360,21 @@ class Simulation:
         (time, step, time-step state, counters, configuration)."""
         pa = self.particles
         groups = {
-            "particles": {k: a.copy() for k, a in pa.arrays().items()},
+            "particles": {k: a.copy() for k, a in pa.arrays("checkpoint").items()},
             "schedule": {"next_t": np.array([c.next_t for c in self.callbacks], float)},
             "neighbours": self.neighbours.state(),
         }
         if self.integrator.rates is not None:
             # the viscosities too: the implicit viscous solve after the next kick uses them
-            groups["rates"] = {"dv_dt": self.work.dv_dt.copy(), "mu": self.work.mu.copy()}
+            groups["rates"] = {k: a.copy() for k, a in self.work.arrays("checkpoint").items()}
         if self.vtu is not None:
             groups["series"] = {"t": np.array([t for t, _ in self.vtu.entries], float)}
         for k, rec in enumerate(self._measures()):
             if hasattr(rec, "state"):
                 groups[f"recorder{k}"] = rec.state()
+        for term in self.terms:
+            if term.state():
+                groups[f"term_{term.name}"] = term.state()
         stats = asdict(self.stats)
         del stats["session_steps"], stats["wall_s"]
         attrs = dict(
@@ -395,14 +411,15 @@ class Simulation:
                 f"the checkpoint is {pa.dim}D and this run {self.domain.dim}D"
             )
         self.particles = pa
-        self._moving = None
+        for term in self.terms:
+            term.reset()
+            term.restore(groups.get(f"term_{term.name}", {}))
         self.work = Workspace(pa.n, pa.dim)
         self.hits = np.zeros(pa.n, np.int32)
         self.integrator.invalidate()
         if "rates" in groups:
-            self.work.dv_dt[:] = groups["rates"]["dv_dt"]
-            if "mu" in groups["rates"]:
-                self.work.mu[:] = groups["rates"]["mu"]
+            for name, a in groups["rates"].items():
+                getattr(self.work, name)[:] = a
             self.integrator.rates = self.work.rates()
         self.neighbours.restore(groups.get("neighbours", {}), pa.x)
         self.t, self.step_count = float(attrs["t"]), int(attrs["step"])
@@ -521,33 +538,19 @@ class Simulation:
         self.stats.max_density_error = max(self.stats.max_density_error, err)
         return u, a
 
-    def _implicit_viscosity(self, dt: float, v_before: np.ndarray) -> None:
-        """The viscous part of a kick of ``dt``, solved implicitly
-        (:meth:`Scheme.viscous_step`): the kick of the other forces comes
-        first, so that the drift sees velocities near the viscous balance."""
-        with self.clock("implicit_viscosity"):
-            self.neighbours.update(self.particles.x)
-            it, _ = self.scheme.viscous_step(
-                self.particles, self.neighbours, self.period, self.work, dt, v_before
-            )
-            self.stats.cg_iterations += it
+    def _after_kick(self, dt: float, v_before: np.ndarray) -> None:
+        """The terms' ``after_kick`` hooks (the implicit viscous solve)."""
+        for term in self._hooks["after_kick"]:
+            with self.clock(term.name):
+                term.after_kick(self, dt, v_before)
 
-    def _nu_max(self) -> float | None:
-        """The kinematic viscosity of the viscous step limit: for a
-        non-Newtonian or temperature-dependent viscosity the largest of the
-        particles', but at least the policy's (``mu``, which then stands
-        for the viscosity expected: a shear-thickening fluid at rest has
-        almost none, and its first steps would be unbounded); None for one
-        viscosity (the policy's) and for the implicit solve (no limit)."""
-        if (
-            not self.scheme.variable_mu
-            or self.scheme.viscosity == "implicit"
-            or not self.particles.fluid.any()
-        ):
-            return None
-        return max(
-            self.policy.nu, float(self.work.mu[self.particles.fluid].max()) / self.scheme.rho0
-        )
+    def step_limits(self, u_max: float, a_max: float) -> dict[str, float]:
+        """Every time-step limit by name [s], before the safety factor: the
+        scheme's (acoustic, force) and the terms' (viscous, thermal, ...)."""
+        limits = self.scheme.step_limits(u_max, a_max)
+        for term in self._hooks["limits"]:
+            limits.update(term.limits(self))
+        return limits
 
     def _keep_diagnosis(self, exc: BlowUp) -> None:
         """Write ``blowup/``: the diagnosis, the failed state and the last
@@ -631,7 +634,7 @@ class Simulation:
         with clock("step"):
             with clock("diagnose"):
                 u, a = self.diagnose()
-                dt, limit = self.policy(u, a, self._nu_max())
+                dt, limit = self.policy(self.step_limits(u, a))
                 if limit != "fixed":
                     self._dt_first = self._dt_first or dt
                     if self.guard is not None:
@@ -642,17 +645,8 @@ class Simulation:
             self.dt = clip_to(self.t, dt, t_next)
             self.dt_limit = limit
             self.integrator.step(self.particles, self.rhs, self.constrain, self.dt)
-            if self.moving_ids.size:
-                if self._moving is None:
-                    self._moving = np.isin(self.particles.id, self.moving_ids)
-                axpy(self.particles.x, self.dt, self.particles.v, self._moving)
-            if self.scheme.shifting != "none":
-                with clock("shifting"):
-                    pa = self.particles
-                    self.neighbours.update(pa.x)
-                    self.scheme.shift(pa, self.neighbours, self.period, self.work)
-                    axpy(pa.x, 1.0, self.work.dr, pa.fluid)
-                self.constrain()
+            for term in self._hooks["after_step"]:
+                term.after_step(self, self.dt)
             # land exactly on scheduled times
             self.t = t_next if self.dt == t_next - self.t else self.t + self.dt
             self.step_count += 1

@@ -619,11 +619,27 @@ def _viscous_matvec(nbr_start, nbr_j, coef, diag, fluid, u, out):
         out[i] = s
 
 
+#: rows per block of :func:`_weighted_dot`
+DOT_BLOCK = 2048
+
+
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
 def _weighted_dot(a, b, w):
+    """``sum_i w_i a_i b_i``, deterministic: partial sums over fixed blocks of
+    rows, added in block order. (A ``prange`` reduction leaves the order to
+    the threading layer: under TBB, whose scheduling is dynamic, the same
+    run gave different round-off, and restarts were not bit-identical.)"""
+    n = a.shape[0]
+    blocks = (n + DOT_BLOCK - 1) // DOT_BLOCK
+    part = np.zeros(blocks)
+    for k in nb.prange(blocks):
+        s = 0.0
+        for i in range(k * DOT_BLOCK, min(n, (k + 1) * DOT_BLOCK)):
+            s += w[i] * a[i] * b[i]
+        part[k] = s
     s = 0.0
-    for i in nb.prange(a.shape[0]):
-        s += w[i] * a[i] * b[i]
+    for k in range(blocks):
+        s += part[k]
     return s
 
 

@@ -1,7 +1,7 @@
-"""The two pair passes of :mod:`.physics`, written out for 2D.
+"""The two pair passes of :mod:`smoothflow._core.physics`, written out for 2D.
 
-Same equations, arguments and results as :func:`.physics.velocity_gradient`
-and :func:`.physics.momentum` (the tests hold both to the NumPy oracle).
+Same equations, arguments and results as :func:`smoothflow._core.physics.velocity_gradient`
+and :func:`smoothflow._core.physics.momentum` (the tests hold both to the NumPy oracle).
 The generic passes carry three components whatever the dimension, and
 LLVM may not drop the zero ones (``0 * x`` is not 0 for non-finite ``x``,
 and NaN must still reach the blow-up checks); here every sum has exactly

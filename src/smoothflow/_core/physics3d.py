@@ -1,4 +1,4 @@
-"""The two pair passes of :mod:`.physics`, written out for 3D.
+"""The two pair passes of :mod:`smoothflow._core.physics`, written out for 3D.
 
 As :mod:`.physics2d` (branch-free minimum image, per-pair weights instead
 of branches, every component named), with three components.

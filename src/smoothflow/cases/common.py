@@ -11,6 +11,7 @@ from ..geometry import tank_walls
 from ..guard import Guard
 from ..params import NumericsParams, default, param
 from ..particles import FLUID, WALL, Particles
+from ..physics import MovingWalls, from_params
 from ..scheme import Scheme
 from ..simulation import Simulation
 from ..timestep import TimeStepPolicy
@@ -134,21 +135,19 @@ def simulation_for(
     out,
     name: str,
     walls: Planes | None = None,
-    moving=None,
+    moving=(),
 ) -> Simulation:
-    """The run the numerical parameters describe: time-step policy (with the
-    viscous limit unless the viscous term is off), integrator, outputs and
-    neighbour-list settings. With heat conduction, particles without a
+    """The run the numerical parameters describe: time-step policy, physics
+    terms (those the parameters call for, and moving walls: the wall
+    particle ids ``moving``), integrator, outputs and neighbour-list
+    settings. With heat conduction, particles without a
     temperature get ``T0`` (fluid with the fluid's conductivity, walls
     insulating)."""
     if scheme.heat is not None and particles.T is None:
-        particles.T = np.full(particles.n, params.T0)
-        particles.k = np.where(particles.kind == FLUID, params.conductivity, 0.0)
-    nu = params.mu / params.rho0 if params.viscosity not in ("none", "implicit") else 0.0
-    chi = scheme.heat.diffusivity(params.rho0) if scheme.heat is not None else 0.0
-    policy = TimeStepPolicy(
-        h=scheme.h, c0=scheme.c0, nu=nu, chi=chi, cfl=params.cfl, dt_fixed=params.dt
-    )
+        particles.add_group(
+            "heat", T=params.T0, k=np.where(particles.kind == FLUID, params.conductivity, 0.0)
+        )
+    policy = TimeStepPolicy(cfl=params.cfl, dt_fixed=params.dt)
     guard = Guard(
         density=params.guard_density,
         energy_jump=params.guard_energy_jump,
@@ -172,5 +171,5 @@ def simulation_for(
         checkpoint_seconds=params.checkpoint_seconds,
         on_blowup=params.on_blowup,
         retries=params.retries,
-        moving=moving,
+        terms=from_params(params) + ([MovingWalls(moving)] if len(moving) else []),
     )

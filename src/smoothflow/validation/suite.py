@@ -1214,7 +1214,8 @@ def hydrostatic_long(quick: bool, out: Path) -> list[Metric]:
     steps = LONG_STEPS // 10 if quick else LONG_STEPS
     module, cls = RUN_CASES["hydrostatic"]
     p = make(cls, dict(resolution=10))
-    dt0, _ = module.build(p).policy(0.0, p.g)
+    first = module.build(p)
+    dt0, _ = first.policy(first.step_limits(0.0, p.g))
     end = 1.02 * steps * dt0  # the adaptive step is at most dt0 in a column at rest
     sim = module.build(replace(p, end_time=end))
     com, bottom, hist = {}, [], []

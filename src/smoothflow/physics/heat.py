@@ -3,7 +3,7 @@
 Each particle carries a temperature ``T`` and a conductivity ``k``; the
 fluid's temperature follows the heat equation ``rho c_p dT/dt =
 div(k grad T)`` in the SPH form of Cleary & Monaghan (1999)
-(:func:`smoothflow._core.physics.heat_conduction`). Wall particles with
+(:class:`HeatConduction`). Wall particles with
 ``k > 0`` hold their temperature (a heated or cooled wall), walls with
 ``k = 0`` insulate. The temperature enters the viscosity through the
 exponential law::
@@ -26,6 +26,11 @@ non-Newtonian fluid animation for melting objects", SIBGRAPI 2006.
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+import numpy as np
+
+from .._core import physics as core
+from .term import Term
 
 
 @dataclass(frozen=True)
@@ -59,3 +64,42 @@ class Heat:
     def diffusivity(self, rho0: float) -> float:
         """Thermal diffusivity ``k / (rho0 c_p)`` [m^2/s]."""
         return self.k / (rho0 * self.c_p)
+
+
+class HeatConduction(Term):
+    """``heat = cleary_monaghan``: the temperature rate of every fluid
+    particle (:func:`smoothflow._core.physics.heat_conduction`), with the
+    ghost temperatures of walls held at a temperature
+    (:func:`~smoothflow._core.physics.wall_temperature`), and the diffusion
+    limit of the time step ``0.125 h^2 / chi``, ``chi = k / (rho0 c_p)`` with
+    the largest conductivity of the fluid (Cleary & Monaghan 1999; the same
+    limit as the viscous one of Morris et al. 1997)."""
+
+    name = "heat"
+    groups = ("heat",)
+
+    def __init__(self, heat: Heat):
+        self.heat = heat
+        self._chi = None
+
+    @classmethod
+    def from_scheme(cls, scheme):
+        return cls(scheme.heat) if scheme.heat is not None else None
+
+    def reset(self) -> None:
+        self._chi = None
+
+    def limits(self, model) -> dict[str, float]:
+        pa = model.particles
+        if self._chi is None:
+            k = float(pa.k[pa.fluid].max()) if pa.fluid.any() else 0.0
+            self._chi = k / (model.scheme.rho0 * self.heat.c_p)
+        return {"thermal": 0.125 * model.scheme.h**2 / self._chi if self._chi > 0 else np.inf}
+
+    def rates(self, model) -> None:
+        pa, nbrs, work, sc = model.particles, model.neighbours, model.work, model.scheme
+        W = sc.W
+        args = (pa.x, pa.m, pa.rho)
+        lists = (nbrs.nbr_start, nbrs.nbr_j, model.period, sc.h, W.id, W.sigma)
+        core.wall_temperature(*args, pa.T, pa.k, pa.kind, *lists, work.T_seen)
+        core.heat_conduction(*args, work.T_seen, pa.k, pa.kind, *lists, self.heat.c_p, work.dT_dt)
