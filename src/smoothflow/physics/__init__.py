@@ -11,6 +11,7 @@ from .moving_walls import MovingWalls
 from .shifting import Shifting
 from .term import Term
 from .viscosity import ImplicitViscosity, ViscousLimit
+from .xsph import XSPH
 
 #: every term class, in the order their hooks run
 TERMS: tuple[type[Term], ...] = (
@@ -18,6 +19,7 @@ TERMS: tuple[type[Term], ...] = (
     ImplicitViscosity,
     HeatConduction,
     MovingWalls,
+    XSPH,
     Shifting,
 )
 
@@ -50,4 +52,5 @@ __all__ = [
     "MovingWalls",
     "Shifting",
     "ViscousLimit",
+    "XSPH",
 ]
