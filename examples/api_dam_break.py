@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 
-from smoothflow import Domain, Particles, Scheme, Simulation
+from smoothflow import Domain, Model, Particles, Scheme, Simulation
 from smoothflow.geometry import lattice, tank_walls
 from smoothflow.measure import Probes
 from smoothflow.particles import FLUID, WALL
@@ -26,17 +26,15 @@ particles = Particles.concat(
     Particles(x=walls, v=0.0, m=rho0 * dx**2, rho=rho0, kind=WALL),
 )
 scheme = Scheme(dim=2, h=dx, c0=c0, rho0=rho0, kernel="quintic", alpha=0.02, g=(0.0, -9.81), dx=dx)
-sim = Simulation(
+model = Model(
     particles,
     Domain([-0.1, -0.1], [2.1, 4.0], [False, False]),
     scheme,
-    end_time,
-    TimeStepPolicy(cfl=0.25),
     walls=Planes.open_box([2.0, 1.5]),
-    out=out,
-    output_interval=0.05,
     skin=0.05,
-    name="API dam break",
+)
+sim = Simulation(
+    model, end_time, TimeStepPolicy(cfl=0.25), out=out, output_interval=0.05, name="API dam break"
 )
 sim.record(Probes(sim, {"right_wall": [2.0, 0.05]}, interval=0.005))
 stats = sim.run(progress=True)

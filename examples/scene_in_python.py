@@ -24,7 +24,7 @@ for left in (0.5, 0.7, 0.9):
     }
     sim = scene.build(scene.load(description), out=f"{out}/left_{left}")
     sim.run()
-    level = sim.recorders[0].array()[:, 1]
+    level = sim.measures["gauges"].array()[:, 1]
     print(
         f"left depth {left} m: water level at the left wall between {level.min():.3f} and {level.max():.3f} m"
     )

@@ -110,7 +110,7 @@ def test_hydrostatic_tank_pressure():
     assert np.nanmax(np.abs(pr[:-3] - exact[:-3])) / scale < 0.02
     fluid = sim.particles.fluid
     assert np.linalg.norm(sim.particles.v[fluid], axis=1).max() < 0.05 * np.sqrt(p.g * p.H)
-    assert not sim.walls.outside(sim.particles.x[fluid]).any()
+    assert not sim.model.walls.outside(sim.particles.x[fluid]).any()
 
 
 def test_dam_break_front_against_martin_moyce():
@@ -126,7 +126,7 @@ def test_dam_break_front_against_martin_moyce():
         assert front_error(TZ, which, shift=TIME_SHIFT).max() < 0.10, which
         assert front_error(TZ, which).max() < 0.20, which
     fluid = sim.particles.fluid
-    assert not sim.walls.outside(sim.particles.x[fluid]).any()
+    assert not sim.model.walls.outside(sim.particles.x[fluid]).any()
     assert sim.stats.max_density_error < 0.1
 
 
@@ -136,7 +136,7 @@ def test_interrupt_finishes_the_step_and_keeps_the_state(tmp_path):
     import signal
 
     sim = _build("hydrostatic", out=tmp_path, resolution=8, end_time=1.0, output_interval=0.5)
-    sim.add_callback(0.01, lambda s: os.kill(os.getpid(), signal.SIGINT) if s.t >= 0.02 else None)
+    sim.add_callback(lambda s: os.kill(os.getpid(), signal.SIGINT) if s.t >= 0.02 else None, 0.01)
     sim.run()
     assert sim.interrupted and 0.02 <= sim.t < 0.05
     fields, attrs = read_h5(tmp_path / "h5" / f"snap_{sim.snapshots - 1:05d}.h5")

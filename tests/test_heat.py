@@ -9,6 +9,7 @@ from smoothflow._core import physics as core
 from smoothflow.cli import main
 from smoothflow.domain import Domain
 from smoothflow.geometry import lattice
+from smoothflow.model import Model
 from smoothflow.output import read_h5
 from smoothflow.params import ConfigError, NumericsParams, make
 from smoothflow.particles import FLUID, WALL, Particles
@@ -90,9 +91,7 @@ def test_heat_conduction_in_3d():
     )
     chi = heat.diffusivity(1000.0)
     sim = Simulation(
-        pa,
-        Domain([0.0] * 3, [1.0] * 3, [True] * 3),
-        scheme,
+        Model(pa, Domain([0.0] * 3, [1.0] * 3, [True] * 3), scheme),
         1 / (chi * (2 * np.pi) ** 2),
         TimeStepPolicy(),
     )

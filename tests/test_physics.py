@@ -90,6 +90,8 @@ def test_morris_viscosity_and_gravity_match_reference():
         diffusion="none",
         wall="dynamic",
         g=(0.0, -9.81),
+        kernel="wendland_c2",
+        alpha=0.0,
     )
     x, v, m, rho = pa.x.copy(), pa.v.copy(), pa.m.copy(), pa.rho.copy()
     work = _rates(pa, s, domain)
@@ -109,9 +111,28 @@ def test_density_diffusion_matches_reference(kind):
     g = (0.0, -9.81)
     c0, delta = 30.0, 0.1
     s = Scheme(
-        dim=2, h=1.3 * dx, c0=c0, viscosity="none", diffusion=kind, delta=delta, wall="dynamic", g=g
+        dim=2,
+        h=1.3 * dx,
+        c0=c0,
+        viscosity="none",
+        diffusion=kind,
+        delta=delta,
+        wall="dynamic",
+        g=g,
+        kernel="wendland_c2",
+        alpha=0.0,
     )
-    base = Scheme(dim=2, h=1.3 * dx, c0=c0, viscosity="none", diffusion="none", wall="dynamic", g=g)
+    base = Scheme(
+        dim=2,
+        h=1.3 * dx,
+        c0=c0,
+        viscosity="none",
+        diffusion="none",
+        wall="dynamic",
+        g=g,
+        kernel="wendland_c2",
+        alpha=0.0,
+    )
     x, rho = pa.x.copy(), pa.rho.copy()
     d_with = _rates(Particles(**{k: a.copy() for k, a in pa.arrays().items()}), s, domain).drho_dt
     d_without = _rates(pa, base, domain).drho_dt
@@ -143,7 +164,16 @@ def test_adami_wall_pressure_and_ghost_velocity():
     pa = Particles(x=x, v=v, m=1000 * dx**2, rho=rho, kind=kind)
     g = (0.0, -9.81)
     s = Scheme(
-        dim=2, h=1.3 * dx, c0=20.0, viscosity="stress", mu=1e-3, diffusion="none", wall="adami", g=g
+        dim=2,
+        h=1.3 * dx,
+        c0=20.0,
+        viscosity="stress",
+        mu=1e-3,
+        diffusion="none",
+        wall="adami",
+        g=g,
+        kernel="wendland_c2",
+        alpha=0.0,
     )
     domain = Domain([-0.3, -0.3], [1.3, 0.6], [False, False])
     work = _rates(pa, s, domain)
@@ -205,6 +235,7 @@ def test_pair_forces_conserve_linear_momentum():
             diffusion="molteni",
             wall="dynamic",
             g=(0.0, 0.0),
+            kernel="wendland_c2",
         )
         work = _rates(pa, s, domain)
         total = (pa.m[:, None] * work.dv_dt).sum(0)
@@ -230,6 +261,7 @@ def test_velocity_gradient_exact_for_linear_field(dim):
         wall="dynamic",
         g=(0.0,) * dim,
         kernel="quintic",
+        alpha=0.0,
     )
     pa = Particles(x=x, v=x @ A.T, m=1000 * dx**dim, rho=1000.0, kind=FLUID)
     work = _rates(pa, s, Domain([0.0] * dim, [L] * dim, [False] * dim))
@@ -263,6 +295,7 @@ def test_written_out_passes_equal_the_generic_ones(dim, visc):
         diffusion="fourtakas",
         wall="adami",
         g=g,
+        kernel="wendland_c2",
     )
     work = _rates(pa, s, domain)
     assert PASSES[dim] is not generic
@@ -333,7 +366,7 @@ def test_pressure_balances_the_body_force_only_along_walled_axes():
     components along non-periodic axes; momentum keeps the whole force."""
     from smoothflow.scheme import Scheme
 
-    sc = Scheme(dim=2, h=0.01, c0=10.0, g=(1.0, -9.81))
+    sc = Scheme(dim=2, h=0.01, c0=10.0, g=(1.0, -9.81), kernel="wendland_c2", alpha=0.0)
     np.testing.assert_array_equal(sc.hydrostatic_g(np.array([0.5, 0.0, 0.0])), [0.0, -9.81, 0.0])
     np.testing.assert_array_equal(sc.hydrostatic_g(np.zeros(3)), [1.0, -9.81, 0.0])
     np.testing.assert_array_equal(sc.g3, [1.0, -9.81, 0.0])

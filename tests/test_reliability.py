@@ -390,7 +390,7 @@ def test_injected_nan_is_caught_with_the_particle_named():
         if s.t > 0.05:
             s.particles.v[s.particles.id == victim] = np.nan
 
-    sim.add_callback(0.01, inject)
+    sim.add_callback(inject, 0.01)
     with pytest.raises(BlowUp) as exc:
         sim.run()
     assert exc.value.check == "non-finite" and victim in exc.value.ids
@@ -407,7 +407,7 @@ def test_energy_jump_and_dt_floor_checks():
     sim = _build("hydrostatic", resolution=10, end_time=0.2)
     sim.step()
     i = np.flatnonzero(sim.particles.fluid)[3]
-    sim.work.dv_dt[i] = 1e12  # the force limit sqrt(h / |a|) collapses
+    sim.model.work.dv_dt[i] = 1e12  # the force limit sqrt(h / |a|) collapses
     with pytest.raises(BlowUp) as exc:
         sim.step()
     assert exc.value.check == "dt floor" and int(sim.particles.id[i]) in exc.value.ids

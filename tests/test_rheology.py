@@ -122,8 +122,8 @@ def test_implicit_viscous_step_matches_the_explicit_morris_term():
     pa = sim.particles
     f = pa.fluid
     pa.v[f, 0] = 1e-5 * np.sin(np.pi * pa.x[f, 1] / 1e-3)
-    sim.integrator.rates = sim.rhs()
-    a = sim.work.dv_dt[:, 0] - 1e-4  # minus the body force
+    sim.model.integrator.rates = sim.model.rhs()
+    a = sim.model.work.dv_dt[:, 0] - 1e-4  # minus the body force
     W = sim.scheme.W
     for dt, tol in ((1e-6, 1e-3), (1e-2, 0.12)):
         v = pa.v.copy()
@@ -132,14 +132,14 @@ def test_implicit_viscous_step_matches_the_explicit_morris_term():
             pa.m,
             pa.rho,
             pa.kind,
-            sim.neighbours.nbr_start,
-            sim.neighbours.nbr_j,
-            sim.period,
+            sim.model.neighbours.nbr_start,
+            sim.model.neighbours.nbr_j,
+            sim.model.period,
             sim.scheme.h,
             W.id,
             W.sigma,
-            sim.work.mu,
-            sim.work.v_visc,
+            sim.model.work.mu,
+            sim.model.work.v_visc,
             dt,
             pa.v.copy(),
             v,

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from smoothflow import Domain, Particles, Scheme, Simulation
+from smoothflow import Domain, Model, Particles, Scheme, Simulation
 from smoothflow.geometry import lattice
 from smoothflow.timestep import TimeStepPolicy
 
@@ -27,17 +27,9 @@ def _periodic_box(n_side=12, u=(0.7, -0.4), integrator="kdk"):
         g=(0.0, 0.0),
     )
     policy = TimeStepPolicy(cfl=0.25)
-    return Simulation(
-        pa,
-        Domain([0, 0], [1, 1], [True, True]),
-        scheme,
-        0.5,
-        policy,
-        integrator=integrator,
-        output_interval=0.1,
-        reorder_every=7,
-        skin=0.05,
-    )
+    domain = Domain([0, 0], [1, 1], [True, True])
+    model = Model(pa, domain, scheme, integrator=integrator, reorder_every=7, skin=0.05)
+    return Simulation(model, 0.5, policy, output_interval=0.1)
 
 
 @pytest.mark.parametrize("integrator", ["kdk", "pc"])
@@ -61,7 +53,7 @@ def test_periodic_box_wraps_and_conserves_momentum(integrator):
 def test_steps_land_on_output_times():
     times = []
     sim = _periodic_box()
-    sim.add_callback(0.03, lambda s: times.append(s.t))
+    sim.add_callback(lambda s: times.append(s.t), 0.03)
     sim.run()
     want = np.r_[np.arange(0, 0.5, 0.03), 0.5]
     assert np.allclose(times, want, rtol=0, atol=1e-12)

@@ -3,10 +3,9 @@
 import numpy as np
 import pytest
 
-from smoothflow import Domain, Particles, Scheme, Simulation
+from smoothflow import Domain, Model, Particles, Scheme, Simulation
 from smoothflow.geometry import lattice
 from smoothflow.physics import TERMS, Term, terms_for
-from smoothflow.timestep import TimeStepPolicy
 
 
 class Counter(Term):
@@ -36,18 +35,18 @@ def _box(terms=(), integrator="kdk", **scheme):
     pa = Particles(x=lattice([0, 0], [1, 1], dx), v=0.0, m=1000 * dx**2, rho=1000.0, kind=0)
     sc = Scheme(dim=2, h=dx, c0=10.0, wall="dynamic", g=(0.0, 0.0), **scheme)
     domain = Domain([0, 0], [1, 1], [True, True])
-    return Simulation(pa, domain, sc, 0.05, TimeStepPolicy(), integrator=integrator, terms=terms)
+    return Simulation(Model(pa, domain, sc, integrator=integrator, terms=terms), 0.05)
 
 
 def test_a_term_hooks_into_every_step_and_keeps_its_state_by_name():
     sim = _box([Counter()])
     sim.run()
-    assert sim.terms[-1].count[0] == sim.stats.steps > 0
+    assert sim.model.terms[-1].count[0] == sim.stats.steps > 0
     groups, attrs = sim.state()
     assert groups["term_counter"]["count"][0] == sim.stats.steps
     again = _box([Counter()])
     again.restore(groups, attrs)
-    assert again.terms[-1].count[0] == sim.stats.steps
+    assert again.model.terms[-1].count[0] == sim.stats.steps
 
 
 def test_a_term_limit_sets_the_step_and_is_named():

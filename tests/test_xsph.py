@@ -12,7 +12,7 @@ pressure gradient), so a run keeps it and the drift can be measured.
 import numpy as np
 import pytest
 
-from smoothflow import Domain, Particles, Scheme, Simulation
+from smoothflow import Domain, Model, Particles, Scheme, Simulation
 from smoothflow.cases import CASES
 from smoothflow.geometry import lattice
 from smoothflow.kernels import Kernel
@@ -58,7 +58,7 @@ def _wave(eps: float, end: float):
     )
     domain = Domain([0.0, 0.0], [L, L], [True, True])
     terms = [XSPH(eps)] if eps > 0 else []
-    return Simulation(pa, domain, scheme, end, TimeStepPolicy(), terms=terms), k
+    return Simulation(Model(pa, domain, scheme, terms=terms), end, TimeStepPolicy()), k
 
 
 def test_the_correction_is_the_lattice_filter_of_the_wave():
@@ -70,7 +70,7 @@ def test_the_correction_is_the_lattice_filter_of_the_wave():
     W = sim.scheme.W
     dv = np.zeros_like(pa.v)
     xsph_velocity(
-        pa.x, pa.v, pa.m, pa.rho, pa.kind, nbrs.nbr_start, nbrs.nbr_j, sim.period, H, W.id,
+        pa.x, pa.v, pa.m, pa.rho, pa.kind, nbrs.nbr_start, nbrs.nbr_j, sim.model.period, H, W.id,
         W.sigma, 0.5, dv,
     )  # fmt: skip
     factor = 0.5 * (lattice_sum(k) - lattice_sum(0.0))
@@ -130,8 +130,8 @@ def test_the_key_switches_the_term_on_and_is_checked():
     module, cls = CASES["hydrostatic"]
     on = module.build(make(cls, {"xsph": "0.5", "resolution": 10, "end_time": 0.01}))
     off = module.build(make(cls, {"resolution": 10, "end_time": 0.01}))
-    assert [t.eps for t in on.terms if t.name == "xsph"] == [0.5]
-    assert "xsph" not in [t.name for t in off.terms]
+    assert [t.eps for t in on.model.terms if t.name == "xsph"] == [0.5]
+    assert "xsph" not in [t.name for t in off.model.terms]
     on.run()
     assert on.clock.seconds["xsph"] > 0  # its hook ran
     with pytest.raises(ConfigError, match="xsph = 1.5"):

@@ -98,7 +98,7 @@ def _first_line(doc: str | None) -> str:
 def render() -> str:
     """The markdown text of the reference."""
     from smoothflow.cases import CASES
-    from smoothflow.params import NumericsParams, describe
+    from smoothflow.params import TABLES, NumericsParams, describe
 
     base = {f.name: f for f in fields(NumericsParams)}
     out = [
@@ -108,11 +108,19 @@ def render() -> str:
         "## Shared by every case",
         "",
         f"{_text(_first_line(NumericsParams.__doc__))} Fields of "
-        "{py:class}`smoothflow.params.NumericsParams`; every case accepts them.",
-        "",
-        *_table(NumericsParams, fields(NumericsParams)),
+        "{py:class}`smoothflow.params.NumericsParams`; every case accepts them. They come in "
+        "four tables, as a scene file groups them ({py:data}`smoothflow.params.TABLES`).",
         "",
     ]
+    for name, table in TABLES.items():
+        out += [
+            f"### `[{name}]`",
+            "",
+            f"{_text(_first_line(table.__doc__))} {{py:class}}`smoothflow.params.{table.__name__}`.",
+            "",
+            *_table(table, fields(table)),
+            "",
+        ]
     for name, (module, cls) in CASES.items():
         changed = [
             f

@@ -71,8 +71,9 @@ TBB_LIBRARY = _load_tbb()
 __version__ = "0.1.0"
 
 from .domain import Domain  # noqa: E402
+from .model import Model  # noqa: E402
 from .particles import Particles  # noqa: E402
 from .scheme import Scheme  # noqa: E402
 from .simulation import BlowUp, Simulation  # noqa: E402
 
-__all__ = ["Domain", "Particles", "Scheme", "Simulation", "BlowUp", "__version__"]
+__all__ = ["Domain", "Particles", "Scheme", "Model", "Simulation", "BlowUp", "__version__"]

@@ -76,11 +76,11 @@ def measure(
         sim.step()
     steps = steps or max(10, int(WORK / n))
     sim.clock.reset()
-    builds0, pairs = sim.neighbours.builds, 0
+    builds0, pairs = sim.model.neighbours.builds, 0
     start = time.perf_counter()
     for _ in range(steps):
         sim.step()
-        pairs += sim.neighbours.nbr_j.size
+        pairs += sim.model.neighbours.nbr_j.size
     wall = time.perf_counter() - start
     ms = {k: 1e3 * v / steps for k, v in sim.clock.seconds.items()}
     per_step = ms.pop("step")
@@ -100,7 +100,7 @@ def measure(
         pairs_per_particle=pairs / steps / n,
         ms_per_step=round(per_step, 4),
         stages_ms=stages,
-        builds_per_step=(sim.neighbours.builds - builds0) / steps,
+        builds_per_step=(sim.model.neighbours.builds - builds0) / steps,
         simulated_s=sim.t,
         peak_rss_mb=round(peak / 2**20, 1),
         bytes_per_particle=round((peak - base_rss) / n),

@@ -1,8 +1,9 @@
 """Checkpoint files: a run's whole state in one HDF5 file, verified on read.
 
 A checkpoint holds groups of arrays (``particles``, ``rates``,
-``neighbours``, ``recorder0``, ... (measurements), ``schedule``) and scalar attributes (time,
-step, time-step state, counters, the configuration as TOML text). It is
+``neighbours``, ``term_<name>`` (physics terms), ``measure_<name>``
+(measurements), ``schedules``) and scalar attributes (time, step, time-step
+state, counters, the configuration as TOML text). It is
 written under a temporary name and renamed, and carries a SHA-256 of its
 content: a truncated or corrupted file is refused with a
 :class:`CheckpointError` instead of being half read. Nothing is unpickled

@@ -114,7 +114,7 @@ class Guard:
         """Raise :class:`BlowUp` if the adaptive step fell below the floor."""
         if self.dt_floor > 0 and dt < self.dt_floor * dt_first:
             pa = sim.particles
-            acc = np.linalg.norm(sim.work.dv_dt, axis=1)
+            acc = np.linalg.norm(sim.model.work.dv_dt, axis=1)
             worst = _largest(acc, pa.fluid)
             raise sim.blow_up(
                 "dt floor",
@@ -142,7 +142,7 @@ def describe(
         finite = np.where(np.isfinite(value[rows]), value[rows], np.inf)
         rows = rows[np.argsort(-finite, kind="stable")]
     rows = rows[:5]
-    nbrs = sim.neighbours
+    nbrs = sim.model.neighbours
     counts = np.diff(nbrs.nbr_start) if nbrs.nbr_start.shape[0] == pa.n + 1 else np.full(pa.n, -1)
     lines = [
         f"{check}: {what}",

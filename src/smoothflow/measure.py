@@ -29,12 +29,12 @@ class Table:
     end by ``figure(sim, rows) -> matplotlib figure`` into ``out/<name>.png``."""
 
     def __init__(self, sim, name: str, header: list[str], interval: float):
-        self.sim, self.header, self.interval = sim, header, interval
+        self.sim, self.name, self.header, self.interval = sim, name, header, interval
         self.rows: list[list[float]] = []
         self.path = Path(sim.out) / f"{name}.csv" if sim.out is not None else None
 
     def attach(self) -> None:
-        self.sim.add_callback(self.interval, self.sample)
+        self.sim.add_callback(self.sample, self.interval, name=self.name)
         self.sim.finals.append(self.plot)
 
     def plot(self, sim) -> None:
@@ -73,7 +73,7 @@ class Table:
             header = [h.decode() for h in np.asarray(state.get("header", []), bytes)]
             if header != self.header:
                 raise CheckpointError(
-                    f"{self.path.name if self.path else 'a table'}: the checkpoint's columns "
+                    f"{self.name}: the checkpoint's columns "
                     f"{header} differ from this run's {self.header}"
                 )
         self.rows = state["rows"].tolist() if "rows" in state else []

@@ -15,7 +15,7 @@ from .kernels import KERNELS
 from .physics import TERMS
 from .physics.heat import Heat
 from .rheology import MODELS, REGULARISATIONS, Rheology
-from .scheme import DIFFUSION, EOS, SHIFTING, VISCOSITY, WALLS
+from .scheme import DIFFUSION, EOS, SHIFTING, VISCOSITY, WALLS, Scheme
 
 #: heat conduction models (``heat`` key)
 HEAT = ("none", "cleary_monaghan")
@@ -45,29 +45,38 @@ def default(base, name: str, value, **metadata):
     return field(default=value, metadata={**f.metadata, **metadata})
 
 
-@dataclass(frozen=True)
-class NumericsParams:
-    """The numerical method and run control, shared by every case."""
+#: the library's defaults of the method (:class:`~smoothflow.scheme.Scheme`):
+#: the keys below take theirs from here, so that the command line, scene
+#: files and ``Scheme()`` agree
+SCHEME = {f.name: f.default for f in fields(Scheme)}
 
-    dim: int = param(2, "spatial dimension", choices=(2, 3))
-    kernel: str = param("quintic", "smoothing kernel", choices=tuple(KERNELS))
-    h_factor: float = param(1.0, "smoothing length h / dx", lo=0.8, hi=3.0)
-    eos: str = param("tait", "equation of state p = f(rho) (seed eq. 14)", choices=tuple(EOS))
-    gamma: float = param(7.0, "Tait exponent", lo=1.0, hi=10.0)
-    c0: float = param(
-        0.0, "sound speed; 0 derives it from the expected maximum speed at Mach 0.1", "m/s", lo=0.0
+
+@dataclass(frozen=True)
+class MaterialParams:
+    """The fluid: density, viscosity and its model, equation of state, heat.
+
+    A scene's ``[material]`` table."""
+
+    rho0: float = param(SCHEME["rho0"], "reference density", "kg/m^3", lo=0.0, lo_open=True)
+    mu: float = param(SCHEME["mu"], "dynamic viscosity", "Pa s", lo=0.0)
+    lam: float | None = param(
+        SCHEME["lam"],
+        "second viscosity lambda; none means -2 mu / dim (zero bulk viscosity)",
+        "Pa s",
     )
-    rho0: float = param(1000.0, "reference density", "kg/m^3", lo=0.0, lo_open=True)
     viscosity: str = param(
-        "stress",
+        SCHEME["viscosity"],
         "viscous term: the seed's Newtonian stress (eq. 15-16), Morris 1997 "
         "laminar viscosity, the Morris term solved implicitly after each kick (no viscous "
         "time-step limit), or none",
         choices=tuple(VISCOSITY),
     )
-    mu: float = param(1.0e-3, "dynamic viscosity", "Pa s", lo=0.0)
-    lam: float | None = param(
-        None, "second viscosity lambda; none means -2 mu / dim (zero bulk viscosity)", "Pa s"
+    eos: str = param(
+        SCHEME["eos"], "equation of state p = f(rho) (seed eq. 14)", choices=tuple(EOS)
+    )
+    gamma: float = param(SCHEME["gamma"], "Tait exponent", lo=1.0, hi=10.0)
+    c0: float = param(
+        0.0, "sound speed; 0 derives it from the expected maximum speed at Mach 0.1", "m/s", lo=0.0
     )
     rheology: str = param(
         "newtonian",
@@ -134,102 +143,6 @@ class NumericsParams:
         hi=1.0,
     )
     T_ref: float = param(293.15, "temperature at which the viscosity parameters hold", "K", lo=0.0)
-    alpha: float = param(0.02, "Monaghan artificial viscosity alpha (0: off)", lo=0.0, hi=2.0)
-    beta: float = param(0.0, "Monaghan artificial viscosity beta", lo=0.0, hi=4.0)
-    diffusion: str = param("fourtakas", "density diffusion (delta-SPH)", choices=tuple(DIFFUSION))
-    delta: float = param(0.1, "density diffusion coefficient", lo=0.0, hi=1.0)
-    shifting: str = param(
-        "none",
-        "particle shifting after each step (Sun et al. 2017; no free surface)",
-        choices=SHIFTING,
-    )
-    wall: str = param(
-        "adami", "wall model: Adami et al. 2012 or dynamic boundary particles", choices=WALLS
-    )
-    slip: str = param(
-        "no_slip", "wall condition for the viscous terms", choices=("no_slip", "free_slip")
-    )
-    wall_layers: int = param(3, "layers of wall particles", lo=1, hi=8)
-    restitution: float = param(
-        0.0, "restitution coefficient of particle-wall collisions", lo=0.0, hi=1.0
-    )
-    integrator: str = param(
-        "kdk",
-        "time integrator: symplectic kick-drift-kick or predictor-corrector",
-        choices=tuple(INTEGRATORS),
-    )
-    cfl: float = param(0.25, "time-step safety factor C", lo=0.0, hi=1.0, lo_open=True)
-    dt: float = param(0.0, "fixed time step; 0 means adaptive", "s", lo=0.0)
-    end_time: float = param(1.0, "simulated time", "s", lo=0.0, lo_open=True)
-    output_interval: float = param(
-        0.05, "interval between snapshots; 0 writes first and last only", "s", lo=0.0
-    )
-    skin: float = param(
-        0.05,
-        "Verlet skin of the neighbour list / support radius (0: rebuild every step)",
-        lo=0.0,
-        hi=1.0,
-    )
-    reorder_every: int = param(25, "sort particles by cell every N steps (0: never)", lo=0)
-    g: float = param(9.81, "gravity magnitude, along -y", "m/s^2", lo=0.0)
-    guard_density: float = param(
-        0.1, "blow-up check: largest |rho/rho0 - 1| over the fluid (0: off)", lo=0.0
-    )
-    guard_energy_jump: float = param(
-        1.0,
-        "blow-up check: largest kinetic-energy gain in one step, over "
-        "max(E_k, M (c0/10)^2 / 2) (0: off)",
-        lo=0.0,
-    )
-    guard_dt_floor: float = param(
-        1e-3, "blow-up check: smallest adaptive dt over the first one (0: off)", lo=0.0, hi=1.0
-    )
-    on_blowup: str = param(
-        "stop",
-        "when a blow-up check fails: stop (exit code 3), or rollback to the last "
-        "checkpoint with half the cfl (and half a fixed dt)",
-        choices=("stop", "rollback"),
-    )
-    retries: int = param(3, "rollbacks allowed before giving up", lo=0, hi=20)
-    checkpoint_steps: int = param(
-        0,
-        "checkpoint every N steps (0: off; one is always written at the start, "
-        "the end and on interrupt)",
-        lo=0,
-    )
-    checkpoint_seconds: float = param(
-        60.0, "checkpoint every this many wall-clock seconds (0: off)", "s", lo=0.0
-    )
-
-    def problems(self) -> list[str]:
-        """Values that are each allowed but do not make sense together."""
-        out = []
-        if self.dt >= self.end_time:
-            out.append(f"dt = {self.dt!r} s: must be smaller than end_time = {self.end_time!r} s")
-        if self.on_blowup == "rollback" and self.retries == 0:
-            out.append("retries = 0: on_blowup = 'rollback' needs at least one")
-        if self.beta_T != 0.0 and self.heat == "none":
-            out.append(
-                f"beta_T = {self.beta_T!r}: a temperature-dependent viscosity needs heat = cleary_monaghan"
-            )
-        if self.rheology != "newtonian":
-            out += self.rheology_model().problems()
-        # a viscosity that differs between particles: the same two limits, whatever makes it differ
-        what = (
-            "a non-Newtonian fluid"
-            if self.rheology != "newtonian"
-            else "a temperature-dependent viscosity (beta_T != 0)"
-            if self.beta_T != 0.0
-            else None
-        )
-        if what and self.viscosity not in ("stress", "implicit"):
-            out.append(
-                f"viscosity = {self.viscosity!r}: {what} needs stress or implicit (the explicit Morris form "
-                f"would pair unequal viscosities unsymmetrically)"
-            )
-        if what and self.lam is not None:
-            out.append(f"lam = {self.lam!r}: {what} takes lambda = -2 mu / dim; leave lam unset")
-        return out
 
     def heat_model(self) -> Heat | None:
         """The heat conduction these parameters describe, or None."""
@@ -262,6 +175,57 @@ class NumericsParams:
         )
 
 
+@dataclass(frozen=True)
+class MethodParams:
+    """The numerical method: kernel, artificial viscosity, density diffusion,
+    walls, shifting, integrator and time step, neighbour list, and the keys
+    of the physics terms.
+
+    A scene's ``[method]`` table."""
+
+    kernel: str = param(SCHEME["kernel"], "smoothing kernel", choices=tuple(KERNELS))
+    h_factor: float = param(1.0, "smoothing length h / dx", lo=0.8, hi=3.0)
+    alpha: float = param(
+        SCHEME["alpha"], "Monaghan artificial viscosity alpha (0: off)", lo=0.0, hi=2.0
+    )
+    beta: float = param(SCHEME["beta"], "Monaghan artificial viscosity beta", lo=0.0, hi=4.0)
+    diffusion: str = param(
+        SCHEME["diffusion"], "density diffusion (delta-SPH)", choices=tuple(DIFFUSION)
+    )
+    delta: float = param(SCHEME["delta"], "density diffusion coefficient", lo=0.0, hi=1.0)
+    shifting: str = param(
+        SCHEME["shifting"],
+        "particle shifting after each step (Sun et al. 2017; no free surface)",
+        choices=SHIFTING,
+    )
+    wall: str = param(
+        SCHEME["wall"], "wall model: Adami et al. 2012 or dynamic boundary particles", choices=WALLS
+    )
+    slip: str = param(
+        "no_slip" if SCHEME["no_slip"] else "free_slip",
+        "wall condition for the viscous terms",
+        choices=("no_slip", "free_slip"),
+    )
+    wall_layers: int = param(3, "layers of wall particles", lo=1, hi=8)
+    restitution: float = param(
+        0.0, "restitution coefficient of particle-wall collisions", lo=0.0, hi=1.0
+    )
+    integrator: str = param(
+        "kdk",
+        "time integrator: symplectic kick-drift-kick or predictor-corrector",
+        choices=tuple(INTEGRATORS),
+    )
+    cfl: float = param(0.25, "time-step safety factor C", lo=0.0, hi=1.0, lo_open=True)
+    dt: float = param(0.0, "fixed time step; 0 means adaptive", "s", lo=0.0)
+    skin: float = param(
+        0.05,
+        "Verlet skin of the neighbour list / support radius (0: rebuild every step)",
+        lo=0.0,
+        hi=1.0,
+    )
+    reorder_every: int = param(25, "sort particles by cell every N steps (0: never)", lo=0)
+
+
 def _with_term_keys(base):
     """``base`` with one field per configuration key a physics term declares
     (:attr:`smoothflow.physics.term.Term.params`): a term brings its keys
@@ -280,7 +244,109 @@ def _with_term_keys(base):
     return make_dataclass(base.__name__, extra, bases=(base,), frozen=True, namespace=namespace)
 
 
-NumericsParams = _with_term_keys(NumericsParams)
+MethodParams = _with_term_keys(MethodParams)
+
+
+@dataclass(frozen=True)
+class RunParams:
+    """Run control: dimension, end time, outputs, gravity, checkpoints.
+
+    A scene's ``[run]`` table (its ``dim`` is the scene's top-level one)."""
+
+    dim: int = param(2, "spatial dimension", choices=(2, 3))
+    end_time: float = param(1.0, "simulated time", "s", lo=0.0, lo_open=True)
+    output_interval: float = param(
+        0.05, "interval between snapshots; 0 writes first and last only", "s", lo=0.0
+    )
+    g: float = param(-SCHEME["g"][1], "gravity magnitude, along -y", "m/s^2", lo=0.0)
+    checkpoint_steps: int = param(
+        0,
+        "checkpoint every N steps (0: off; one is always written at the start, "
+        "the end and on interrupt)",
+        lo=0,
+    )
+    checkpoint_seconds: float = param(
+        60.0, "checkpoint every this many wall-clock seconds (0: off)", "s", lo=0.0
+    )
+
+
+@dataclass(frozen=True)
+class GuardParams:
+    """The blow-up checks and what to do when one fails.
+
+    A scene's ``[guard]`` table."""
+
+    guard_density: float = param(
+        0.1, "blow-up check: largest |rho/rho0 - 1| over the fluid (0: off)", lo=0.0
+    )
+    guard_energy_jump: float = param(
+        1.0,
+        "blow-up check: largest kinetic-energy gain in one step, over "
+        "max(E_k, M (c0/10)^2 / 2) (0: off)",
+        lo=0.0,
+    )
+    guard_dt_floor: float = param(
+        1e-3, "blow-up check: smallest adaptive dt over the first one (0: off)", lo=0.0, hi=1.0
+    )
+    on_blowup: str = param(
+        "stop",
+        "when a blow-up check fails: stop (exit code 3), or rollback to the last "
+        "checkpoint with half the cfl (and half a fixed dt)",
+        choices=("stop", "rollback"),
+    )
+    retries: int = param(3, "rollbacks allowed before giving up", lo=0, hi=20)
+
+
+@dataclass(frozen=True)
+class NumericsParams(GuardParams, RunParams, MethodParams, MaterialParams):
+    """The numerical method and run control, shared by every case.
+
+    The keys of the four :data:`TABLES` in one flat set: ``--set key=value``
+    and a config file's ``key = value`` lines take any of them."""
+
+    def problems(self) -> list[str]:
+        """Values that are each allowed but do not make sense together."""
+        out = []
+        if self.dt >= self.end_time:
+            out.append(f"dt = {self.dt!r} s: must be smaller than end_time = {self.end_time!r} s")
+        if self.on_blowup == "rollback" and self.retries == 0:
+            out.append("retries = 0: on_blowup = 'rollback' needs at least one")
+        if self.beta_T != 0.0 and self.heat == "none":
+            out.append(
+                f"beta_T = {self.beta_T!r}: a temperature-dependent viscosity needs heat = cleary_monaghan"
+            )
+        if self.rheology != "newtonian":
+            out += self.rheology_model().problems()
+        # a viscosity that differs between particles: the same two limits, whatever makes it differ
+        what = (
+            "a non-Newtonian fluid"
+            if self.rheology != "newtonian"
+            else "a temperature-dependent viscosity (beta_T != 0)"
+            if self.beta_T != 0.0
+            else None
+        )
+        if what and self.viscosity not in ("stress", "implicit"):
+            out.append(
+                f"viscosity = {self.viscosity!r}: {what} needs stress or implicit (the explicit Morris form "
+                f"would pair unequal viscosities unsymmetrically)"
+            )
+        if what and self.lam is not None:
+            out.append(f"lam = {self.lam!r}: {what} takes lambda = -2 mu / dim; leave lam unset")
+        return out
+
+
+#: the tables of the shared keys, as a scene file names them
+TABLES = {
+    "material": MaterialParams,
+    "method": MethodParams,
+    "run": RunParams,
+    "guard": GuardParams,
+}
+
+
+def table_of(key: str) -> str | None:
+    """The table a shared key belongs to (None: not a shared key)."""
+    return next((t for t, cls in TABLES.items() if key in {f.name for f in fields(cls)}), None)
 
 
 def _base_type(tp):

@@ -135,8 +135,8 @@ def _overlaps(sim, dx: float) -> list[str]:
                 f"{ids.size} fluid particles lie closer than dx/2 = {0.5 * dx:.3g} m to a wall particle "
                 f"(first ids {ids[:5].tolist()}): fluid placed overlapping a wall"
             )
-    if sim.walls is not None:
-        beyond = sim.walls.outside(pa.x[pa.fluid])
+    if sim.model.walls is not None:
+        beyond = sim.model.walls.outside(pa.x[pa.fluid])
         if beyond.any():
             out.append(
                 f"{int(beyond.sum())} fluid particles start beyond a wall plane "

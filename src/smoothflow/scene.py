@@ -14,11 +14,16 @@ domain, so that no fluid particle overlaps a wall particle::
     hi = [2.1, 1.5]
     periodic = [false, false]      # a periodic axis must hold a whole number of dx
 
-    [material]                     # rho0, mu, lam, viscosity, eos, gamma, c0
+    [material]                     # rho0, mu, lam, viscosity, eos, gamma, c0, rheology, heat, ...
     mu = 1e-3
 
-    [numerics]                     # every other run parameter: end_time, output_interval, alpha, ...
+    [method]                       # kernel, h_factor, alpha, diffusion, wall, cfl, xsph, ...
+    alpha = 0.02
+
+    [run]                          # end_time, output_interval, g, checkpoint_steps, ...
     end_time = 2.0
+
+    [guard]                        # guard_density, on_blowup, retries, ...
 
     [[fluid]]                      # box | circle (2D) | sphere (3D) | polygon (2D); optional velocity
     box = { lo = [0.0, 0.0], hi = [2.0, 0.5] }
@@ -41,6 +46,10 @@ domain, so that no fluid particle overlaps a wall particle::
 
     [measure]
     interval = 0.01                # probe and gauge sampling [s]
+
+The four tables of shared keys are those of
+:data:`smoothflow.params.TABLES`; ``[numerics]`` takes any key of
+``[method]``, ``[run]`` and ``[guard]`` (the layout of older scene files).
 
 Shapes: ``box = {lo, hi}``, ``circle = {centre, radius}`` (``sphere`` in
 3D), ``polygon = [[x, y], ...]`` (2D), ``polyline = {points, thickness}``
@@ -66,7 +75,7 @@ from __future__ import annotations
 import difflib
 import math
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -75,7 +84,7 @@ from .cases.common import density_from_pressure, scheme_for, simulation_for
 from .domain import Domain
 from .geometry import lattice
 from .measure import Gauges, Probes
-from .params import ConfigError, NumericsParams, make
+from .params import TABLES, ConfigError, NumericsParams, make, table_of
 from .particles import FLUID, WALL, Particles
 from .walls import Planes
 
@@ -87,6 +96,9 @@ TOP = (
     "gravity",
     "domain",
     "material",
+    "method",
+    "run",
+    "guard",
     "numerics",
     "fluid",
     "wall",
@@ -94,21 +106,9 @@ TOP = (
     "gauge",
     "measure",
 )
-MATERIAL = (
-    "rho0",
-    "mu",
-    "lam",
-    "viscosity",
-    "eos",
-    "gamma",
-    "c0",
-    "heat",
-    "conductivity",
-    "heat_capacity",
-    "T0",
-    "beta_T",
-    "T_ref",
-)
+#: the keys of each table of shared parameters (``[material]``, ``[method]``,
+#: ``[run]``, ``[guard]``); ``[numerics]`` takes any of the last three
+TABLE_KEYS = {t: tuple(f.name for f in fields(cls)) for t, cls in TABLES.items()}
 FLUID_SHAPES = ("box", "circle", "sphere", "polygon")
 WALL_SHAPES = FLUID_SHAPES + ("polyline", "plane")
 #: keys ``--set`` changes at the top of a scene; the others go to [numerics]
@@ -123,6 +123,22 @@ class _Check:
 
     def bad(self, key: str, value, what: str) -> None:
         self.problems.append(f"{key} = {value!r}: {what}")
+
+    def table(self, name: str, table) -> dict:
+        """A table of shared keys (``[material]``, ``[method]``, ...): a key
+        of another table is named with the table it belongs in."""
+        if not isinstance(table, dict):
+            self.bad(name, table, "expected a table")
+            return {}
+        for k in table:
+            home = table_of(k)
+            if k == "dim":
+                self.problems.append(f"unknown key '{name}.dim': a scene's dim is set at its top")
+            elif home not in (None, name):
+                self.problems.append(f"unknown key '{name}.{k}': it belongs in [{home}]")
+        allowed = [f for f in TABLE_KEYS[name] if f != "dim"]
+        self.keys(name, {k: v for k, v in table.items() if table_of(k) is None}, allowed)
+        return {k: v for k, v in table.items() if table_of(k) == name and k != "dim"}
 
     def keys(self, where: str, table, allowed) -> dict:
         if not isinstance(table, dict):
@@ -350,10 +366,8 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
             raise ConfigError([f"scene {source}: not valid TOML ({exc})"]) from None
     data = {k: v for k, v in data.items() if k != "case"}
     check = _Check()
-    numerics = dict(data.get("numerics", {})) if isinstance(data.get("numerics", {}), dict) else {}
-    material = (
-        dict(data.get("material", {})) if isinstance(data.get("material", {}), dict) else None
-    )
+    tables = {t: data.get(t, {}) for t in (*TABLES, "numerics")}
+    tables = {t: dict(d) if isinstance(d, dict) else None for t, d in tables.items()}
     for item in sets:
         key, sep, value = item.partition("=")
         if not sep:
@@ -362,16 +376,15 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
         key, value = key.strip(), value.strip()
         if key in TOP_SCALARS:
             data[key] = value if key == "name" else _number(value)
-        elif (
-            material is not None and key in material
-        ):  # replaces the scene's own value, where it is
-            material[key] = value
-        else:
-            numerics[key] = value
-    if numerics:
-        data["numerics"] = numerics
-    if material:
-        data["material"] = material
+            continue
+        # replaces the scene's own value, where it is; a new key goes to [numerics]
+        where = next((t for t, d in tables.items() if d and key in d), "numerics")
+        if tables[where] is None:
+            tables[where] = {}
+        tables[where][key] = value
+    for t, d in tables.items():
+        if d:
+            data[t] = d
     check.keys("", data, TOP)
     dim = data.get("dim", 2)
     if dim not in (2, 3):
@@ -380,10 +393,20 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
     dx = check.number("dx", data.get("dx"), positive=True)
     u_ref = check.number("u_ref", data["u_ref"], positive=True) if "u_ref" in data else None
     gravity = check.vector("gravity", data["gravity"], dim) if "gravity" in data else None
-    material = check.keys("material", data.get("material", {}), MATERIAL)
-    for key in sorted(set(material) & set(numerics)):
-        check.problems.append(f"{key}: given in both [material] and [numerics]; keep one")
-    values = {**numerics, **material, "dim": dim}
+    values, seen = {}, {}
+    for t in (*TABLES, "numerics"):
+        given = data.get(t, {})
+        if t in TABLES:
+            given = check.table(t, given)
+        elif not isinstance(given, dict):
+            check.bad(t, given, "expected a table")
+            given = {}
+        for key in given:
+            if key in seen:
+                check.problems.append(f"{key}: given in both [{seen[key]}] and [{t}]; keep one")
+            seen[key] = t
+        values.update(given)
+    values["dim"] = dim
     try:
         params = make(NumericsParams, values)
     except ConfigError as exc:

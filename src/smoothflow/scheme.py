@@ -104,13 +104,13 @@ class Scheme:
     h: float
     c0: float
     rho0: float = 1000.0
-    kernel: str = "wendland_c2"
+    kernel: str = "quintic"
     eos: str = "tait"
     gamma: float = 7.0
     viscosity: str = "stress"
     mu: float = 1e-3
     lam: float | None = None
-    alpha: float = 0.0
+    alpha: float = 0.02
     beta: float = 0.0
     diffusion: str = "fourtakas"
     delta: float = 0.1

@@ -25,6 +25,7 @@ from ..geometry import lattice
 from ..output import atomic
 from ..params import NumericsParams, default, param
 from ..particles import FLUID, WALL, Particles
+from ..schedules import TimeInterval
 from ..walls import Planes
 from .common import scheme_for, simulation_for
 
@@ -99,6 +100,8 @@ def build(p: Params, out=None):
 class ProfileRecorder:
     """Fluid velocity u_x(y) at the sampling times, with the analytic value."""
 
+    name = "profiles"
+
     def __init__(self, sim, p: Params):
         self.sim, self.p = sim, p
         self.times = sample_times(p)
@@ -106,7 +109,7 @@ class ProfileRecorder:
 
     def attach(self) -> None:
         for t in self.times:
-            self.sim.add_callback(np.inf, self._at(t), start=t)
+            self.sim.add_callback(self._at(t), TimeInterval(np.inf, start=t), name=f"profile_{t:g}")
         self.sim.finals.append(self.write)
 
     def _at(self, t):

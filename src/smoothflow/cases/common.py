@@ -9,9 +9,11 @@ import numpy as np
 from ..domain import Domain
 from ..geometry import tank_walls
 from ..guard import Guard
+from ..model import Model
 from ..params import NumericsParams, default, param
 from ..particles import FLUID, WALL, Particles
 from ..physics import MovingWalls, from_params
+from ..schedules import AnyOf, IterationInterval, WallTimeInterval
 from ..scheme import Scheme
 from ..simulation import Simulation
 from ..timestep import TimeStepPolicy
@@ -153,23 +155,28 @@ def simulation_for(
         energy_jump=params.guard_energy_jump,
         dt_floor=params.guard_dt_floor,
     )
-    return Simulation(
+    model = Model(
         particles,
         domain,
         scheme,
-        params.end_time,
-        policy,
         integrator=params.integrator,
         walls=walls,
+        skin=params.skin,
+        reorder_every=params.reorder_every,
+        terms=from_params(params) + ([MovingWalls(moving)] if len(moving) else []),
+    )
+    checkpoints = [IterationInterval(params.checkpoint_steps)] if params.checkpoint_steps else []
+    if params.checkpoint_seconds > 0:
+        checkpoints.append(WallTimeInterval(params.checkpoint_seconds))
+    return Simulation(
+        model,
+        params.end_time,
+        policy,
         out=out,
         output_interval=params.output_interval,
-        reorder_every=params.reorder_every,
-        skin=params.skin,
         name=name,
         guard=guard,
-        checkpoint_steps=params.checkpoint_steps,
-        checkpoint_seconds=params.checkpoint_seconds,
+        checkpoints=AnyOf(*checkpoints) if checkpoints else None,
         on_blowup=params.on_blowup,
         retries=params.retries,
-        terms=from_params(params) + ([MovingWalls(moving)] if len(moving) else []),
     )

@@ -22,7 +22,8 @@ import numpy as np
 
 from ..cases import CASES as RUN_CASES
 from ..output import pyplot
-from ..params import make
+from ..params import NumericsParams, make
+from ..schedules import TimeInterval
 
 
 @dataclass
@@ -283,7 +284,7 @@ def _taylor_green_run(res: int, viscosity: str):
     sim, params = _build("taylor_green", resolution=res, viscosity=viscosity, c0=TAYLOR_GREEN_C0)
     hist = []
     sim.add_callback(
-        0.02, lambda s: hist.append((s.t, np.linalg.norm(s.particles.v, axis=1).max()))
+        lambda s: hist.append((s.t, np.linalg.norm(s.particles.v, axis=1).max())), 0.02
     )
     wall = _timed(sim)
     pa = sim.particles
@@ -375,18 +376,19 @@ def hydrostatic(quick: bool, out: Path) -> list[Metric]:
         sim = module.build(p)
         before, bottom = {}, []
         sim.add_callback(
-            np.inf,
             lambda s: before.update(x=s.particles.x.copy(), id=s.particles.id.copy()),
-            start=end - window,
+            TimeInterval(np.inf, start=end - window),
         )
-        sim.add_callback(0.05, lambda s: bottom.append(profile(s, p, n=2)[1][0]), start=end - 1.0)
+        sim.add_callback(
+            lambda s: bottom.append(profile(s, p, n=2)[1][0]), TimeInterval(0.05, start=end - 1.0)
+        )
         speeds = []  # (t, max, mean) fluid speed, for the figure
 
         def sample(s):
             u = np.linalg.norm(s.particles.v[s.particles.fluid], axis=1)
             speeds.append((s.t, u.max(), u.mean()))
 
-        sim.add_callback(0.05, sample)
+        sim.add_callback(sample, 0.05)
         wall = _timed(sim)
         y, pr = profile(sim, p)
         scale = p.rho0 * p.g * p.H
@@ -565,7 +567,7 @@ def bingham(quick: bool, out: Path) -> list[Metric]:
     err = np.abs(u - exact).max() / exact.max()
     drift = np.abs(u - u1).max() / exact.max()
     # the plug: fluid particles whose stress mu gamma_dot is below the yield stress
-    pa, work = sim.particles, sim.work
+    pa, work = sim.particles, sim.model.work
     f = pa.fluid
     d = 0.5 * (work.grad_v + np.swapaxes(work.grad_v, 1, 2))
     tau = work.mu * np.sqrt(2.0 * (d * d).sum(axis=(1, 2)))
@@ -882,10 +884,10 @@ def heat_conduction(quick: bool, out: Path) -> list[Metric]:
     heat0 = pa.T.sum()
     samples = []
     sim.add_callback(
-        t_wave / 20,
         lambda s: samples.append(
             (s.t, 2 * np.mean((s.particles.T - HEAT_T0) * np.sin(k_wave * s.particles.x[:, 1])))
         ),
+        t_wave / 20,
     )
     wall = _timed(sim)
     t, amp = np.array(samples).T
@@ -996,11 +998,10 @@ def melting(quick: bool, out: Path) -> list[Metric]:
     frames = []
     for t in MELT_FRAMES:
         sim.add_callback(
-            np.inf,
             lambda s: frames.append(
                 (s.t, s.particles.x.copy(), s.particles.T.copy(), s.particles.fluid.copy())
             ),
-            start=t,
+            TimeInterval(np.inf, start=t),
         )
     wall = _timed(sim)
     shape = sim.recorder.array()
@@ -1106,8 +1107,8 @@ def column_collapse(quick: bool, out: Path) -> list[Metric]:
         )
         peak = []
         sim.add_callback(
-            0.02,
             lambda s: peak.append(np.linalg.norm(s.particles.v[s.particles.fluid], axis=1).max()),
+            0.02,
         )
         wall = _timed(sim)
         pa = sim.particles
@@ -1223,10 +1224,11 @@ def hydrostatic_long(quick: bool, out: Path) -> list[Metric]:
     def centre(s):
         return s.particles.x[s.particles.fluid].mean(axis=0)
 
-    sim.add_callback(np.inf, lambda s: com.update(start=centre(s)), start=2.0)
-    sim.add_callback(0.05, lambda s: bottom.append(profile(s, p, n=2)[1][0]), start=end - 1.0)
+    sim.add_callback(lambda s: com.update(start=centre(s)), TimeInterval(np.inf, start=2.0))
     sim.add_callback(
-        end / 200,
+        lambda s: bottom.append(profile(s, p, n=2)[1][0]), TimeInterval(0.05, start=end - 1.0)
+    )
+    sim.add_callback(
         lambda s: hist.append(
             (
                 s.t,
@@ -1235,6 +1237,7 @@ def hydrostatic_long(quick: bool, out: Path) -> list[Metric]:
                 np.linalg.norm(s.particles.v[s.particles.fluid], axis=1).max(),
             )
         ),
+        end / 200,
     )
     wall = _timed(sim)
     pa, dx = sim.particles, p.H / p.resolution
@@ -1428,7 +1431,7 @@ def buchner(quick: bool, out: Path) -> list[Metric]:
         pa = s.particles
         samples.append((s.t, interpolate(pa, probe, pa.p, s.scheme.W, s.scheme.h, kinds=(0, 1))[0]))
 
-    sim.add_callback(0.0025, sample)
+    sim.add_callback(sample, 0.0025)
     wall = _timed(sim)
     t, p = np.array(samples).T
     p = np.nan_to_num(p)
@@ -1520,7 +1523,7 @@ def cavity(quick: bool, out: Path) -> list[Metric]:
         def sample(s):
             samples.append((centrelines(s, params, su)[0], centrelines(s, params, sv)[1]))
 
-        sim.add_callback(0.1, sample, start=(1 - CAVITY_AVERAGE) * end)
+        sim.add_callback(sample, TimeInterval(0.1, start=(1 - CAVITY_AVERAGE) * end))
         wall = _timed(sim)
         u, v = (np.mean(c, axis=0) for c in zip(*samples))
         half = len(samples) // 2
@@ -1644,6 +1647,18 @@ CHOICES = {
 }
 
 
+def default_scheme() -> str:
+    """The default method in words, from the shared defaults (the ones
+    ``Scheme()`` and every case start from)."""
+    p = NumericsParams()
+    return (
+        f"{p.kernel} kernel h = {p.h_factor:g} dx, {p.eos} EOS (c0 = 10 x expected max speed), "
+        f"{p.viscosity} viscosity, Monaghan alpha = {p.alpha:g}, {p.diffusion} density diffusion "
+        f"delta = {p.delta:g}, {p.wall} {p.slip.replace('_', '-')} walls, {p.integrator} "
+        f"integrator, C = {p.cfl:g}"
+    )
+
+
 def write_report(metrics: list[Metric], out: Path, quick: bool) -> None:
     (out / "metrics.json").write_text(json.dumps([m.as_json() for m in metrics], indent=1))
     lines = [
@@ -1661,13 +1676,7 @@ def write_report(metrics: list[Metric], out: Path, quick: bool) -> None:
             f"| {m.case} | {metric} | {m.value:.4g} | {tol} | "
             f"{'**fail**' if m.status == 'fail' else m.status} | {m.resolution} | {m.wall_s:.1f} |"
         )
-    lines += [
-        "",
-        "Default scheme: quintic kernel h = dx, Tait EOS (c0 = 10 x expected max speed), seed stress",
-        "viscosity, Monaghan alpha = 0.02, Fourtakas density diffusion delta = 0.1, Adami no-slip walls,",
-        "kick-drift-kick, C = 0.25. Case choices:",
-        "",
-    ]
+    lines += ["", f"Default scheme: {default_scheme()}. Case choices:", ""]
     for case in dict.fromkeys(m.case for m in metrics):
         lines.append(f"- {case}: {CHOICES.get(case, 'default scheme')}")
     lines.append("")

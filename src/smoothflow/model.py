@@ -1,0 +1,310 @@
+"""The model: particle state, physics and neighbour structure, stepped by dt.
+
+A :class:`Model` knows nothing of end times, outputs or checkpoints files:
+``step(dt)`` advances it, ``state()`` copies what it needs to go on bit for
+bit and ``restore()`` takes that back. :class:`~smoothflow.simulation.Simulation`
+owns the clock and everything scheduled around it. One step::
+
+    integrator.step(particles, rhs, constrain, dt)
+        rhs():       neighbours.update(x) -> scheme passes -> terms' rates
+        constrain(): periodic wrap, collisions with the wall geometry
+        after each kick: the terms' after_kick (implicit viscosity)
+    the terms' after_step (moving walls, XSPH, shifting)
+    every reorder_every steps: particles put in cell order
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._core.update import fluid_extremes, wrap_periodic
+from .domain import Domain
+from .fields import of_role
+from .integrators import INTEGRATORS
+from .neighbours import CellList
+from .particles import Particles
+from .physics import terms_for
+from .scheme import Scheme, Workspace
+from .timing import Stopwatch
+from .walls import Planes
+
+#: the hooks of :class:`~smoothflow.physics.term.Term` the model calls
+HOOKS = ("limits", "rates", "after_kick", "after_step")
+
+
+class Unstable(Exception):
+    """A state the model cannot go on from (non-finite values, particles
+    out of the domain): the check, what failed, the offending rows and
+    optionally a value per particle with its label. The simulation turns it
+    into a :class:`~smoothflow.guard.BlowUp` with the full diagnosis."""
+
+    def __init__(self, check: str, what: str, bad, value=None, label: str = ""):
+        super().__init__(check, what, bad, value, label)
+
+
+@dataclass
+class Stats:
+    """Counters of the trajectory (saved in checkpoints) and of this session's
+    work (``session_steps``, ``wall_s``: not saved)."""
+
+    steps: int = 0
+    session_steps: int = 0
+    wall_s: float = 0.0
+    max_density_error: float = 0.0
+    collisions: int = 0
+    rhs_evaluations: int = 0
+    #: conjugate-gradient iterations of the implicit viscous solves (viscosity = implicit)
+    cg_iterations: int = 0
+    dt_min: float = np.inf
+    dt_max: float = 0.0
+    limit_counts: dict = field(default_factory=dict)
+
+    def particle_steps_per_s(self, n: int) -> float:
+        return n * self.session_steps / self.wall_s if self.wall_s > 0 else 0.0
+
+
+class Model:
+    """Particles advanced by a scheme, its physics terms and an integrator.
+
+    Parameters
+    ----------
+    particles, domain, scheme :
+        State, box and numerical method.
+    integrator : str
+        ``kdk`` or ``pc``.
+    walls : Planes or None
+        Wall geometry for collision handling.
+    skin : float
+        Verlet skin of the neighbour list, as a fraction of the support
+        radius (0: rebuild at every evaluation).
+    reorder_every : int
+        Sort particles by cell every this many steps (memory locality; 0:
+        never).
+    terms : sequence of Term
+        Physics terms besides those the scheme's options call for
+        (:func:`smoothflow.physics.terms_for`): moving walls, XSPH, ...
+
+    Attributes
+    ----------
+    neighbours : CellList
+    work : Workspace
+        Rates and scratch arrays.
+    terms : list of Term
+        The physics terms, in the order their hooks run.
+    clock : Stopwatch
+        Wall seconds per stage.
+    stats : Stats
+    steps : int
+        Steps taken (the reorder schedule counts them).
+    """
+
+    def __init__(
+        self,
+        particles: Particles,
+        domain: Domain,
+        scheme: Scheme,
+        integrator: str = "kdk",
+        walls: Planes | None = None,
+        skin: float = 0.0,
+        reorder_every: int = 25,
+        terms=(),
+    ):
+        if particles.dim != domain.dim or scheme.dim != domain.dim:
+            raise ValueError(
+                f"dimensions differ: particles {particles.dim}, domain {domain.dim}, "
+                f"scheme {scheme.dim}"
+            )
+        if integrator not in INTEGRATORS:
+            raise ValueError(f"integrator = {integrator!r}: allowed: {', '.join(INTEGRATORS)}")
+        self.particles = particles
+        self.domain = domain
+        self.scheme = scheme
+        self.walls = walls
+        self.reorder_every = reorder_every
+        self.integrator = INTEGRATORS[integrator](scheme.evolved, scheme.kicked)
+        self.neighbours = CellList(domain, scheme.support, skin * scheme.support)
+        self.period = domain.period
+        self.clock = Stopwatch()
+        self.stats = Stats()
+        self.steps = 0
+        self.terms = terms_for(scheme, extra=terms)
+        for term in self.terms:
+            for group in term.groups:
+                if group not in particles.groups:
+                    need = " and ".join(f.name for f in of_role("state", (group,)) if f.group)
+                    raise ValueError(
+                        f"the physics term {term.name!r} needs the particle fields {need} "
+                        f"({group}): give them to Particles"
+                    )
+        self._hooks = {h: [t for t in self.terms if t.overrides(h)] for h in HOOKS}
+        if self._hooks["after_kick"]:
+            if integrator != "kdk":
+                names = ", ".join(repr(t.name) for t in self._hooks["after_kick"])
+                raise ValueError(
+                    f"the physics term(s) {names} act after each kick: they need integrator = 'kdk'"
+                )
+            self.integrator.after_kick = self._after_kick
+        self._lo_box = np.full(3, -np.inf)
+        self._hi_box = np.full(3, np.inf)
+        self._lo_box[: domain.dim] = domain.lo
+        self._hi_box[: domain.dim] = domain.hi
+        self._allocate()
+
+    def _allocate(self) -> None:
+        n, dim = self.particles.n, self.particles.dim
+        self.work = Workspace(n, dim)
+        self.hits = np.zeros(n, np.int32)
+        self._extremes = np.zeros((n, 4))
+
+    # ------------------------------------------------------------------ stages
+    def rhs(self, names=("drho_dt", "dv_dt")) -> dict[str, np.ndarray]:
+        """The named rates at the current state.
+
+        ``drho_dt`` rebuilds the neighbour list, runs the velocity gradient
+        pass and the terms' rates; ``dv_dt`` alone reuses them (the
+        integrators ask for it at the positions of the last ``drho_dt``).
+        Raises :class:`Unstable` for non-finite positions or particles that
+        have flown off.
+        """
+        pa = self.particles
+        if "drho_dt" in names:
+            if not np.isfinite(pa.x).all():
+                raise Unstable("non-finite", "non-finite positions", ~np.isfinite(pa.x).all(1))
+            try:
+                with self.clock("neighbours"):
+                    self.neighbours.update(pa.x)
+            except ValueError:  # the search grid would be huge: particles have flown off
+                dim = self.domain.dim
+                away = ((pa.x < self._lo_box[:dim]) | (pa.x > self._hi_box[:dim])).any(1)
+                raise Unstable(
+                    "outside domain",
+                    "particles left the domain during the step",
+                    away & pa.fluid,
+                    np.linalg.norm(pa.v, axis=1),
+                    "|u| [m/s]",
+                ) from None
+            self.scheme.density_rate(pa, self.neighbours, self.period, self.work, self.clock)
+            for term in self._hooks["rates"]:
+                with self.clock(term.name):
+                    term.rates(self)
+        if "dv_dt" in names:
+            self.scheme.acceleration(pa, self.neighbours, self.period, self.work, self.clock)
+            self.stats.rhs_evaluations += 1
+        return self.work.rates()
+
+    def rates(self) -> dict[str, np.ndarray]:
+        """The rates of the current state: kept from the last step, or
+        evaluated now (the first step, after a restore)."""
+        if self.integrator.rates is None:
+            self.integrator.rates = self.rhs()
+        return self.integrator.rates
+
+    def constrain(self) -> None:
+        """Periodic wrap and collision handling against the wall geometry."""
+        pa = self.particles
+        with self.clock("boundaries"):
+            if np.any(self.period > 0):
+                wrap_periodic(pa.x, self._lo_box, self.period)
+            if self.walls is not None:
+                self.stats.collisions += self.walls.collide(pa.x, pa.v, pa.fluid, self.hits)
+
+    def _after_kick(self, dt: float, v_before: np.ndarray) -> None:
+        for term in self._hooks["after_kick"]:
+            with self.clock(term.name):
+                term.after_kick(self, dt, v_before)
+
+    def step_limits(self, u_max: float, a_max: float) -> dict[str, float]:
+        """Every time-step limit by name [s], before the safety factor: the
+        scheme's (acoustic, force) and the terms' (viscous, thermal, ...)."""
+        limits = self.scheme.step_limits(u_max, a_max)
+        for term in self._hooks["limits"]:
+            limits.update(term.limits(self))
+        return limits
+
+    def extremes(self) -> tuple:
+        """Over fluid particles: ``|u|max``, ``|a|max``, ``max |rho/rho0 - 1|``,
+        the kinetic energy, whether all are finite and how many particles are
+        outside the domain; :attr:`extremes_rows` holds the per-particle
+        values (``|u|^2``, ``|a|^2``, density error, outside)."""
+        pa = self.particles
+        self.rates()
+        return fluid_extremes(
+            pa.x,
+            pa.v,
+            self.work.dv_dt,
+            pa.m,
+            pa.rho,
+            pa.fluid,
+            self.scheme.rho0,
+            self._lo_box,
+            self._hi_box,
+            self._extremes,
+        )
+
+    @property
+    def extremes_rows(self) -> np.ndarray:
+        return self._extremes
+
+    def step(self, dt: float) -> None:
+        """Advance by ``dt``: the integrator's step, the terms' after-step
+        actions, and every :attr:`reorder_every` steps (and after the first,
+        since a lattice's own order is far from cell order in 3D) the cell
+        sort."""
+        self.integrator.step(self.particles, self.rhs, self.constrain, dt)
+        for term in self._hooks["after_step"]:
+            term.after_step(self, dt)
+        self.steps += 1
+        every = self.reorder_every
+        if every and (self.steps % every == 0 or self.steps == 1):
+            with self.clock("reorder"):
+                self.reorder()
+
+    def reorder(self) -> None:
+        """Put particles in cell order (from the last neighbour build)."""
+        order = self.neighbours.order
+        self.particles.permute(order)
+        self.work.permute(order)
+        for term in self.terms:
+            term.reset()
+        self.neighbours.invalidate()
+        if self.integrator.rates is not None:
+            self.integrator.rates = self.work.rates()
+
+    # ------------------------------------------------------------------- state
+    def state(self) -> tuple[dict, dict]:
+        """A copy of what the model needs to go on bit for bit: groups of
+        arrays (``particles``, the kept rates and viscosities ``rates``, the
+        neighbour list's reference positions, each term's ``term_<name>``)
+        and the step count."""
+        groups = {
+            "particles": {k: a.copy() for k, a in self.particles.arrays("checkpoint").items()},
+            "neighbours": self.neighbours.state(),
+        }
+        if self.integrator.rates is not None:
+            # the viscosities too: the implicit viscous solve after the next kick uses them
+            groups["rates"] = {k: a.copy() for k, a in self.work.arrays("checkpoint").items()}
+        for term in self.terms:
+            if term.state():
+                groups[f"term_{term.name}"] = term.state()
+        return groups, {"step": self.steps}
+
+    def restore(self, groups: dict, attrs: dict) -> None:
+        """Continue from a :meth:`state`; raises ValueError if it is of
+        another dimension."""
+        pa = Particles(**{k: np.array(a) for k, a in groups["particles"].items()})
+        if pa.dim != self.domain.dim:
+            raise ValueError(f"the saved state is {pa.dim}D and this model {self.domain.dim}D")
+        self.particles = pa
+        self._allocate()
+        for term in self.terms:
+            term.reset()
+            term.restore(groups.get(f"term_{term.name}", {}))
+        self.integrator.invalidate()
+        if "rates" in groups:
+            for name, a in groups["rates"].items():
+                getattr(self.work, name)[:] = a
+            self.integrator.rates = self.work.rates()
+        self.neighbours.restore(groups.get("neighbours", {}), pa.x)
+        self.steps = int(attrs["step"])
