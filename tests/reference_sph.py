@@ -48,8 +48,10 @@ def momentum(
     v_wall=None,
 ):
     """Fluid accelerations. ``sig`` given: the stress form over fluid pairs
-    and, with ``wall`` (a mask), the Morris term with ``mu_morris`` and the
-    ghost velocities ``v_wall`` for fluid-wall pairs."""
+    and, with ``wall`` (a mask), the Morris term with ``mu_morris`` for
+    fluid-wall pairs; without ``sig``, the Morris term over all pairs. Wall
+    neighbours enter the Morris term with their ghost velocities ``v_wall``
+    where given."""
     dx, r, _, dW = pairs(x, kernel, h, period)
     P = p / rho**2
     acc = -np.einsum("j,ij,ijd->id", m, P[:, None] + P[None, :], dW)
@@ -69,8 +71,9 @@ def momentum(
     if mu_morris is not None:
         xdW = (dx * dW).sum(-1)
         c = m[None, :] * 2 * mu_morris * xdW / (rho[:, None] * rho[None, :] * (r**2 + eta2))
-        if sig is not None:  # walls only, with their ghost velocities
+        if sig is not None:  # walls only
             c = np.where(wall[None, :], c, 0.0)
+        if v_wall is not None:  # wall neighbours with their ghost velocities
             vij = v[:, None, :] - np.where(wall[:, None], v_wall, v)[None, :, :]
         acc += np.einsum("ij,ijd->id", c, vij)
     acc[wall] = 0.0

@@ -71,7 +71,9 @@ def test_validation_page_shows_its_figures(html):
 def test_api_documents_the_numba_core(html):
     text = (html / "api.html").read_text(encoding="utf-8")
     for name in (
-        "smoothflow._core.physics.momentum",
+        "smoothflow._core.physics2d.momentum",
+        "smoothflow._core.physics.PairParams",
+        "smoothflow.model.Model",
         "smoothflow._core.kernels.kernel",
         "smoothflow.simulation.Simulation",
         "smoothflow.params.NumericsParams",

@@ -102,16 +102,17 @@ def test_morris_viscosity_and_gravity_match_reference():
     _close(work.dv_dt, want)
 
 
+@pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize("kind", ["molteni", "fourtakas"])
-def test_density_diffusion_matches_reference(kind):
+def test_density_diffusion_matches_reference(kind, dim):
     """delta-SPH terms over fluid-fluid pairs (Molteni & Colagrossi 2009;
     Fourtakas et al. 2019 with the first-order hydrostatic density)."""
-    pa, dx, L = _random_set(2, seed=7, walls=20)
-    domain = Domain([0.0, 0.0], [L, L], [False, False])
-    g = (0.0, -9.81)
+    pa, dx, L = _random_set(dim, seed=7, walls=20)
+    domain = Domain([0.0] * dim, [L] * dim, [False] * dim)
+    g = (0.0, -9.81) + (0.0,) * (dim - 2)
     c0, delta = 30.0, 0.1
     s = Scheme(
-        dim=2,
+        dim=dim,
         h=1.3 * dx,
         c0=c0,
         viscosity="none",
@@ -123,7 +124,7 @@ def test_density_diffusion_matches_reference(kind):
         alpha=0.0,
     )
     base = Scheme(
-        dim=2,
+        dim=dim,
         h=1.3 * dx,
         c0=c0,
         viscosity="none",
@@ -275,13 +276,13 @@ def test_velocity_gradient_exact_for_linear_field(dim):
 
 @pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize("visc", ["stress", "morris"])
-def test_written_out_passes_equal_the_generic_ones(dim, visc):
-    """The per-dimension passes (physics2d, physics3d) against the generic
-    physics passes, with Adami walls, periodic x, diffusion and viscosity."""
-    from smoothflow._core import physics as generic
-    from smoothflow.scheme import DIFFUSION, PASSES, VISCOSITY
-
+def test_passes_with_walls_match_reference(dim, visc):
+    """The fused passes of each dimension with Adami walls, periodic x,
+    artificial viscosity and either viscous term: the velocity gradient of
+    fluid rows (walls seen with their ghost velocities) and the
+    accelerations against the oracle."""
     pa, dx, L = _random_set(dim, n=200, seed=13, walls=40)
+    period = [L] + [0.0] * (dim - 1)
     domain = Domain([0.0] * dim, [L] * dim, [True] + [False] * (dim - 1))
     g = (0.0, -9.81) + (0.0,) * (dim - 2)
     s = Scheme(
@@ -292,72 +293,35 @@ def test_written_out_passes_equal_the_generic_ones(dim, visc):
         mu=0.4,
         alpha=0.1,
         beta=0.1,
-        diffusion="fourtakas",
+        diffusion="none",
         wall="adami",
         g=g,
         kernel="wendland_c2",
     )
     work = _rates(pa, s, domain)
-    assert PASSES[dim] is not generic
-    nb = CellList(domain, s.support)
-    nb.update(pa.x)
-    W = s.W
-    grad_v, sigma, drho, dv = (
-        np.zeros_like(a) for a in (work.grad_v, work.sigma, work.drho_dt, work.dv_dt)
-    )
-    generic.velocity_gradient(
+    fluid, wall = pa.kind == FLUID, pa.kind == WALL
+    seen = np.where(wall[:, None], work.v_visc, pa.v)
+    want = ref.velocity_gradient(pa.x, seen, pa.m, pa.rho, s.W, s.h, period)
+    _close(work.grad_v[fluid], want[fluid])
+    want = ref.momentum(
         pa.x,
         pa.v,
-        work.v_visc,
-        pa.m,
-        pa.rho,
-        pa.kind,
-        nb.nbr_start,
-        nb.nbr_j,
-        domain.period,
-        s.h,
-        W.id,
-        W.sigma,
-        VISCOSITY[visc],
-        s.mu,
-        s.lam_value,
-        DIFFUSION["fourtakas"],
-        s.delta,
-        s.c0,
-        s.rho0,
-        s.g3,
-        False,
-        grad_v,
-        sigma,
-        drho,
-    )
-    generic.momentum(
-        pa.x,
-        pa.v,
-        work.v_visc,
         pa.m,
         pa.rho,
         pa.p,
-        work.sigma,
-        pa.kind,
-        nb.nbr_start,
-        nb.nbr_j,
-        domain.period,
+        work.sigma if visc == "stress" else None,
+        s.W,
         s.h,
-        W.id,
-        W.sigma,
-        VISCOSITY[visc],
-        np.full(pa.n, s.mu),
         s.alpha,
         s.beta,
         s.c0,
-        s.g3,
-        dv,
+        mu_morris=s.mu,
+        period=period,
+        wall=wall,
+        v_wall=work.v_visc,
     )
-    fluid = pa.kind == FLUID
-    _close(work.drho_dt, drho)
-    _close(work.grad_v[fluid], grad_v[fluid])
-    _close(work.dv_dt, dv)
+    want[fluid] += np.array(g)
+    _close(work.dv_dt, want)
 
 
 def test_pressure_balances_the_body_force_only_along_walled_axes():

@@ -215,6 +215,14 @@ class Model:
             with self.clock(term.name):
                 term.after_kick(self, dt, v_before)
 
+    def pair_lists(self) -> tuple:
+        """``(nbr_start, nbr_j, period, h, kernel id, kernel sigma)``: the
+        neighbour list and kernel arguments a term's pair pass takes after
+        its particle arrays (the list must be valid for the positions)."""
+        nbrs, sc = self.neighbours, self.scheme
+        W = sc.W
+        return nbrs.nbr_start, nbrs.nbr_j, self.period, sc.h, W.id, W.sigma
+
     def step_limits(self, u_max: float, a_max: float) -> dict[str, float]:
         """Every time-step limit by name [s], before the safety factor: the
         scheme's (acoustic, force) and the terms' (viscous, thermal, ...)."""

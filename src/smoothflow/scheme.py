@@ -21,7 +21,7 @@ from .physics.heat import Heat
 from .rheology import Rheology
 from .timing import Stopwatch
 
-#: the pair passes written out per dimension (the generic ones serve 1D)
+#: the fused pair passes, one implementation per dimension
 PASSES = {2: physics2d, 3: physics3d}
 
 #: the default clock of the stage methods: times into a dict nobody reads
@@ -134,6 +134,8 @@ class Scheme:
         ):
             if value not in allowed:
                 raise ValueError(f"{key}: unknown {value!r}; allowed: {', '.join(allowed)}")
+        if self.dim not in PASSES:
+            raise ValueError(f"dim = {self.dim!r}: allowed 2 or 3")
         if len(self.g) != self.dim:
             raise ValueError(f"g: needs {self.dim} components, got {self.g}")
         Kernel(self.kernel, self.dim)  # validates the name
@@ -181,6 +183,27 @@ class Scheme:
         rate naming a particle field is a drift. With heat conduction the
         temperature is advanced like the density."""
         return evolved(("heat",) if self.heat is not None else ())
+
+    @property
+    def pair_params(self) -> core.PairParams:
+        """The scalars of the fused pair passes in their record, with the
+        types numba compiled them for."""
+        W = self.W
+        return core.PairParams(
+            h=float(self.h),
+            kid=int(W.id),
+            sigma_k=float(W.sigma),
+            visc=int(VISCOSITY[self.viscosity]),
+            mu=float(self.mu),
+            lam=float(self.lam_value),
+            diff=int(DIFFUSION[self.diffusion]),
+            delta=float(self.delta),
+            c0=float(self.c0),
+            rho0=float(self.rho0),
+            alpha=float(self.alpha),
+            beta=float(self.beta),
+            wall_continuity=self.wall == "dynamic",
+        )
 
     def step_limits(self, u_max: float, a_max: float) -> dict[str, float]:
         """The core's time-step limits [s], before the safety factor C: the
@@ -253,9 +276,8 @@ class Scheme:
         :class:`~smoothflow.timing.Stopwatch`) times each stage."""
         with clock("eos_walls"):
             self.pressure_and_walls(pa, nbrs, period, work)
-        W = self.W
         with clock("velocity_gradient"):
-            PASSES.get(self.dim, core).velocity_gradient(
+            PASSES[self.dim].velocity_gradient(
                 pa.x,
                 pa.v,
                 work.v_visc,
@@ -265,18 +287,8 @@ class Scheme:
                 nbrs.nbr_start,
                 nbrs.nbr_j,
                 period,
-                self.h,
-                W.id,
-                W.sigma,
-                VISCOSITY[self.viscosity],
-                self.mu,
-                self.lam_value,
-                DIFFUSION[self.diffusion],
-                self.delta,
-                self.c0,
-                self.rho0,
                 self.hydrostatic_g(period),
-                self.wall == "dynamic",
+                self.pair_params,
                 work.grad_v,
                 work.sigma,
                 work.drho_dt,
@@ -302,9 +314,8 @@ class Scheme:
         using the ``sigma`` of the last :meth:`density_rate`."""
         with clock("eos_walls"):
             self.pressure_and_walls(pa, nbrs, period, work)
-        W = self.W
         with clock("momentum"):
-            PASSES.get(self.dim, core).momentum(
+            PASSES[self.dim].momentum(
                 pa.x,
                 pa.v,
                 work.v_visc,
@@ -316,15 +327,9 @@ class Scheme:
                 nbrs.nbr_start,
                 nbrs.nbr_j,
                 period,
-                self.h,
-                W.id,
-                W.sigma,
-                VISCOSITY[self.viscosity],
                 work.mu,
-                self.alpha,
-                self.beta,
-                self.c0,
                 self.g3,
+                self.pair_params,
                 work.dv_dt,
             )
 

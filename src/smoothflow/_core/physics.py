@@ -6,16 +6,22 @@ reads its result):
 1. :func:`pressure` -- equation of state p = f(rho), seed eq. (14).
 2. :func:`adami_wall` -- wall pressure, density and ghost velocity
    (Adami, Hu & Adams 2012), only with that wall model.
-3. :func:`velocity_gradient` -- <grad u> (seed eq. 13), D and sigma
+3. ``velocity_gradient`` -- <grad u> (seed eq. 13), D and sigma
    (seed eq. 15), and the continuity rate (seed eq. 12) with optional
-   density diffusion, fused in one pass.
-4. :func:`momentum` -- du/dt of seed eq. (16) in its symmetric form.
+   density diffusion, fused in one pass;
+4. ``momentum`` -- du/dt of seed eq. (16) in its symmetric form:
+
+the two fused pair passes, one implementation each, written out per
+dimension in :mod:`.physics2d` and :mod:`.physics3d`, with their scalars in
+one :class:`PairParams` record.
 
 Array arguments: ``x, v (N, dim)``; ``m, rho, p (N,)``; ``kind (N,) int8``
 (0 fluid, 1 wall); ``v_visc (N, dim)`` is the velocity the viscous terms
 see (the particle velocity for fluid, the ghost velocity for Adami walls);
 ``sigma (N, dim, dim)``.
 """
+
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -25,6 +31,30 @@ from .kernels import kernel
 from .neighbours import min_image
 
 FLUID, WALL = 0, 1
+
+
+class PairParams(NamedTuple):
+    """The scalars of the fused pair passes (:mod:`.physics2d`,
+    :mod:`.physics3d`), by name: one record instead of a dozen positional
+    floats, so that two swapped values cannot pass silently. Built by
+    :meth:`smoothflow.scheme.Scheme.pair_params` with the exact types below
+    (numba compiles once per combination of types)."""
+
+    h: float  # smoothing length [m]
+    kid: int  # kernel id
+    sigma_k: float  # kernel normalisation
+    visc: int  # VISC_*
+    mu: float  # dynamic viscosity of the stress form [Pa s]
+    lam: float  # second viscosity [Pa s]
+    diff: int  # DIFF_*
+    delta: float  # density diffusion coefficient
+    c0: float  # sound speed [m/s]
+    rho0: float  # reference density [kg/m^3]
+    alpha: float  # Monaghan artificial viscosity
+    beta: float
+    wall_continuity: bool  # walls get a continuity rate (dynamic boundary particles)
+
+
 TAIT, LINEAR = 0, 1
 VISC_NONE, VISC_STRESS, VISC_MORRIS = 0, 1, 2
 NEWTONIAN, POWER_LAW, CROSS, CARREAU, BINGHAM, HERSCHEL_BULKLEY, MENDES_DUTRA = 0, 1, 2, 3, 4, 5, 6
@@ -41,13 +71,6 @@ def separation(x, i, j, period):
     d1 = min_image(x[i, 1] - x[j, 1], period[1]) if dim > 1 else 0.0
     d2 = min_image(x[i, 2] - x[j, 2], period[2]) if dim > 2 else 0.0
     return d0, d1, d2, d0 * d0 + d1 * d1 + d2 * d2
-
-
-@nb.njit(cache=True, inline="always", fastmath=FAST)
-def _row3(a, i):
-    """Row i of an (N, dim) array as three scalars, zero-padded."""
-    dim = a.shape[1]
-    return a[i, 0], a[i, 1] if dim > 1 else 0.0, a[i, 2] if dim > 2 else 0.0
 
 
 @nb.njit(cache=True, inline="always", fastmath=FAST)
@@ -173,117 +196,6 @@ def adami_wall(
                 v_visc[i, d] = v[i, d]
 
 
-@nb.njit(cache=True, parallel=True, fastmath=FAST)
-def velocity_gradient(
-    x,
-    v,
-    v_visc,
-    m,
-    rho,
-    kind,
-    nbr_start,
-    nbr_j,
-    period,
-    h,
-    kid,
-    sigma_k,
-    visc,
-    mu,
-    lam,
-    diff,
-    delta,
-    c0,
-    rho0,
-    g,
-    wall_continuity,
-    grad_v,
-    sigma,
-    drho_dt,
-):
-    """Velocity gradient, Newtonian stress and continuity rate in one pass.
-
-    Seed eq. (13) and (15)::
-
-        <grad u>_i = sum_j (m_j / rho_j) (u_j - u_i) (x) grad_i W_ij
-        D_i = (<grad u>_i + <grad u>_i^T) / 2
-        sigma_i = lam tr(D_i) I + 2 mu D_i
-
-    (``grad_v[i, a, b] = d u_a / d x_b``) with ``u = v_visc``, and seed
-    eq. (12) with the particle velocities ``v``::
-
-        drho_i/dt = -rho_i <div u>_i + delta h c0 sum_j psi_ij . grad_i W_ij m_j / rho_j
-
-    The density-diffusion term (fluid-fluid pairs only) is that of Molteni &
-    Colagrossi (2009), ``psi_ij = 2 (rho_j - rho_i) x_ji / |x_ij|^2``, or of
-    Fourtakas et al. (2019), which subtracts the hydrostatic part
-    ``rho0 g . x_ji / c0^2`` (first order in the Tait and linear EOS) from
-    ``rho_j - rho_i`` so that a fluid at rest under gravity is not diffused.
-
-    Wall rows are computed only if ``wall_continuity`` (dynamic boundary
-    particles); otherwise their rate is zero and their gradient and stress
-    are left untouched (the momentum pass reads no wall stress). ``sigma``
-    is written only for ``visc == VISC_STRESS``.
-
-    References
-    ----------
-    D. Molteni, A. Colagrossi, Comput. Phys. Commun. 180 (2009) 861.
-    G. Fourtakas, J. M. Dominguez, R. Vacondio, B. D. Rogers, Comput. Fluids
-    190 (2019) 346.
-    """
-    n, dim = x.shape
-    eta2 = 0.01 * h * h
-    for i in nb.prange(n):
-        is_fluid = kind[i] == FLUID
-        if not (is_fluid or wall_continuity):
-            drho_dt[i] = 0.0  # Adami walls: density from the wall model, no stress of their own
-            continue
-        div = 0.0
-        dd = 0.0
-        # <grad u>_i as nine scalars (no allocation in the loop); unused ones stay 0
-        g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
-        ui0, ui1, ui2 = _row3(v_visc, i)
-        vi0, vi1, vi2 = _row3(v, i)
-        for k in range(nbr_start[i], nbr_start[i + 1]):
-            j = nbr_j[k]
-            d0, d1, d2, r2 = separation(x, i, j, period)
-            _, f = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
-            vj = m[j] / rho[j]
-            w0 = d0 * f  # grad_i W_ij
-            w1 = d1 * f
-            w2 = d2 * f
-            a0, a1, a2 = _row3(v, j)
-            div += vj * ((a0 - vi0) * w0 + (a1 - vi1) * w1 + (a2 - vi2) * w2)
-            b0, b1, b2 = _row3(v_visc, j)
-            u0 = vj * (b0 - ui0)
-            u1 = vj * (b1 - ui1)
-            u2 = vj * (b2 - ui2)
-            g00 += u0 * w0
-            g01 += u0 * w1
-            g02 += u0 * w2
-            g10 += u1 * w0
-            g11 += u1 * w1
-            g12 += u1 * w2
-            g20 += u2 * w0
-            g21 += u2 * w1
-            g22 += u2 * w2
-            if diff != DIFF_NONE and is_fluid and kind[j] == FLUID:
-                drho = rho[j] - rho[i]
-                if diff == DIFF_FOURTAKAS:
-                    drho -= (
-                        rho0 * -(g[0] * d0 + g[1] * d1 + g[2] * d2) / (c0 * c0)
-                    )  # rho0 g . x_ji / c0^2
-                # psi_ij . grad_i W = 2 drho (x_ji . x_ij) F / r^2 = -2 drho F r^2 / r^2
-                dd += -2.0 * drho * f * r2 / (r2 + eta2) * vj
-        drho_dt[i] = -rho[i] * div + delta * h * c0 * dd
-        gu = ((g00, g01, g02), (g10, g11, g12), (g20, g21, g22))
-        tr = g00 + g11 + g22
-        for a in range(dim):
-            for b in range(dim):
-                grad_v[i, a, b] = gu[a][b]
-                if visc == VISC_STRESS:
-                    sigma[i, a, b] = mu * (gu[a][b] + gu[b][a]) + (lam * tr if a == b else 0.0)
-
-
 @nb.njit(cache=True, inline="always", fastmath=FAST)
 def apparent_viscosity(gd, model, reg, K, n, mu0, mu_inf, tau0, m, lam_t, mu_max):
     """Viscosity mu(gamma_dot) of a generalised Newtonian fluid [Pa s].
@@ -329,7 +241,7 @@ def generalised_stress(
     grad_v, kind, model, reg, K, n, mu0, mu_inf, tau0, m, lam_t, mu_max, T, beta_T, T_ref, sigma, mu
 ):
     """Stress of a generalised Newtonian fluid from the velocity gradient
-    of the last :func:`velocity_gradient` pass, for fluid rows::
+    of the last ``velocity_gradient`` pass, for fluid rows::
 
         D_i = (<grad u>_i + <grad u>_i^T) / 2,   gamma_dot_i = sqrt(2 D_i : D_i)
         mu_i = exp(-beta_T (T_i - T_ref)) mu(gamma_dot_i)      (:func:`apparent_viscosity`)
@@ -339,7 +251,7 @@ def generalised_stress(
     lambda = -2 mu / dim, no bulk viscosity) and on the temperature ``T``:
     the exponential factor scales every viscosity and the yield stress
     alike (``beta_T = 0``, or an empty ``T``: no temperature dependence).
-    Writes ``mu`` (the viscosity the Morris wall term of :func:`momentum`
+    Writes ``mu`` (the viscosity the Morris wall term of ``momentum``
     and the implicit solve then use) and ``sigma``.
     """
     n_p, dim, _ = grad_v.shape
@@ -365,125 +277,6 @@ def generalised_stress(
                 sigma[i, a, b] = mu_i * (grad_v[i, a, b] + grad_v[i, b, a]) - (
                     2.0 * mu_i / dim * tr if a == b else 0.0
                 )
-
-
-@nb.njit(cache=True, parallel=True, fastmath=FAST)
-def momentum(
-    x,
-    v,
-    v_visc,
-    m,
-    rho,
-    p,
-    sigma,
-    kind,
-    nbr_start,
-    nbr_j,
-    period,
-    h,
-    kid,
-    sigma_k,
-    visc,
-    mu,
-    alpha,
-    beta,
-    c0,
-    g,
-    dv_dt,
-):
-    """Acceleration of fluid particles, seed eq. (16) in symmetric form::
-
-        du_i/dt = - sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad_i W_ij
-                  + sum_j m_j (sigma_i/rho_i^2 + sigma_j/rho_j^2) . grad_i W_ij
-                  - sum_j m_j Pi_ij grad_i W_ij + b
-
-    Every pair term is antisymmetric in (i, j), so pair forces obey Newton's
-    third law. With ``visc == VISC_MORRIS`` the stress term is replaced by
-    the laminar viscosity of Morris, Fox & Zhu (1997, eq. 8)::
-
-        sum_j m_j 2 mu_ij (x_ij . grad_i W_ij) / (rho_i rho_j (r_ij^2 + 0.01 h^2)) u_ij
-
-    with ``mu_ij = mu_i`` from the array ``mu`` of per-particle viscosities:
-    constant for a Newtonian fluid (the Morris form then obeys Newton's
-    third law), the fluid particle's own against a wall for a generalised
-    Newtonian one (:func:`generalised_stress`; such fluids take the stress
-    form, whose fluid pairs are symmetric through sigma, or the implicit
-    solve, which uses the pair mean).
-
-    With the stress form the sum over sigma runs over fluid neighbours only:
-    a wall particle has no stress of its own (its ghost velocity, a Shepard
-    average, is too crude a velocity field to differentiate: the stresses of
-    the deeper wall layers come out with the wrong sign and excite an
-    odd-even velocity mode, 8 % in Poiseuille flow at L/dx = 40). The
-    traction of the walls is the Morris pair term above with the ghost
-    velocities of Adami et al. (2012), u_ij = u_i - v_visc_j.
-
-    ``Pi_ij`` is the artificial viscosity of Monaghan (1992)::
-
-        Pi_ij = (-alpha c0 mu_ij + beta mu_ij^2) / rho_ij,  mu_ij = h u_ij.x_ij / (r_ij^2 + 0.01 h^2)
-
-    for approaching pairs (u_ij . x_ij < 0) and zero otherwise, with
-    rho_ij = (rho_i + rho_j)/2. Wall rows get zero.
-
-    References
-    ----------
-    J. P. Morris, P. J. Fox, Y. Zhu, J. Comput. Phys. 136 (1997) 214.
-    J. J. Monaghan, Annu. Rev. Astron. Astrophys. 30 (1992) 543.
-    """
-    n, dim = x.shape
-    eta2 = 0.01 * h * h
-    use_av = alpha > 0.0 or beta > 0.0
-    for i in nb.prange(n):
-        if kind[i] != FLUID:
-            for d in range(dim):
-                dv_dt[i, d] = 0.0
-            continue
-        a0 = a1 = a2 = 0.0
-        ri2 = rho[i] * rho[i]
-        pi_ = p[i] / ri2
-        vi0, vi1, vi2 = _row3(v, i)
-        ui0, ui1, ui2 = _row3(v_visc, i)
-        for k in range(nbr_start[i], nbr_start[i + 1]):
-            j = nbr_j[k]
-            d0, d1, d2, r2 = separation(x, i, j, period)
-            _, f = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
-            rj2 = rho[j] * rho[j]
-            # pressure and artificial viscosity act along grad W = f x_ij
-            s = -(pi_ + p[j] / rj2)
-            if use_av:
-                vj0, vj1, vj2 = _row3(v, j)
-                vx = (vi0 - vj0) * d0 + (vi1 - vj1) * d1 + (vi2 - vj2) * d2
-                # zero for receding pairs (vx >= 0), without a branch
-                mu_ij = h * min(vx, 0.0) / (r2 + eta2)
-                s -= (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (0.5 * (rho[i] + rho[j]))
-            c = m[j] * s * f
-            a0 += c * d0
-            a1 += c * d1
-            a2 += c * d2
-            if visc == VISC_STRESS and kind[j] == FLUID:
-                # (sigma_i/rho_i^2 + sigma_j/rho_j^2) . grad_i W_ij
-                t0 = t1 = t2 = 0.0
-                for b in range(dim):
-                    db = d0 if b == 0 else (d1 if b == 1 else d2)
-                    t0 += (sigma[i, 0, b] / ri2 + sigma[j, 0, b] / rj2) * db
-                    if dim > 1:
-                        t1 += (sigma[i, 1, b] / ri2 + sigma[j, 1, b] / rj2) * db
-                    if dim > 2:
-                        t2 += (sigma[i, 2, b] / ri2 + sigma[j, 2, b] / rj2) * db
-                c = m[j] * f
-                a0 += c * t0
-                a1 += c * t1
-                a2 += c * t2
-            elif visc != VISC_NONE:
-                # Morris et al.; with the stress form, the traction of walls
-                uj0, uj1, uj2 = _row3(v_visc, j)
-                c = m[j] * 2.0 * mu[i] * f * r2 / (rho[i] * rho[j] * (r2 + eta2))
-                a0 += c * (ui0 - uj0)
-                a1 += c * (ui1 - uj1)
-                a2 += c * (ui2 - uj2)
-        acc = (a0, a1, a2)
-        for d in range(dim):
-            dv_dt[i, d] = acc[d] + g[d]
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
@@ -668,7 +461,7 @@ def implicit_viscosity(
 
         u_i - dt sum_j k_ij (u_i - u_j) = v*_i,   k_ij = m_j 2 mu_ij F_ij r_ij^2 / (rho_i rho_j (r_ij^2 + 0.01 h^2))
 
-    the Morris, Fox & Zhu (1997) viscous term of :func:`momentum` taken at
+    the Morris, Fox & Zhu (1997) viscous term of ``momentum`` taken at
     the new velocities (``F_ij r_ij^2 = x_ij . grad_i W_ij < 0``, so the
     operator is dissipative). Wall neighbours enter with their ghost
     velocities ``v_visc`` (known, moved to the right-hand side). Rows

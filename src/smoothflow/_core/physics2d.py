@@ -1,15 +1,15 @@
-"""The two pair passes of :mod:`smoothflow._core.physics`, written out for 2D.
+"""The two fused pair passes, written out for 2D: the one implementation of
+each (:mod:`.physics3d` is the same for 3D).
 
-Same equations, arguments and results as :func:`smoothflow._core.physics.velocity_gradient`
-and :func:`smoothflow._core.physics.momentum` (the tests hold both to the NumPy oracle).
-The generic passes carry three components whatever the dimension, and
-LLVM may not drop the zero ones (``0 * x`` is not 0 for non-finite ``x``,
-and NaN must still reach the blow-up checks); here every sum has exactly
-the 2D terms, the minimum image is branch-free (``period = 0`` on an open
-axis makes the correction vanish) and the per-pair choices (fluid or wall
-neighbour, which viscous term) are weights instead of branches. Measured on
-the 103k-particle dam break, one thread, idle machine: gradient pass 47 ms
--> 23 ms, momentum pass 48 ms -> 25 ms.
+Every sum has exactly the 2D terms (a generic pass carrying three
+components whatever the dimension leaves LLVM zero terms it may not drop:
+``0 * x`` is not 0 for non-finite ``x``, and NaN must still reach the
+blow-up checks), the minimum image is branch-free (``period = 0`` on an
+open axis makes the correction vanish) and the per-pair choices (fluid or
+wall neighbour, which viscous term) are weights instead of branches.
+Measured on the 103k-particle dam break, one thread, idle machine, against
+the generic pass this replaced: gradient pass 47 ms -> 23 ms, momentum pass
+48 ms -> 25 ms. The tests hold both passes to the NumPy oracle.
 """
 
 import numba as nb
@@ -33,32 +33,43 @@ def _separation(x, j, xi0, xi1, period, q0, q1):
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
 def velocity_gradient(
-    x,
-    v,
-    v_visc,
-    m,
-    rho,
-    kind,
-    nbr_start,
-    nbr_j,
-    period,
-    h,
-    kid,
-    sigma_k,
-    visc,
-    mu,
-    lam,
-    diff,
-    delta,
-    c0,
-    rho0,
-    g,
-    wall_continuity,
-    grad_v,
-    sigma,
-    drho_dt,
+    x, v, v_visc, m, rho, kind, nbr_start, nbr_j, period, g, prm, grad_v, sigma, drho_dt
 ):
-    """:func:`.physics.velocity_gradient` for ``dim = 2``."""
+    """Velocity gradient, Newtonian stress and continuity rate in one pass.
+
+    Seed eq. (13) and (15)::
+
+        <grad u>_i = sum_j (m_j / rho_j) (u_j - u_i) (x) grad_i W_ij
+        D_i = (<grad u>_i + <grad u>_i^T) / 2
+        sigma_i = lam tr(D_i) I + 2 mu D_i
+
+    (``grad_v[i, a, b] = d u_a / d x_b``) with ``u = v_visc``, and seed
+    eq. (12) with the particle velocities ``v``::
+
+        drho_i/dt = -rho_i <div u>_i + delta h c0 sum_j psi_ij . grad_i W_ij m_j / rho_j
+
+    The density-diffusion term (fluid-fluid pairs only) is that of Molteni &
+    Colagrossi (2009), ``psi_ij = 2 (rho_j - rho_i) x_ji / |x_ij|^2``, or of
+    Fourtakas et al. (2019), which subtracts the hydrostatic part
+    ``rho0 g . x_ji / c0^2`` (first order in the Tait and linear EOS) from
+    ``rho_j - rho_i`` so that a fluid at rest under gravity is not diffused.
+
+    Wall rows are computed only if ``wall_continuity`` (dynamic boundary
+    particles); otherwise their rate is zero and their gradient and stress
+    are left untouched (the momentum pass reads no wall stress). ``sigma``
+    is written only for ``visc == VISC_STRESS``.
+
+    References
+    ----------
+    D. Molteni, A. Colagrossi, Comput. Phys. Commun. 180 (2009) 861.
+    G. Fourtakas, J. M. Dominguez, R. Vacondio, B. D. Rogers, Comput. Fluids
+    190 (2019) 346.
+
+    The scalars come in ``prm``, a :class:`.physics.PairParams`.
+    """
+    h, kid, sigma_k, visc, mu, lam = prm.h, prm.kid, prm.sigma_k, prm.visc, prm.mu, prm.lam
+    diff, delta, c0, rho0 = prm.diff, prm.delta, prm.c0, prm.rho0
+    wall_continuity = prm.wall_continuity
     n = x.shape[0]
     eta2 = 0.01 * h * h
     q0, q1, _ = inverse_period(period)
@@ -108,33 +119,54 @@ def velocity_gradient(
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def momentum(
-    x,
-    v,
-    v_visc,
-    m,
-    rho,
-    p,
-    sigma,
-    kind,
-    nbr_start,
-    nbr_j,
-    period,
-    h,
-    kid,
-    sigma_k,
-    visc,
-    mu,
-    alpha,
-    beta,
-    c0,
-    g,
-    dv_dt,
-):
-    """:func:`.physics.momentum` for ``dim = 2``: with the stress form, the
-    stress term over fluid neighbours and the Morris term (the wall
-    traction) over wall neighbours; with Morris viscosity, the Morris term
-    over all."""
+def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, mu, g, prm, dv_dt):
+    """Acceleration of fluid particles, seed eq. (16) in symmetric form::
+
+        du_i/dt = - sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad_i W_ij
+                  + sum_j m_j (sigma_i/rho_i^2 + sigma_j/rho_j^2) . grad_i W_ij
+                  - sum_j m_j Pi_ij grad_i W_ij + b
+
+    Every pair term is antisymmetric in (i, j), so pair forces obey Newton's
+    third law. With ``visc == VISC_MORRIS`` the stress term is replaced by
+    the laminar viscosity of Morris, Fox & Zhu (1997, eq. 8)::
+
+        sum_j m_j 2 mu_ij (x_ij . grad_i W_ij) / (rho_i rho_j (r_ij^2 + 0.01 h^2)) u_ij
+
+    with ``mu_ij = mu_i`` from the array ``mu`` of per-particle viscosities:
+    constant for a Newtonian fluid (the Morris form then obeys Newton's
+    third law), the fluid particle's own against a wall for a generalised
+    Newtonian one (:func:`generalised_stress`; such fluids take the stress
+    form, whose fluid pairs are symmetric through sigma, or the implicit
+    solve, which uses the pair mean).
+
+    With the stress form the sum over sigma runs over fluid neighbours only:
+    a wall particle has no stress of its own (its ghost velocity, a Shepard
+    average, is too crude a velocity field to differentiate: the stresses of
+    the deeper wall layers come out with the wrong sign and excite an
+    odd-even velocity mode, 8 % in Poiseuille flow at L/dx = 40). The
+    traction of the walls is the Morris pair term above with the ghost
+    velocities of Adami et al. (2012), u_ij = u_i - v_visc_j.
+
+    ``Pi_ij`` is the artificial viscosity of Monaghan (1992)::
+
+        Pi_ij = (-alpha c0 mu_ij + beta mu_ij^2) / rho_ij,  mu_ij = h u_ij.x_ij / (r_ij^2 + 0.01 h^2)
+
+    for approaching pairs (u_ij . x_ij < 0) and zero otherwise, with
+    rho_ij = (rho_i + rho_j)/2. Wall rows get zero.
+
+    References
+    ----------
+    J. P. Morris, P. J. Fox, Y. Zhu, J. Comput. Phys. 136 (1997) 214.
+    J. J. Monaghan, Annu. Rev. Astron. Astrophys. 30 (1992) 543.
+
+    With the stress form: the stress term over fluid neighbours and the
+    Morris term (the wall traction) over wall neighbours; with Morris
+    viscosity, the Morris term over all. The scalars come in ``prm``, a
+    :class:`.physics.PairParams`; ``mu`` is the array of per-particle
+    viscosities.
+    """
+    h, kid, sigma_k, visc = prm.h, prm.kid, prm.sigma_k, prm.visc
+    alpha, beta, c0 = prm.alpha, prm.beta, prm.c0
     n = x.shape[0]
     eta2 = 0.01 * h * h
     q0, q1, _ = inverse_period(period)

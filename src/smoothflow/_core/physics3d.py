@@ -1,4 +1,4 @@
-"""The two pair passes of :mod:`smoothflow._core.physics`, written out for 3D.
+"""The two fused pair passes, written out for 3D.
 
 As :mod:`.physics2d` (branch-free minimum image, per-pair weights instead
 of branches, every component named), with three components.
@@ -27,32 +27,12 @@ def _separation(x, j, xi0, xi1, xi2, period, q0, q1, q2):
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
 def velocity_gradient(
-    x,
-    v,
-    v_visc,
-    m,
-    rho,
-    kind,
-    nbr_start,
-    nbr_j,
-    period,
-    h,
-    kid,
-    sigma_k,
-    visc,
-    mu,
-    lam,
-    diff,
-    delta,
-    c0,
-    rho0,
-    g,
-    wall_continuity,
-    grad_v,
-    sigma,
-    drho_dt,
+    x, v, v_visc, m, rho, kind, nbr_start, nbr_j, period, g, prm, grad_v, sigma, drho_dt
 ):
-    """:func:`.physics.velocity_gradient` for ``dim = 3``."""
+    """:func:`.physics2d.velocity_gradient` for ``dim = 3``."""
+    h, kid, sigma_k, visc, mu, lam = prm.h, prm.kid, prm.sigma_k, prm.visc, prm.mu, prm.lam
+    diff, delta, c0, rho0 = prm.diff, prm.delta, prm.c0, prm.rho0
+    wall_continuity = prm.wall_continuity
     n = x.shape[0]
     eta2 = 0.01 * h * h
     q0, q1, q2 = inverse_period(period)
@@ -116,31 +96,12 @@ def velocity_gradient(
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def momentum(
-    x,
-    v,
-    v_visc,
-    m,
-    rho,
-    p,
-    sigma,
-    kind,
-    nbr_start,
-    nbr_j,
-    period,
-    h,
-    kid,
-    sigma_k,
-    visc,
-    mu,
-    alpha,
-    beta,
-    c0,
-    g,
-    dv_dt,
-):
-    """:func:`.physics.momentum` for ``dim = 3`` (term choices as in
-    :func:`.physics2d.momentum`)."""
+def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, mu, g, prm, dv_dt):
+    """:func:`.physics2d.momentum` for ``dim = 3`` (term choices as in
+    :func:`.physics2d.momentum`).
+    """
+    h, kid, sigma_k, visc = prm.h, prm.kid, prm.sigma_k, prm.visc
+    alpha, beta, c0 = prm.alpha, prm.beta, prm.c0
     n = x.shape[0]
     eta2 = 0.01 * h * h
     q0, q1, q2 = inverse_period(period)

@@ -97,9 +97,7 @@ class HeatConduction(Term):
         return {"thermal": 0.125 * model.scheme.h**2 / self._chi if self._chi > 0 else np.inf}
 
     def rates(self, model) -> None:
-        pa, nbrs, work, sc = model.particles, model.neighbours, model.work, model.scheme
-        W = sc.W
-        args = (pa.x, pa.m, pa.rho)
-        lists = (nbrs.nbr_start, nbrs.nbr_j, model.period, sc.h, W.id, W.sigma)
+        pa, work = model.particles, model.work
+        args, lists = (pa.x, pa.m, pa.rho), model.pair_lists()
         core.wall_temperature(*args, pa.T, pa.k, pa.kind, *lists, work.T_seen)
         core.heat_conduction(*args, work.T_seen, pa.k, pa.kind, *lists, self.heat.c_p, work.dT_dt)

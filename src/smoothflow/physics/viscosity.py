@@ -70,18 +70,12 @@ class ImplicitViscosity(Term):
         pa, nbrs, work, sc = model.particles, model.neighbours, model.work, model.scheme
         nbrs.update(pa.x)
         sc.pressure_and_walls(pa, nbrs, model.period, work, v=v_before)
-        W = sc.W
         it, _ = core.implicit_viscosity(
             pa.x,
             pa.m,
             pa.rho,
             pa.kind,
-            nbrs.nbr_start,
-            nbrs.nbr_j,
-            model.period,
-            sc.h,
-            W.id,
-            W.sigma,
+            *model.pair_lists(),
             work.mu,
             work.v_visc,
             dt,

@@ -87,26 +87,12 @@ class XSPH(Term):
         self.dv = None
 
     def after_step(self, model, dt: float) -> None:
-        pa, nbrs, sc = model.particles, model.neighbours, model.scheme
+        pa = model.particles
         if self.dv is None or self.dv.shape != pa.v.shape:
             self.dv = np.zeros_like(pa.v)
         with model.clock(self.name):
-            nbrs.update(pa.x)
-            W = sc.W
-            xsph_velocity(
-                pa.x,
-                pa.v,
-                pa.m,
-                pa.rho,
-                pa.kind,
-                nbrs.nbr_start,
-                nbrs.nbr_j,
-                model.period,
-                sc.h,
-                W.id,
-                W.sigma,
-                self.eps,
-                self.dv,
-            )
+            model.neighbours.update(pa.x)
+            lists = model.pair_lists()
+            xsph_velocity(pa.x, pa.v, pa.m, pa.rho, pa.kind, *lists, self.eps, self.dv)
             axpy(pa.x, dt, self.dv, pa.fluid)
         model.constrain()
