@@ -80,12 +80,13 @@ class FrontRecorder(Table):
     def __init__(self, sim, p: Params):
         super().__init__(sim, "front", ["t_s", "front_x_m", "T", "Z"], p.front_interval)
         self.p = p
-        #: its own neighbour list: rebuilding the run's would change when the run rebuilds it
-        self.nbrs = CellList(sim.domain, sim.scheme.support)
 
     def sample(self, sim) -> None:
-        self.nbrs.update(sim.particles.x)
-        x = front_position(sim.particles, self.nbrs)
+        # a neighbour list of its own, for this sample only: rebuilding the run's would
+        # change when the run rebuilds it, and keeping one would double its memory
+        nbrs = CellList(sim.domain, sim.scheme.support)
+        nbrs.update(sim.particles.x)
+        x = front_position(sim.particles, nbrs)
         self.add([sim.t, x, sim.t * np.sqrt(2 * self.p.g / self.p.a), x / self.p.a])
 
     def TZ(self) -> np.ndarray:
