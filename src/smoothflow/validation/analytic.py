@@ -106,14 +106,25 @@ def channel_fd(
     rest, whose explicit step would be tiny, and for steady states).
     ``viscosity(gamma_dot)`` gives mu for an array of shear rates (a
     :class:`~smoothflow.rheology.Rheology`). Returns the cell centres and
-    u(y, t).
+    u(y, t); for a sequence of times, the list of u at each (one march).
     """
-    from scipy.linalg import solve_banded
-
     dy = L / cells
     y = (np.arange(cells) + 0.5) * dy
     u = np.zeros(cells)
     time = 0.0
+    targets, profiles = np.atleast_1d(np.asarray(t, float)), []
+    for target in targets:
+        time, u = _march(viscosity, G, rho, dy, u, time, target, targets[-1], steps)
+        profiles.append(u)
+    return y, profiles if np.ndim(t) else profiles[0]
+
+
+def _march(viscosity, G, rho, dy, u, time, t, t_last, steps):
+    """:func:`channel_fd` from ``time`` to ``t`` (backward Euler: steps of
+    ``t_last / steps``)."""
+    from scipy.linalg import solve_banded
+
+    cells = u.size
     while time < t:
         ext = np.concatenate([[-u[0]], u, [-u[-1]]])
         shear = np.diff(ext) / dy  # at the cells + 1 faces
@@ -122,7 +133,7 @@ def channel_fd(
             dt = min(0.2 * rho * dy**2 / mu.max(), t - time)
             u = u + dt / rho * (G + np.diff(mu * shear) / dy)
         else:
-            dt = t / steps
+            dt = min(t_last / steps, t - time)
             c = dt / (rho * dy * dy) * mu  # face coefficients
             bands = np.zeros((3, cells))
             bands[0, 1:] = -c[1:-1]
@@ -132,4 +143,4 @@ def channel_fd(
             bands[1, -1] += c[-1]
             u = solve_banded((1, 1), bands, u + dt * G / rho)
         time += dt
-    return y, u
+    return time, u

@@ -626,8 +626,8 @@ def carreau(quick: bool, out: Path) -> list[Metric]:
     r = Rheology("carreau", mu0=2e-3, mu_inf=2e-4, lambda_t=60.0, n=0.5)
     rows, tol = [], 0.04 if quick else 0.02
     fig, ax = pyplot().subplots(figsize=(5, 4), dpi=110)
-    for t, uu in ((RHEO_EARLIER, u1), (RHEO_END, u)):
-        yf, uf = channel_fd(r, RHEO_G, p.rho0, p.L, t, cells=400)
+    yf, refs = channel_fd(r, RHEO_G, p.rho0, p.L, [RHEO_EARLIER, RHEO_END], cells=400)
+    for t, uu, uf in ((RHEO_EARLIER, u1, refs[0]), (RHEO_END, u, refs[1])):
         ref = np.interp(y, yf, uf)
         err = np.abs(uu - ref).max() / uf.max()
         rows.append(
