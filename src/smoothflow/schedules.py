@@ -14,6 +14,7 @@ in checkpoints under the name of what it schedules.
 from __future__ import annotations
 
 import time
+from abc import ABC, abstractmethod
 
 import numpy as np
 
@@ -23,11 +24,13 @@ def _eps(sim) -> float:
     return 1e-9 * max(sim.t_end, 1.0)
 
 
-class Schedule:
-    """The protocol; subclasses override what they need."""
+class Schedule(ABC):
+    """The protocol: ``schedule(sim)`` says whether it is due now; the other
+    methods have defaults a subclass overrides where it needs to."""
 
+    @abstractmethod
     def __call__(self, sim) -> bool:
-        raise NotImplementedError
+        """Whether it is due at ``sim.t`` / ``sim.step_count`` (advancing its state if so)."""
 
     def next_time(self, sim) -> float:
         """The next simulated time after ``sim.t`` the run must land on
@@ -37,11 +40,11 @@ class Schedule:
     def state(self) -> np.ndarray:
         return np.zeros(0)
 
-    def restore(self, state: np.ndarray, sim, old_t_end: float) -> None:
+    def restore(self, state: np.ndarray, sim, old_t_end: float) -> None:  # noqa: B027 (no state)
         """Take back a :meth:`state`; ``old_t_end`` is the end time of the
         run that saved it (a later end time restarts what had run out)."""
 
-    def reset(self) -> None:
+    def reset(self) -> None:  # noqa: B027 (a no-op but for wall-clock schedules)
         """Start counting again from now (wall-clock schedules)."""
 
     def __or__(self, other: Schedule) -> AnyOf:
