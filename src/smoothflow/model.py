@@ -156,7 +156,8 @@ class Model:
         n, dim = self.particles.n, self.particles.dim
         self.work = Workspace(n, dim)
         self.hits = np.zeros(n, np.int32)
-        self._extremes = np.zeros((n, 4))
+        #: per particle: |u|^2, |a|^2, density error, outside (see :meth:`extremes`)
+        self.extremes_rows = np.zeros((n, 4))
 
     # ------------------------------------------------------------------ stages
     def rhs(self, names=("drho_dt", "dv_dt")) -> dict[str, np.ndarray]:
@@ -248,12 +249,8 @@ class Model:
             self.scheme.rho0,
             self._lo_box,
             self._hi_box,
-            self._extremes,
+            self.extremes_rows,
         )
-
-    @property
-    def extremes_rows(self) -> np.ndarray:
-        return self._extremes
 
     def step(self, dt: float) -> None:
         """Advance by ``dt``: the integrator's step, the terms' after-step

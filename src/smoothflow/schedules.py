@@ -154,7 +154,7 @@ class WallTimeInterval(Schedule):
 
 class AnyOf(Schedule):
     """Due when any of its schedules is (each one is asked, so each keeps
-    its own count)."""
+    its own count); ``AnyOf()`` is never due."""
 
     def __init__(self, *schedules: Schedule):
         self.schedules = schedules
@@ -180,10 +180,3 @@ class AnyOf(Schedule):
     def reset(self) -> None:
         for s in self.schedules:
             s.reset()
-
-
-class Never(Schedule):
-    """Never due (a checkpoint schedule with neither steps nor seconds)."""
-
-    def __call__(self, sim) -> bool:
-        return False

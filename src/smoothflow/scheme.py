@@ -9,6 +9,7 @@ write the rates into a :class:`Workspace`.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -158,8 +159,9 @@ class Scheme:
             self.heat is not None and self.heat.beta_T != 0.0
         )
 
-    @property
+    @cached_property
     def W(self) -> Kernel:
+        """The kernel (made once: every stage of every step asks for it)."""
         return Kernel(self.kernel, self.dim)
 
     @property
@@ -184,10 +186,10 @@ class Scheme:
         temperature is advanced like the density."""
         return evolved(("heat",) if self.heat is not None else ())
 
-    @property
+    @cached_property
     def pair_params(self) -> core.PairParams:
         """The scalars of the fused pair passes in their record, with the
-        types numba compiled them for."""
+        types numba compiled them for (made once; the scheme is frozen)."""
         W = self.W
         return core.PairParams(
             h=float(self.h),

@@ -32,7 +32,7 @@ from .measure import Integrals
 from .model import Model, Stats, Unstable
 from .output import VTUSeries, plot_state, remove_partial, write_h5, write_vtu
 from .particles import Particles
-from .schedules import Never, Schedule, TimeInterval
+from .schedules import AnyOf, Schedule, TimeInterval
 from .timestep import TimeStepPolicy, clip_to
 
 log = logging.getLogger(__name__)
@@ -120,7 +120,7 @@ class Simulation:
         self.output_interval = output_interval
         self.name = name
         self.guard = guard
-        self.checkpoints = checkpoints or Never()
+        self.checkpoints = checkpoints or AnyOf()
         self.on_blowup = on_blowup
         self.retries = retries
         self.config = config

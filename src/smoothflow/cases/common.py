@@ -176,7 +176,7 @@ def simulation_for(
         output_interval=params.output_interval,
         name=name,
         guard=guard,
-        checkpoints=AnyOf(*checkpoints) if checkpoints else None,
+        checkpoints=AnyOf(*checkpoints),
         on_blowup=params.on_blowup,
         retries=params.retries,
     )

@@ -61,9 +61,10 @@ class Heat:
                     f"{key} = {getattr(self, key)!r}: the heat equation needs {key} > 0"
                 )
 
-    def diffusivity(self, rho0: float) -> float:
-        """Thermal diffusivity ``k / (rho0 c_p)`` [m^2/s]."""
-        return self.k / (rho0 * self.c_p)
+    def diffusivity(self, rho0: float, k: float | None = None) -> float:
+        """Thermal diffusivity ``k / (rho0 c_p)`` [m^2/s] (of the conductivity
+        ``k``, default the fluid's)."""
+        return (self.k if k is None else k) / (rho0 * self.c_p)
 
 
 class HeatConduction(Term):
@@ -93,7 +94,7 @@ class HeatConduction(Term):
         pa = model.particles
         if self._chi is None:
             k = float(pa.k[pa.fluid].max()) if pa.fluid.any() else 0.0
-            self._chi = k / (model.scheme.rho0 * self.heat.c_p)
+            self._chi = self.heat.diffusivity(model.scheme.rho0, k)
         return {"thermal": 0.125 * model.scheme.h**2 / self._chi if self._chi > 0 else np.inf}
 
     def rates(self, model) -> None:
