@@ -1,4 +1,5 @@
-"""Cell-linked list against brute force (tier 1)."""
+"""Cell-linked list with periodic images against brute force with the
+minimum image (tier 1)."""
 
 import numpy as np
 import pytest
@@ -7,19 +8,26 @@ from hypothesis import strategies as st
 
 from smoothflow.domain import Domain
 from smoothflow.geometry import lattice
-from smoothflow.neighbours import BruteForce, CellList
+from smoothflow.neighbours import BruteForce, search
 
 
-def _sets(nbrs, n):
-    return [set(nbrs.nbr_j[nbrs.nbr_start[i] : nbrs.nbr_start[i + 1]].tolist()) for i in range(n)]
+def _sets(nbrs, n, owner=None):
+    """Each particle's neighbours, as the owned rows they are (or copy)."""
+    j = nbrs.nbr_j if owner is None else owner[nbrs.nbr_j]
+    return [set(j[nbrs.nbr_start[i] : nbrs.nbr_start[i + 1]].tolist()) for i in range(n)]
+
+
+def _search(x, domain, radius):
+    """The cell list over x and its images, and each row's owned particle."""
+    cl, halo = search(domain, x, radius)
+    return cl, np.concatenate([np.arange(len(x)), halo.sources])
 
 
 def _compare(x, domain, radius):
-    cl = CellList(domain, radius)
-    cl.update(x)
+    cl, owner = _search(x, domain, radius)
     bf = BruteForce(domain, radius)
     bf.update(x)
-    got, want = _sets(cl, len(x)), _sets(bf, len(x))
+    got, want = _sets(cl, len(x), owner), _sets(bf, len(x))
     assert got == want
     assert cl.nbr_start[-1] == bf.nbr_start[-1]  # no duplicates
     assert sorted(cl.order.tolist()) == list(range(len(x)))
@@ -50,8 +58,7 @@ def test_lattice_points(dim, periodic):
     domain = Domain([0.0] * dim, L, periodic[:dim])
     _compare(x, domain, 2.6 * dx)
     if all(periodic[:dim]):
-        cl = CellList(domain, 2.6 * dx)
-        cl.update(x)
+        cl, _ = _search(x, domain, 2.6 * dx)
         counts = np.diff(cl.nbr_start)
         assert np.all(counts == counts[0])  # every lattice site alike
 
@@ -66,7 +73,7 @@ def test_periodic_two_or_three_cells():
 
 def test_periodic_box_too_small_is_a_clear_error():
     with pytest.raises(ValueError, match="at least twice the kernel support"):
-        CellList(Domain([0, 0], [0.3, 1], [True, False]), 0.2)
+        search(Domain([0, 0], [0.3, 1], [True, False]), np.zeros((1, 2)), 0.2)
 
 
 @settings(max_examples=40, deadline=None)

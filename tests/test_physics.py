@@ -8,7 +8,7 @@ import reference_sph as ref
 
 from smoothflow.domain import Domain
 from smoothflow.geometry import lattice
-from smoothflow.neighbours import CellList
+from smoothflow.neighbours import search
 from smoothflow.particles import FLUID, WALL, Particles
 from smoothflow.scheme import Scheme, Workspace
 
@@ -28,11 +28,12 @@ def _random_set(dim, n=150, seed=0, walls=0):
 
 
 def _rates(pa, scheme, domain):
-    nb = CellList(domain, scheme.support)
-    nb.update(pa.x)
+    """The scheme's two passes over ``pa``, with images across the periodic
+    axes (the oracle takes the minimum image instead)."""
+    nb, halo = search(domain, pa.x, scheme.support)
     work = Workspace(pa.n, pa.dim)
-    scheme.density_rate(pa, nb, domain.period, work)
-    scheme.acceleration(pa, nb, domain.period, work)
+    scheme.density_rate(pa, nb, domain.period, work, halo=halo)
+    scheme.acceleration(pa, nb, domain.period, work, halo=halo)
     return work
 
 

@@ -11,8 +11,11 @@ from hypothesis import strategies as st
 from smoothflow.cases import CASES
 from smoothflow.domain import Domain
 from smoothflow.geometry import lattice, tank_walls
-from smoothflow.neighbours import BruteForce, CellList
+from smoothflow.model import Model
+from smoothflow.neighbours import BruteForce
 from smoothflow.params import ConfigError, make
+from smoothflow.particles import Particles
+from smoothflow.scheme import Scheme
 
 PARAMS = CASES["dam_break"][1]
 KNOWN = [f.name for f in fields(PARAMS)]
@@ -104,29 +107,36 @@ def test_tank_walls_surround_the_fluid_without_overlap(dim, width, height, layer
 @settings(max_examples=40, deadline=None)
 @given(
     n=st.integers(2, 150),
-    dim=st.integers(1, 3),
+    dim=st.integers(2, 3),
     skin=st.floats(0.01, 0.1),
     periodic=st.booleans(),
     seed=st.integers(0, 2**31),
 )
 def test_verlet_list_holds_every_close_pair_until_it_rebuilds(n, dim, skin, periodic, seed):
-    """Reused while no particle has moved more than skin / 2, the list must
-    still hold every pair closer than the radius."""
+    """The model's list, reused while no particle has moved more than skin / 2
+    (positions wrapped and images chosen only at rebuilds, the images
+    following their particles across periodic faces in between), must hold
+    every pair closer than the support, each with its minimum-image
+    separation."""
     rng = np.random.default_rng(seed)
-    radius = 0.2
+    scheme = Scheme(dim=dim, h=0.2 / 3, c0=10.0, g=(0.0,) * dim)  # quintic: support 0.2
     domain = Domain([0.0] * dim, [1.0] * dim, [periodic] * dim)
-    x = rng.uniform(0, 1, (n, dim))
-    nbrs = CellList(domain, radius, skin)
-    nbrs.update(x)
-    for _ in range(5):
-        step = rng.normal(size=x.shape)
-        step *= rng.uniform(0, 0.49 * skin) / np.linalg.norm(step, axis=1, keepdims=True)
-        x = x + step
-        if periodic:
-            x %= 1.0
-        nbrs.update(x)
-        exact = BruteForce(domain, radius)
-        exact.update(x)
+    pa = Particles(x=rng.uniform(0, 1, (n, dim)), m=1.0, rho=1000.0, kind=0)
+    model = Model(pa, domain, scheme, skin=skin / scheme.support, reorder_every=0)
+    for _ in range(6):
+        model.update_neighbours()
+        nbrs = model.neighbours
+        (xe,) = model.extended(pa, "x")
+        owner = np.concatenate([np.arange(n), model.halo.sources])
+        exact = BruteForce(domain, scheme.support)
+        exact.update(pa.x)
         for i in range(n):
-            listed = set(nbrs.nbr_j[nbrs.nbr_start[i] : nbrs.nbr_start[i + 1]].tolist())
-            assert set(exact.nbr_j[exact.nbr_start[i] : exact.nbr_start[i + 1]].tolist()) <= listed
+            js = nbrs.nbr_j[nbrs.nbr_start[i] : nbrs.nbr_start[i + 1]]
+            listed = dict(zip(owner[js].tolist(), pa.x[i] - xe[js]))
+            for j in exact.nbr_j[exact.nbr_start[i] : exact.nbr_start[i + 1]]:
+                assert j in listed
+                want = domain.min_image(pa.x[i] - pa.x[j])
+                np.testing.assert_allclose(listed[j], want, atol=1e-12)
+        step = rng.normal(size=pa.x.shape)
+        step *= rng.uniform(0, 0.45 * skin) / np.linalg.norm(step, axis=1, keepdims=True)
+        pa.x += step

@@ -124,27 +124,19 @@ def test_implicit_viscous_step_matches_the_explicit_morris_term():
     pa.v[f, 0] = 1e-5 * np.sin(np.pi * pa.x[f, 1] / 1e-3)
     sim.model.integrator.rates = sim.model.rhs()
     a = sim.model.work.dv_dt[:, 0] - 1e-4  # minus the body force
-    W = sim.scheme.W
     for dt, tol in ((1e-6, 1e-3), (1e-2, 0.12)):
         v = pa.v.copy()
+        model = sim.model
         it, res = core.implicit_viscosity(
-            pa.x,
-            pa.m,
-            pa.rho,
-            pa.kind,
-            sim.model.neighbours.nbr_start,
-            sim.model.neighbours.nbr_j,
-            sim.model.period,
-            sim.scheme.h,
-            W.id,
-            W.sigma,
-            sim.model.work.mu,
-            sim.model.work.v_visc,
+            *model.extended(pa, "x", "m", "rho", "kind"),
+            *model.pair_lists(),
+            *model.extended(model.work, "mu", "v_visc"),
             dt,
             pa.v.copy(),
             v,
             1e-10,
             2000,
+            model.halo.sources,
         )
         assert res < 1e-10
         rate = (v[f, 0] - pa.v[f, 0]) / dt

@@ -35,15 +35,21 @@ def _periodic_box(n_side=12, u=(0.7, -0.4), integrator="kdk"):
 @pytest.mark.parametrize("integrator", ["kdk", "pc"])
 def test_periodic_box_wraps_and_conserves_momentum(integrator):
     """A doubly periodic box drifting at a uniform mean velocity: particles
-    stay in the box (wrapped), total momentum is conserved to round-off
-    (symmetric pair forces, no walls, no body force), and the particles have
-    travelled about u t."""
+    stay in the box (wrapped at each neighbour build, so within half the
+    Verlet skin of it between builds, and inside it as snapshots show them),
+    total momentum is conserved to round-off (symmetric pair forces, no
+    walls, no body force), and the particles have travelled about u t."""
     sim = _periodic_box(integrator=integrator)
     pa = sim.particles
     p0 = (pa.m[:, None] * pa.v).sum(0)
     sim.run()
     pa = sim.particles
-    assert np.all((pa.x >= 0) & (pa.x < 1))
+    half_skin = 0.5 * sim.model.neighbours.skin
+    assert np.all((pa.x >= -half_skin) & (pa.x < 1 + half_skin))
+    shown = sim.model.in_box().x
+    assert np.all((shown >= 0) & (shown < 1))
+    moved = np.abs(shown - pa.x)  # by a whole period or not at all
+    assert np.all(np.isclose(moved, 0.0, atol=1e-12) | np.isclose(moved, 1.0))
     p1 = (pa.m[:, None] * pa.v).sum(0)
     assert np.abs(p1 - p0).max() < 1e-12 * np.abs(pa.m[:, None] * pa.v).sum()
     assert sim.t == 0.5

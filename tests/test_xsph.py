@@ -16,7 +16,7 @@ from smoothflow import Domain, Model, Particles, Scheme, Simulation
 from smoothflow.cases import CASES
 from smoothflow.geometry import lattice
 from smoothflow.kernels import Kernel
-from smoothflow.neighbours import CellList
+from smoothflow.neighbours import search
 from smoothflow.params import ConfigError, make
 from smoothflow.physics import XSPH
 from smoothflow.physics.xsph import xsph_velocity
@@ -65,14 +65,10 @@ def test_the_correction_is_the_lattice_filter_of_the_wave():
     """Exact on the lattice (round-off), for every particle."""
     sim, k = _wave(0.5, 1.0)
     pa = sim.particles
-    nbrs = CellList(sim.domain, sim.scheme.support)
-    nbrs.update(pa.x)
-    W = sim.scheme.W
+    model = sim.model
+    model.update_neighbours()
     dv = np.zeros_like(pa.v)
-    xsph_velocity(
-        pa.x, pa.v, pa.m, pa.rho, pa.kind, nbrs.nbr_start, nbrs.nbr_j, sim.model.period, H, W.id,
-        W.sigma, 0.5, dv,
-    )  # fmt: skip
+    xsph_velocity(*model.extended(pa, "x", "v", "m", "rho", "kind"), *model.pair_lists(), 0.5, dv)
     factor = 0.5 * (lattice_sum(k) - lattice_sum(0.0))
     assert -0.1 < factor < -0.05  # a clear effect at this k h (-0.075)
     np.testing.assert_allclose(dv[:, 0], factor * pa.v[:, 0], atol=1e-12 * U)
@@ -91,15 +87,11 @@ def test_xsph_moves_no_centre_of_mass():
         rho=rng.uniform(900.0, 1100.0, N * N),
         kind=0,
     )
-    nbrs = CellList(Domain([0.0, 0.0], [L, L], [True, True]), Kernel("quintic", 2).kappa * H)
-    nbrs.update(pa.x)
     W = Kernel("quintic", 2)
+    nbrs, halo = search(Domain([0.0, 0.0], [L, L], [True, True]), pa.x, W.kappa * H)
     dv = np.zeros_like(pa.v)
-    period = np.array([L, L, 0.0])
-    xsph_velocity(
-        pa.x, pa.v, pa.m, pa.rho, pa.kind, nbrs.nbr_start, nbrs.nbr_j, period, H, W.id, W.sigma,
-        1.0, dv,
-    )  # fmt: skip
+    arrays = [halo.append(k, getattr(pa, k)) for k in ("x", "v", "m", "rho", "kind")]
+    xsph_velocity(*arrays, nbrs.nbr_start, nbrs.nbr_j, H, W.id, W.sigma, 1.0, dv)
     scale = np.abs(pa.m[:, None] * dv).sum(axis=0)
     assert np.all(np.abs((pa.m[:, None] * dv).sum(axis=0)) < 1e-12 * scale)
 

@@ -13,7 +13,7 @@ boolean ``fluid`` mask. Three kinds of field:
 
 ``rhs(names)`` evaluates the named rates at the current state and returns
 them by name; ``constrain()`` is applied after every position update
-(periodic wrap, wall collisions).
+(wall collisions).
 """
 
 from __future__ import annotations

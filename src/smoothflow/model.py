@@ -6,8 +6,8 @@ bit and ``restore()`` takes that back. :class:`~smoothflow.simulation.Simulation
 owns the clock and everything scheduled around it. One step::
 
     integrator.step(particles, rhs, constrain, dt)
-        rhs():       neighbours.update(x) -> scheme passes -> terms' rates
-        constrain(): periodic wrap, collisions with the wall geometry
+        rhs():       update_neighbours() -> scheme passes -> terms' rates
+        constrain(): collisions with the wall geometry
         after each kick: the terms' after_kick (implicit viscosity)
     the terms' after_step (moving walls, XSPH, shifting)
     every reorder_every steps: particles put in cell order
@@ -15,6 +15,7 @@ owns the clock and everything scheduled around it. One step::
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,6 +23,7 @@ import numpy as np
 from ._core.update import fluid_extremes, wrap_periodic
 from .domain import Domain
 from .fields import of_role
+from .halo import Halo, PeriodicImages
 from .integrators import INTEGRATORS
 from .neighbours import CellList
 from .particles import Particles
@@ -89,6 +91,10 @@ class Model:
     Attributes
     ----------
     neighbours : CellList
+        Lists of the owned particles over the owned rows and the images.
+    halo : Halo
+        The image rows across periodic faces (:mod:`smoothflow.halo`); the
+        fields a pass reads of its neighbours come from :meth:`extended`.
     work : Workspace
         Rates and scratch arrays.
     terms : list of Term
@@ -124,8 +130,11 @@ class Model:
         self.walls = walls
         self.reorder_every = reorder_every
         self.integrator = INTEGRATORS[integrator](scheme.evolved, scheme.kicked)
-        self.neighbours = CellList(domain, scheme.support, skin * scheme.support)
+        self.neighbours = CellList(scheme.support, skin * scheme.support)
         self.period = domain.period
+        self.halo = (
+            PeriodicImages(domain, self.neighbours.radius) if any(domain.periodic) else Halo()
+        )
         self.clock = Stopwatch()
         self.stats = Stats()
         self.steps = 0
@@ -146,10 +155,15 @@ class Model:
                     f"the physics term(s) {names} act after each kick: they need integrator = 'kdk'"
                 )
             self.integrator.after_kick = self._after_kick
+        # the box particles must stay in; a periodic axis has none (positions are
+        # wrapped into it at each neighbour build, and overhang by < skin / 2 between)
         self._lo_box = np.full(3, -np.inf)
         self._hi_box = np.full(3, np.inf)
-        self._lo_box[: domain.dim] = domain.lo
-        self._hi_box[: domain.dim] = domain.hi
+        for d in range(domain.dim):
+            if not domain.periodic[d]:
+                self._lo_box[d], self._hi_box[d] = domain.lo[d], domain.hi[d]
+        self._lo_wrap = np.zeros(3)
+        self._lo_wrap[: domain.dim] = domain.lo
         self._allocate()
 
     def _allocate(self) -> None:
@@ -173,9 +187,33 @@ class Model:
         if "drho_dt" in names:
             if not np.isfinite(pa.x).all():
                 raise Unstable("non-finite", "non-finite positions", ~np.isfinite(pa.x).all(1))
+            self.update_neighbours()
+            self.scheme.density_rate(
+                pa, self.neighbours, self.period, self.work, self.clock, self.halo
+            )
+            for term in self._hooks["rates"]:
+                with self.clock(term.name):
+                    term.rates(self)
+        if "dv_dt" in names:
+            self.scheme.acceleration(
+                pa, self.neighbours, self.period, self.work, self.clock, self.halo
+            )
+            self.stats.rhs_evaluations += 1
+        return self.work.rates()
+
+    def update_neighbours(self) -> None:
+        """Make the neighbour list valid for the current positions. A
+        rebuild first wraps the positions on periodic axes into the box and
+        selects the images; between rebuilds the images follow their
+        particles (so the lists stay valid across a periodic face)."""
+        pa = self.particles
+        with self.clock("neighbours"):
+            if self.neighbours.valid(pa.x):
+                return
+            if any(self.domain.periodic):
+                wrap_periodic(pa.x, self._lo_wrap, self.period)
             try:
-                with self.clock("neighbours"):
-                    self.neighbours.update(pa.x)
+                self._build(pa.x)
             except ValueError:  # the search grid would be huge: particles have flown off
                 dim = self.domain.dim
                 away = ((pa.x < self._lo_box[:dim]) | (pa.x > self._hi_box[:dim])).any(1)
@@ -186,14 +224,27 @@ class Model:
                     np.linalg.norm(pa.v, axis=1),
                     "|u| [m/s]",
                 ) from None
-            self.scheme.density_rate(pa, self.neighbours, self.period, self.work, self.clock)
-            for term in self._hooks["rates"]:
-                with self.clock(term.name):
-                    term.rates(self)
-        if "dv_dt" in names:
-            self.scheme.acceleration(pa, self.neighbours, self.period, self.work, self.clock)
-            self.stats.rhs_evaluations += 1
-        return self.work.rates()
+
+    def _build(self, x: np.ndarray) -> None:
+        self.halo.select(x)
+        self.neighbours.build(self.halo.append("x", x), x.shape[0])
+
+    def in_box(self) -> Particles:
+        """The particles with positions wrapped into the box on periodic axes
+        (a shallow copy; the particles themselves, without periodic axes):
+        what snapshots show. The state itself is wrapped only at neighbour
+        builds, and can overhang a periodic face by up to skin / 2 between."""
+        if not any(self.domain.periodic):
+            return self.particles
+        out = copy.copy(self.particles)
+        out.x = self.particles.x.copy()
+        wrap_periodic(out.x, self._lo_wrap, self.period)
+        return out
+
+    def extended(self, owner, *names: str) -> tuple[np.ndarray, ...]:
+        """The fields ``owner.<name>`` (of the particles or the workspace)
+        with the image rows a pair pass reads: :meth:`Halo.extended`."""
+        return self.halo.extended(owner, *names)
 
     def rates(self) -> dict[str, np.ndarray]:
         """The rates of the current state: kept from the last step, or
@@ -203,12 +254,11 @@ class Model:
         return self.integrator.rates
 
     def constrain(self) -> None:
-        """Periodic wrap and collision handling against the wall geometry."""
+        """Collision handling against the wall geometry (the periodic wrap
+        waits for the next neighbour build: :meth:`update_neighbours`)."""
         pa = self.particles
-        with self.clock("boundaries"):
-            if np.any(self.period > 0):
-                wrap_periodic(pa.x, self._lo_box, self.period)
-            if self.walls is not None:
+        if self.walls is not None:
+            with self.clock("boundaries"):
                 self.stats.collisions += self.walls.collide(pa.x, pa.v, pa.fluid, self.hits)
 
     def _after_kick(self, dt: float, v_before: np.ndarray) -> None:
@@ -217,12 +267,13 @@ class Model:
                 term.after_kick(self, dt, v_before)
 
     def pair_lists(self) -> tuple:
-        """``(nbr_start, nbr_j, period, h, kernel id, kernel sigma)``: the
-        neighbour list and kernel arguments a term's pair pass takes after
-        its particle arrays (the list must be valid for the positions)."""
+        """``(nbr_start, nbr_j, h, kernel id, kernel sigma)``: the neighbour
+        list and kernel arguments a term's pair pass takes after its particle
+        arrays (the list must be valid for the positions, and the arrays
+        :meth:`extended`)."""
         nbrs, sc = self.neighbours, self.scheme
         W = sc.W
-        return nbrs.nbr_start, nbrs.nbr_j, self.period, sc.h, W.id, W.sigma
+        return nbrs.nbr_start, nbrs.nbr_j, sc.h, W.id, W.sigma
 
     def step_limits(self, u_max: float, a_max: float) -> dict[str, float]:
         """Every time-step limit by name [s], before the safety factor: the
@@ -311,5 +362,14 @@ class Model:
             for name, a in groups["rates"].items():
                 getattr(self.work, name)[:] = a
             self.integrator.rates = self.work.rates()
-        self.neighbours.restore(groups.get("neighbours", {}), pa.x)
+        # rebuild the list the saved run was using (the build is deterministic), or
+        # force a rebuild at the next evaluation
+        self.neighbours.invalidate()
+        x0 = groups.get("neighbours", {}).get("x0")
+        if x0 is not None and self.neighbours.skin > 0:
+            if x0.shape != pa.x.shape:
+                raise ValueError(
+                    f"neighbour-list positions {x0.shape} do not match the particles {pa.x.shape}"
+                )
+            self._build(np.array(x0))
         self.steps = int(attrs["step"])

@@ -2,7 +2,9 @@
 
 Both give the same CSR structure: the neighbours of particle ``i`` are
 ``nbr_j[nbr_start[i]:nbr_start[i + 1]]``, every ``j != i`` closer than the
-search radius (minimum image on periodic axes).
+search radius. The cell list sees Euclidean separations (periodic
+neighbours are image rows, :mod:`smoothflow.halo`); the brute-force oracle
+takes the minimum image on periodic axes instead.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ import numpy as np
 
 from ._core import neighbours as core
 from .domain import Domain
+from .halo import PeriodicImages
 
 
 class CellList:
@@ -21,116 +24,81 @@ class CellList:
     build, so that no pair closer than ``radius`` can be missing. The list
     then also holds pairs a little beyond ``radius``; kernels are zero there.
 
-    On periodic axes the box is split into ``floor(L / radius)`` equal cells
-    (so ``L >= radius`` is required, and ``L >= 2 radius`` for the minimum
-    image to be unique); elsewhere the grid spans the particles' extent.
+    Separations are Euclidean: across periodic faces the neighbours are
+    image rows appended after the owned ones (:mod:`smoothflow.halo`), and
+    :meth:`build` makes lists for the owned rows only. The grid spans the
+    positions' extent.
 
-    After :meth:`update`, :attr:`order` holds the particle ids sorted by cell,
-    which :meth:`Simulation.reorder` uses to put particles in memory order.
+    After a build, :attr:`order` holds the owned rows sorted by cell, which
+    :meth:`Model.reorder` uses to put particles in memory order.
     """
 
-    def __init__(self, domain: Domain, radius: float, skin: float = 0.0):
-        self.domain = domain
+    def __init__(self, radius: float, skin: float = 0.0):
         self.skin = float(skin)
         self.radius = float(radius) + self.skin
         self.builds = 0
         self._x0 = None
-        dim = domain.dim
-        for d in range(dim):
-            L = domain.hi[d] - domain.lo[d]
-            if domain.periodic[d] and L < 2.0 * self.radius:
-                raise ValueError(
-                    f"periodic axis {d} is {L:g} long; it must be at least twice the "
-                    f"kernel support ({2 * self.radius:g}) for the minimum image to be unique"
-                )
-        self.period = domain.period
-        self.periodic = np.zeros(3, np.bool_)
-        self.periodic[:dim] = domain.periodic
         self.nbr_start = np.zeros(1, np.int64)
         self.nbr_j = np.zeros(0, np.int32)
         self.order = np.zeros(0, np.int64)
 
     def _grid(self, x):
         dim = x.shape[1]
-        lo = np.zeros(dim)
-        cell = np.ones(dim)
+        lo = x.min(0)
         ncell = np.ones(3, np.int64)
-        for d in range(dim):
-            if self.periodic[d]:
-                L = self.period[d]
-                ncell[d] = max(int(L / self.radius), 1)
-                lo[d] = self.domain.lo[d]
-                cell[d] = L / ncell[d]
-            else:
-                lo[d] = x[:, d].min()
-                extent = x[:, d].max() - lo[d]
-                ncell[d] = int(extent / self.radius) + 1
-                cell[d] = self.radius
+        ncell[:dim] = ((x.max(0) - lo) / self.radius).astype(np.int64) + 1
         total = int(np.prod(ncell))
         if total > max(64 * x.shape[0], 1 << 22):
             raise ValueError(
                 f"particles spread over {total} search cells for {x.shape[0]} particles "
                 f"(extent {np.ptp(x, axis=0)} m): a particle has escaped far from the others"
             )
-        return lo, cell, ncell
+        return lo, np.full(dim, self.radius), ncell
 
     def state(self) -> dict[str, np.ndarray]:
         """What a checkpoint needs to rebuild this exact list: the positions
         of the last build while the list is being reused (empty otherwise)."""
         return {"x0": self._x0.copy()} if self._x0 is not None else {}
 
-    def restore(self, state: dict, x: np.ndarray) -> None:
-        """Rebuild the list :meth:`state` described (the build is
-        deterministic, so the list is the one the saved run was using), or
-        force a rebuild at the next :meth:`update`; ``x`` are the current
-        positions, which must match the list's particle count."""
-        self.invalidate()
-        x0 = state.get("x0")
-        if x0 is not None and self.skin > 0:
-            if x0.shape != x.shape:
-                raise ValueError(
-                    f"neighbour-list positions {x0.shape} do not match the particles {x.shape}"
-                )
-            self.build(np.array(x0))
-
     def invalidate(self) -> None:
         """Force a rebuild at the next :meth:`update` (after a reordering)."""
         self._x0 = None
 
-    def update(self, x: np.ndarray) -> bool:
-        """Make the list valid for positions ``x`` (N, dim); returns whether
-        it was rebuilt."""
-        if (
+    def valid(self, x: np.ndarray) -> bool:
+        """Whether the list still holds every pair closer than ``radius``
+        for the owned positions ``x`` (N, dim): built for as many particles,
+        none of which has moved ``skin / 2`` since."""
+        return (
             self._x0 is not None
             and self._x0.shape == x.shape
-            and core.max_displacement2(x, self._x0, self.period) < (0.5 * self.skin) ** 2
-        ):
+            and core.max_displacement2(x, self._x0) < (0.5 * self.skin) ** 2
+        )
+
+    def update(self, x: np.ndarray) -> bool:
+        """Make the list valid for positions ``x`` (N, dim, no images);
+        returns whether it was rebuilt."""
+        if self.valid(x):
             return False
         self.build(x)
         return True
 
-    def build(self, x: np.ndarray) -> None:
-        """Rebuild the list for positions ``x``."""
-        n = x.shape[0]
+    def build(self, x: np.ndarray, n: int | None = None) -> None:
+        """Rebuild the lists of the first ``n`` rows of ``x`` (default all)
+        over all its rows (the owned particles, then their images)."""
+        n_all = x.shape[0]
+        n = n_all if n is None else n
         lo, cell, ncell = self._grid(x)
-        cell_of = np.empty(n, np.int64)
+        cell_of = np.empty(n_all, np.int64)
         cell_start = np.empty(int(np.prod(ncell)) + 1, np.int64)
-        self.order = np.empty(n, np.int64)
-        core.sort_by_cell(x, lo, cell, ncell, self.periodic, cell_of, cell_start, self.order)
+        order = np.empty(n_all, np.int64)
+        core.sort_by_cell(x, lo, cell, ncell, cell_of, cell_start, order)
+        self.order = order if n == n_all else order[order < n]
         if self.nbr_start.shape[0] != n + 1:
             self.nbr_start = np.zeros(n + 1, np.int64)
         self.nbr_j = core.build_neighbour_list(
-            x,
-            self.radius,
-            self.period,
-            ncell,
-            self.periodic,
-            cell_of,
-            cell_start,
-            self.order,
-            self.nbr_start,
+            x, n, self.radius, ncell, cell_of, cell_start, order, self.nbr_start
         )
-        self._x0 = x.copy() if self.skin > 0 else None
+        self._x0 = x[:n].copy() if self.skin > 0 else None
         self.builds += 1
 
 
@@ -150,3 +118,14 @@ class BruteForce:
         self.nbr_j = np.nonzero(close)[1].astype(np.int32)
         self.order = np.arange(n)
         return True
+
+
+def search(domain: Domain, x: np.ndarray, radius: float) -> tuple[CellList, PeriodicImages]:
+    """A one-off neighbour search of positions ``x`` (inside the box) within
+    ``radius``, with the images across the periodic axes of ``domain``: the
+    list (``nbr_j`` indexes the rows of ``halo.append(name, a)``) and the halo."""
+    halo = PeriodicImages(domain, radius)
+    halo.select(x)
+    cells = CellList(radius)
+    cells.build(halo.append("x", x), x.shape[0])
+    return cells, halo

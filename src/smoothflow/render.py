@@ -22,7 +22,7 @@ import numpy as np
 
 from .domain import Domain
 from .kernels import Kernel
-from .neighbours import CellList
+from .neighbours import search
 from .output import read_h5
 
 #: field name -> (unit, colour map, fallback colour map for older matplotlib)
@@ -99,8 +99,8 @@ def vorticity(
     ``omega_i = sum_j V_j (u_i - u_j) x grad_i W_ij`` with ``V_j = m_j / rho_j``
     and ``grad_i W_ij = F(r_ij) (x_i - x_j)``, summed over the particles given
     (pass only the fluid). Near a free surface the sum lacks neighbours and
-    underestimates the vorticity. Neighbours wrap across the periodic axes
-    of ``domain`` (None: an open box around the particles).
+    underestimates the vorticity. Neighbours across the periodic axes of
+    ``domain`` are their images (None: an open box around the particles).
 
     Parameters
     ----------
@@ -128,22 +128,22 @@ def vorticity(
         return omega
     kern = Kernel(kernel, dim)
     radius = kern.kappa * h
+    x = np.ascontiguousarray(x, dtype=np.float64)
     if domain is None or not any(domain.periodic):
         domain = Domain(x.min(0) - radius, x.max(0) + radius, (False,) * dim)
-    cells = CellList(domain, radius)
-    cells.update(np.ascontiguousarray(x, dtype=np.float64))
+    cells, halo = search(domain, x, radius)
     start, nbr = cells.nbr_start, cells.nbr_j
-    vol = m / rho
+    xe, ve, vol = halo.append("x", x), halo.append("v", v), halo.append("vol", m / rho)
     i0 = 0
     while i0 < n:  # rows i0..i1-1, about `chunk` pairs at a time
         i1 = max(int(np.searchsorted(start, start[i0] + chunk, side="right")) - 1, i0 + 1)
         i1 = min(i1, n)
         i = np.repeat(np.arange(i0, i1), np.diff(start[i0 : i1 + 1]))
         j = nbr[start[i0] : start[i1]]
-        xij = domain.min_image(x[i] - x[j])
+        xij = x[i] - xe[j]
         _, f = kern(np.sqrt((xij**2).sum(1)), h)
         grad = f[:, None] * xij
-        uij = v[i] - v[j]
+        uij = v[i] - ve[j]
         cross = uij[:, 0] * grad[:, 1] - uij[:, 1] * grad[:, 0]
         omega[i0:i1] = np.bincount(i - i0, vol[j] * cross, minlength=i1 - i0)
         i0 = i1

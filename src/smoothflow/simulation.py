@@ -223,11 +223,12 @@ class Simulation:
     def write_snapshot(self, sim=None) -> None:
         if self.out is None:
             return
-        self.vtu.write(self.particles, self.t)
+        pa = self.model.in_box()
+        self.vtu.write(pa, self.t)
         sc = self.scheme
         write_h5(
             self.out / "h5" / f"snap_{self.snapshots:05d}.h5",
-            self.particles,
+            pa,
             self.t,
             self.step_count,
             dim=sc.dim,
@@ -244,7 +245,7 @@ class Simulation:
         self.snapshots += 1
 
     def _final_outputs(self, sim=None) -> None:
-        plot_state(self.out / "final_state.png", self.particles, self.t, self.name)
+        plot_state(self.out / "final_state.png", self.model.in_box(), self.t, self.name)
 
     # ------------------------------------------------------------- state
     def state(self) -> tuple[dict, dict]:
@@ -466,7 +467,7 @@ class Simulation:
     def step(self) -> None:
         """One time step. :attr:`clock` accumulates the wall time of its
         stages: ``neighbours``, ``eos_walls``, ``velocity_gradient``,
-        ``momentum``, ``boundaries`` (periodic wrap, collisions), the terms'
+        ``momentum``, ``boundaries`` (wall collisions), the terms'
         (``heat``, ``implicit_viscosity``, ``shifting``, ``xsph``),
         ``diagnose`` (extremes, blow-up checks and dt), ``reorder`` and
         ``step`` (the whole step; the remainder is the integrator's updates

@@ -7,7 +7,9 @@ profiled on its own, and it runs under ``NUMBA_DISABLE_JIT=1`` for debugging.
 
 Conventions used in every kernel
 --------------------------------
-``x_ij = x_i - x_j`` (minimum image on periodic axes), ``r_ij = |x_ij|`` and
+``x_ij = x_i - x_j`` (Euclidean: the rows ``i`` of a pair pass are the owned
+particles, ``nbr_start.shape[0] - 1`` of them, and its neighbour arrays have
+the periodic images after them), ``r_ij = |x_ij|`` and
 ``dW_ij = grad_i W(x_ij, h) = F(r_ij) x_ij`` with ``F = (dW/dr) / r``.
 Particle kinds: ``0`` fluid, ``1`` wall.
 """

@@ -1,8 +1,10 @@
 """Cell-linked-list neighbour search into a compressed (CSR) neighbour list.
 
 The list for particle ``i`` is ``nbr_j[nbr_start[i]:nbr_start[i+1]]``: every
-``j != i`` with ``|x_ij| < radius`` (minimum image on periodic axes), in
-ascending cell order. Cells are at least ``radius`` wide, so the 3^dim
+``j != i`` with ``|x_ij| < radius``, in ascending cell order, for the first
+``n`` rows of the positions; ``j`` runs over all rows (the owned particles
+and the images after them, :mod:`smoothflow.halo`: separations are plain
+Euclidean ones). Cells are at least ``radius`` wide, so the 3^dim
 surrounding cells hold every candidate. The build is a serial counting sort of
 particles by cell followed by two parallel gather passes (count, then fill);
 no atomics, so the result is deterministic for any thread count.
@@ -14,27 +16,8 @@ import numpy as np
 from ._fast import FAST
 
 
-@nb.njit(cache=True, inline="always", fastmath=FAST)
-def min_image(d, period):
-    """Wrap a separation ``d`` onto ``[-period/2, period/2]``; ``period <= 0``
-    means the axis is not periodic."""
-    if period > 0.0:
-        d -= period * np.rint(d / period)
-    return d
-
-
-@nb.njit(cache=True, inline="always", fastmath=FAST)
-def inverse_period(period):
-    """1/L on periodic axes and 0 elsewhere, for the branch-free minimum
-    image ``d - L rint(d / L)`` (which is then d on open axes)."""
-    q0 = 1.0 / period[0] if period[0] > 0.0 else 0.0
-    q1 = 1.0 / period[1] if period.size > 1 and period[1] > 0.0 else 0.0
-    q2 = 1.0 / period[2] if period.size > 2 and period[2] > 0.0 else 0.0
-    return q0, q1, q2
-
-
 @nb.njit(cache=True)
-def sort_by_cell(x, lo, cell, ncell, periodic, cell_of, cell_start, cell_particles):
+def sort_by_cell(x, lo, cell, ncell, cell_of, cell_start, cell_particles):
     """Counting sort of particles into cells.
 
     Outputs: ``cell_of[i]`` the linear cell index of particle i,
@@ -48,10 +31,7 @@ def sort_by_cell(x, lo, cell, ncell, periodic, cell_of, cell_start, cell_particl
         stride = 1
         for d in range(dim):
             c = int(np.floor((x[i, d] - lo[d]) / cell[d]))
-            if periodic[d]:
-                c = c % ncell[d]
-            else:
-                c = min(max(c, 0), ncell[d] - 1)
+            c = min(max(c, 0), ncell[d] - 1)
             lin += c * stride
             stride *= ncell[d]
         cell_of[i] = lin
@@ -68,19 +48,15 @@ def sort_by_cell(x, lo, cell, ncell, periodic, cell_of, cell_start, cell_particl
 
 
 @nb.njit(cache=True, inline="always", fastmath=FAST)
-def _axis_offsets(c, n, periodic):
-    """First neighbouring cell offset and how many distinct ones there are."""
-    if periodic:
-        return -1, min(3, n)
+def _axis_offsets(c, n):
+    """First neighbouring cell offset and how many there are."""
     lo = -1 if c > 0 else 0
     hi = 1 if c < n - 1 else 0
     return lo, hi - lo + 1
 
 
 @nb.njit(cache=True, inline="always", fastmath=FAST)
-def _scan(
-    i, x, radius2, period, ncell, periodic, cell_of, cell_start, cell_particles, out, k0, write
-):
+def _scan(i, x, radius2, ncell, cell_of, cell_start, cell_particles, out, k0, write):
     """Visit the candidates of particle i; count them, and store them if
     ``write``. Returns the number found."""
     dim = x.shape[1]
@@ -89,16 +65,16 @@ def _scan(
     cx0 = c % nx
     cy0 = (c // nx) % ny
     cz0 = c // (nx * ny)
-    ox0, nox = _axis_offsets(cx0, nx, periodic[0])
-    oy0, noy = _axis_offsets(cy0, ny, periodic[1])
-    oz0, noz = _axis_offsets(cz0, nz, periodic[2])
+    ox0, nox = _axis_offsets(cx0, nx)
+    oy0, noy = _axis_offsets(cy0, ny)
+    oz0, noz = _axis_offsets(cz0, nz)
     found = 0
     for kz in range(noz):
-        cz = (cz0 + oz0 + kz) % nz
+        cz = cz0 + oz0 + kz
         for ky in range(noy):
-            cy = (cy0 + oy0 + ky) % ny
+            cy = cy0 + oy0 + ky
             for kx in range(nox):
-                cx = (cx0 + ox0 + kx) % nx
+                cx = cx0 + ox0 + kx
                 lin = cx + nx * (cy + ny * cz)
                 for k in range(cell_start[lin], cell_start[lin + 1]):
                     j = cell_particles[k]
@@ -106,7 +82,7 @@ def _scan(
                         continue
                     r2 = 0.0
                     for d in range(dim):
-                        dx = min_image(x[i, d] - x[j, d], period[d])
+                        dx = x[i, d] - x[j, d]
                         r2 += dx * dx
                     if write:
                         if r2 < radius2:
@@ -118,16 +94,11 @@ def _scan(
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def build_neighbour_list(
-    x, radius, period, ncell, periodic, cell_of, cell_start, cell_particles, nbr_start
-):
-    """Count pass and fill pass; returns ``nbr_j`` and fills ``nbr_start``.
-
-    ``period[d]`` is the box length on periodic axes and 0 elsewhere;
-    ``ncell`` and ``periodic`` always have 3 entries (1 and False on axes
-    beyond ``dim``).
+def build_neighbour_list(x, n, radius, ncell, cell_of, cell_start, cell_particles, nbr_start):
+    """Count pass and fill pass over the first ``n`` rows; returns ``nbr_j``
+    and fills ``nbr_start`` (n + 1). ``ncell`` always has 3 entries (1 on
+    axes beyond ``dim``).
     """
-    n = x.shape[0]
     radius2 = radius * radius
     counts = np.zeros(n, np.int64)
     dummy = np.zeros(1, np.int32)
@@ -136,9 +107,7 @@ def build_neighbour_list(
             i,
             x,
             radius2,
-            period,
             ncell,
-            periodic,
             cell_of,
             cell_start,
             cell_particles,
@@ -155,9 +124,7 @@ def build_neighbour_list(
             i,
             x,
             radius2,
-            period,
             ncell,
-            periodic,
             cell_of,
             cell_start,
             cell_particles,
@@ -169,14 +136,15 @@ def build_neighbour_list(
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def max_displacement2(x, x0, period):
-    """``max_i |x_i - x0_i|^2`` with the minimum image (Verlet-list check)."""
+def max_displacement2(x, x0):
+    """``max_i |x_i - x0_i|^2`` (Verlet-list check; a periodic wrap since the
+    build counts as the jump it is)."""
     n, dim = x.shape
     out = np.zeros(n)
     for i in nb.prange(n):
         s = 0.0
         for d in range(dim):
-            dx = min_image(x[i, d] - x0[i, d], period[d])
+            dx = x[i, d] - x0[i, d]
             s += dx * dx
         out[i] = s
     return out.max() if n > 0 else 0.0

@@ -28,7 +28,6 @@ import numpy as np
 
 from ._fast import FAST
 from .kernels import kernel
-from .neighbours import min_image
 
 FLUID, WALL = 0, 1
 
@@ -63,13 +62,14 @@ DIFF_NONE, DIFF_MOLTENI, DIFF_FOURTAKAS = 0, 1, 2
 
 
 @nb.njit(cache=True, inline="always", fastmath=FAST)
-def separation(x, i, j, period):
-    """``x_ij = x_i - x_j`` (minimum image) as three scalars, and ``r_ij^2``;
-    the third component is 0 in 2D and the last two in 1D."""
+def separation(x, i, j):
+    """``x_ij = x_i - x_j`` as three scalars, and ``r_ij^2``; the third
+    component is 0 in 2D and the last two in 1D. (Periodic neighbours are
+    image rows, :mod:`smoothflow.halo`: no minimum image here.)"""
     dim = x.shape[1]
-    d0 = min_image(x[i, 0] - x[j, 0], period[0])
-    d1 = min_image(x[i, 1] - x[j, 1], period[1]) if dim > 1 else 0.0
-    d2 = min_image(x[i, 2] - x[j, 2], period[2]) if dim > 2 else 0.0
+    d0 = x[i, 0] - x[j, 0]
+    d1 = x[i, 1] - x[j, 1] if dim > 1 else 0.0
+    d2 = x[i, 2] - x[j, 2] if dim > 2 else 0.0
     return d0, d1, d2, d0 * d0 + d1 * d1 + d2 * d2
 
 
@@ -94,7 +94,7 @@ def eos_rho(p, eos, rho0, c0, gamma):
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
 def pressure(rho, eos, rho0, c0, gamma, p):
     """p_i = f(rho_i) for every particle (seed eq. 14)."""
-    for i in nb.prange(rho.shape[0]):
+    for i in nb.prange(p.shape[0]):
         p[i] = eos_p(rho[i], eos, rho0, c0, gamma)
 
 
@@ -102,7 +102,7 @@ def pressure(rho, eos, rho0, c0, gamma, p):
 def walls_near_fluid(kind, nbr_start, nbr_j, near):
     """``near[i]``: wall particle i has a fluid particle in its neighbour
     list (the others need no wall-model sum until the next build)."""
-    for i in nb.prange(kind.shape[0]):
+    for i in nb.prange(nbr_start.shape[0] - 1):
         found = False
         if kind[i] == WALL:
             for k in range(nbr_start[i], nbr_start[i + 1]):
@@ -121,7 +121,6 @@ def adami_wall(
     kind,
     nbr_start,
     nbr_j,
-    period,
     h,
     kid,
     sigma_k,
@@ -156,7 +155,7 @@ def adami_wall(
     S. Adami, X. Y. Hu, N. A. Adams, "A generalized wall boundary condition
     for smoothed particle hydrodynamics", J. Comput. Phys. 231 (2012).
     """
-    n, dim = x.shape
+    n, dim = nbr_start.shape[0] - 1, x.shape[1]
     for i in nb.prange(n):
         if kind[i] != WALL:
             for d in range(dim):
@@ -172,7 +171,7 @@ def adami_wall(
             j = nbr_j[k]
             if kind[j] != FLUID:
                 continue
-            d0, d1, d2, r2 = separation(x, i, j, period)
+            d0, d1, d2, r2 = separation(x, i, j)
             gx = g[0] * d0 + g[1] * d1 + g[2] * d2
             w, _ = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
             sw += w
@@ -280,7 +279,7 @@ def generalised_stress(
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def shifting(x, m, rho, kind, nbr_start, nbr_j, period, h, kid, sigma_k, w_dx, coef, max_shift, dr):
+def shifting(x, m, rho, kind, nbr_start, nbr_j, h, kid, sigma_k, w_dx, coef, max_shift, dr):
     """Particle shifting of Sun et al. (2017), for fluid rows::
 
         dr_i = -coef (2h)^2 sum_j [1 + R (W_ij / W(dx))^n] grad_i W_ij m_j / rho_j,   R = 0.2, n = 4
@@ -295,14 +294,14 @@ def shifting(x, m, rho, kind, nbr_start, nbr_j, period, h, kid, sigma_k, w_dx, c
     model", Comput. Methods Appl. Mech. Engrg. 315 (2017) 25, eq. (22);
     R (W/W(dx))^n is Monaghan's anti-clumping term (JCP 159, 2000).
     """
-    n, dim = x.shape
+    n, dim = nbr_start.shape[0] - 1, x.shape[1]
     scale = coef * 4.0 * h * h
     for i in nb.prange(n):
         s0 = s1 = s2 = 0.0
         if kind[i] == FLUID:
             for k in range(nbr_start[i], nbr_start[i + 1]):
                 j = nbr_j[k]
-                d0, d1, d2, r2 = separation(x, i, j, period)
+                d0, d1, d2, r2 = separation(x, i, j)
                 w, f = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
                 q = w / w_dx
                 c = (1.0 + 0.2 * q * q * q * q) * f * m[j] / rho[j]
@@ -322,7 +321,7 @@ def shifting(x, m, rho, kind, nbr_start, nbr_j, period, h, kid, sigma_k, w_dx, c
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def wall_temperature(x, m, rho, T, k, kind, nbr_start, nbr_j, period, h, kid, sigma_k, T_seen):
+def wall_temperature(x, m, rho, T, k, kind, nbr_start, nbr_j, h, kid, sigma_k, T_seen):
     """The temperature the heat equation sees on each particle: its own
     for fluid and insulating walls; for a wall held at ``T_w = T_j`` (k > 0)
     the mirror of the fluid about it::
@@ -335,7 +334,7 @@ def wall_temperature(x, m, rho, T, k, kind, nbr_start, nbr_j, period, h, kid, si
     half a particle spacing into it). A wall particle without fluid
     neighbours sees ``T_w``.
     """
-    n, dim = x.shape
+    n, dim = nbr_start.shape[0] - 1, x.shape[1]
     for j in nb.prange(n):
         T_seen[j] = T[j]
         if kind[j] == FLUID or k[j] <= 0.0:
@@ -345,7 +344,7 @@ def wall_temperature(x, m, rho, T, k, kind, nbr_start, nbr_j, period, h, kid, si
             i = nbr_j[q]
             if kind[i] != FLUID:
                 continue
-            _, _, _, r2 = separation(x, j, i, period)
+            _, _, _, r2 = separation(x, j, i)
             w, _ = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
             wv = w * m[i] / rho[i]
             num += wv * T[i]
@@ -355,7 +354,7 @@ def wall_temperature(x, m, rho, T, k, kind, nbr_start, nbr_j, period, h, kid, si
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def heat_conduction(x, m, rho, T, k, kind, nbr_start, nbr_j, period, h, kid, sigma_k, c_p, dT_dt):
+def heat_conduction(x, m, rho, T, k, kind, nbr_start, nbr_j, h, kid, sigma_k, c_p, dT_dt):
     """Heat equation ``rho c_p dT/dt = div(k grad T)`` with the SPH
     Laplacian of Cleary & Monaghan (1999), for fluid rows::
 
@@ -374,7 +373,7 @@ def heat_conduction(x, m, rho, T, k, kind, nbr_start, nbr_j, period, h, kid, sig
     P. W. Cleary, J. J. Monaghan, "Conduction modelling using smoothed
     particle hydrodynamics", J. Comput. Phys. 148 (1999) 227.
     """
-    n, dim = x.shape
+    n, dim = nbr_start.shape[0] - 1, x.shape[1]
     eta2 = 0.01 * h * h
     for i in nb.prange(n):
         s = 0.0
@@ -383,7 +382,7 @@ def heat_conduction(x, m, rho, T, k, kind, nbr_start, nbr_j, period, h, kid, sig
                 j = nbr_j[q]
                 if k[j] <= 0.0:
                     continue
-                _, _, _, r2 = separation(x, i, j, period)
+                _, _, _, r2 = separation(x, i, j)
                 _, f = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
                 s += (
                     m[j]
@@ -401,8 +400,9 @@ def heat_conduction(x, m, rho, T, k, kind, nbr_start, nbr_j, period, h, kid, sig
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
 def _viscous_matvec(nbr_start, nbr_j, coef, diag, fluid, u, out):
-    """out = A u over fluid rows: A_ii = diag_i, A_ij = coef_k (fluid j)."""
-    for i in nb.prange(u.shape[0]):
+    """out = A u over the fluid rows of ``out``: A_ii = diag_i, A_ij = coef_k
+    (fluid j); ``u`` has the image rows after the owned ones."""
+    for i in nb.prange(out.shape[0]):
         if not fluid[i]:
             out[i] = 0.0
             continue
@@ -410,6 +410,13 @@ def _viscous_matvec(nbr_start, nbr_j, coef, diag, fluid, u, out):
         for k in range(nbr_start[i], nbr_start[i + 1]):
             s += coef[k] * u[nbr_j[k]]
         out[i] = s
+
+
+@nb.njit(cache=True)
+def _fill_images(u, n, sources):
+    """Image rows of a vector: ``u[n + k] = u[sources[k]]``."""
+    for k in range(sources.shape[0]):
+        u[n + k] = u[sources[k]]
 
 
 #: rows per block of :func:`_weighted_dot`
@@ -444,7 +451,6 @@ def implicit_viscosity(
     kind,
     nbr_start,
     nbr_j,
-    period,
     h,
     kid,
     sigma_k,
@@ -455,6 +461,7 @@ def implicit_viscosity(
     v,
     tol,
     max_iter,
+    sources,
 ):
     """Backward-Euler viscous step of the fluid velocities, solved by
     conjugate gradients::
@@ -470,18 +477,22 @@ def implicit_viscosity(
     each velocity component is one solve, started from ``v``. Writes the
     new fluid velocities into ``v``; returns the largest iteration count and the final relative
     residual. No step-size limit from viscosity remains (Weiler et al. 2018
-    solve the same kind of system).
+    solve the same kind of system). ``v_star`` and ``v`` have the owned
+    rows, the other arrays the images after them too: image ``k`` is a copy
+    of the owned row ``sources[k]`` (:attr:`smoothflow.halo.Halo.sources`),
+    refreshed in the iterate before each product.
 
     References
     ----------
     M. Weiler, D. Koschier, M. Brand, J. Bender, Comput. Graph. Forum 37 (2018) 145.
     """
-    n, dim = x.shape
+    n, dim = nbr_start.shape[0] - 1, x.shape[1]
+    n_all = n + sources.shape[0]
     eta2 = 0.01 * h * h
     nnz = nbr_j.shape[0]
     coef = np.zeros(nnz)
     diag = np.ones(n)
-    fluid = kind == FLUID
+    fluid = kind[:n] == FLUID
     b = np.zeros((n, dim))
     for i in range(n):
         if not fluid[i]:
@@ -490,7 +501,7 @@ def implicit_viscosity(
             b[i, d] = v_star[i, d]
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
-            _, _, _, r2 = separation(x, i, j, period)
+            _, _, _, r2 = separation(x, i, j)
             _, f = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
             fj = kind[j] == FLUID
             mu_p = 0.5 * (mu[i] + (mu[j] if fj else mu[i]))
@@ -501,16 +512,18 @@ def implicit_viscosity(
             else:
                 for d in range(dim):
                     b[i, d] -= dt * kij * v_visc[j, d]
-    w = np.where(fluid, m, 0.0)  # the row weights that make the system symmetric
+    w = np.where(fluid, m[:n], 0.0)  # the row weights that make the system symmetric
     most, worst = 0, 0.0
     r = np.zeros(n)
     z = np.zeros(n)
-    p = np.zeros(n)
+    p = np.zeros(n_all)
     q = np.zeros(n)
-    u = np.zeros(n)
+    u = np.zeros(n_all)
+    p_own = p[:n]
     for d in range(dim):
         for i in range(n):
             u[i] = v[i, d] if fluid[i] else 0.0
+        _fill_images(u, n, sources)
         _viscous_matvec(nbr_start, nbr_j, coef, diag, fluid, u, q)
         for i in range(n):
             r[i] = b[i, d] - q[i] if fluid[i] else 0.0
@@ -522,8 +535,9 @@ def implicit_viscosity(
         it = 0
         res = np.sqrt(_weighted_dot(r, r, w)) / norm_b
         while res > tol and it < max_iter:
+            _fill_images(p, n, sources)
             _viscous_matvec(nbr_start, nbr_j, coef, diag, fluid, p, q)
-            alpha = rz / _weighted_dot(p, q, w)
+            alpha = rz / _weighted_dot(p_own, q, w)
             for i in range(n):
                 u[i] += alpha * p[i]
                 r[i] -= alpha * q[i]

@@ -4,8 +4,8 @@ each (:mod:`.physics3d` is the same for 3D).
 Every sum has exactly the 2D terms (a generic pass carrying three
 components whatever the dimension leaves LLVM zero terms it may not drop:
 ``0 * x`` is not 0 for non-finite ``x``, and NaN must still reach the
-blow-up checks), the minimum image is branch-free (``period = 0`` on an
-open axis makes the correction vanish) and the per-pair choices (fluid or
+blow-up checks), separations are Euclidean (periodic neighbours are
+image rows, :mod:`smoothflow.halo`) and the per-pair choices (fluid or
 wall neighbour, which viscous term) are weights instead of branches.
 Measured on the 103k-particle dam break, one thread, idle machine, against
 the generic pass this replaced: gradient pass 47 ms -> 23 ms, momentum pass
@@ -17,24 +17,19 @@ import numpy as np
 
 from ._fast import FAST
 from .kernels import kernel
-from .neighbours import inverse_period
 from .physics import DIFF_FOURTAKAS, DIFF_NONE, FLUID, VISC_MORRIS, VISC_NONE, VISC_STRESS
 
 
 @nb.njit(cache=True, inline="always", fastmath=FAST)
-def _separation(x, j, xi0, xi1, period, q0, q1):
-    """x_i - x_j (minimum image, branch-free) and r^2."""
+def _separation(x, j, xi0, xi1):
+    """x_i - x_j and r^2."""
     d0 = xi0 - x[j, 0]
-    d0 -= period[0] * np.rint(d0 * q0)
     d1 = xi1 - x[j, 1]
-    d1 -= period[1] * np.rint(d1 * q1)
     return d0, d1, d0 * d0 + d1 * d1
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def velocity_gradient(
-    x, v, v_visc, m, rho, kind, nbr_start, nbr_j, period, g, prm, grad_v, sigma, drho_dt
-):
+def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, g, prm, grad_v, sigma, drho_dt):
     """Velocity gradient, Newtonian stress and continuity rate in one pass.
 
     Seed eq. (13) and (15)::
@@ -70,9 +65,8 @@ def velocity_gradient(
     h, kid, sigma_k, visc, mu, lam = prm.h, prm.kid, prm.sigma_k, prm.visc, prm.mu, prm.lam
     diff, delta, c0, rho0 = prm.diff, prm.delta, prm.c0, prm.rho0
     wall_continuity = prm.wall_continuity
-    n = x.shape[0]
+    n = nbr_start.shape[0] - 1  # the owned rows (images follow them)
     eta2 = 0.01 * h * h
-    q0, q1, _ = inverse_period(period)
     hydro = rho0 / (c0 * c0) if diff == DIFF_FOURTAKAS else 0.0
     diffusion = delta * h * c0 if diff != DIFF_NONE else 0.0
     stress = visc == VISC_STRESS
@@ -90,7 +84,7 @@ def velocity_gradient(
         g00 = g01 = g10 = g11 = 0.0
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
-            d0, d1, r2 = _separation(x, j, xi0, xi1, period, q0, q1)
+            d0, d1, r2 = _separation(x, j, xi0, xi1)
             _, f = kernel(np.sqrt(r2), h, kid, 2, sigma_k)
             vj = m[j] / rho[j]
             w0 = d0 * f
@@ -119,7 +113,7 @@ def velocity_gradient(
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, mu, g, prm, dv_dt):
+def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, mu, g, prm, dv_dt):
     """Acceleration of fluid particles, seed eq. (16) in symmetric form::
 
         du_i/dt = - sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad_i W_ij
@@ -167,9 +161,8 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, mu,
     """
     h, kid, sigma_k, visc = prm.h, prm.kid, prm.sigma_k, prm.visc
     alpha, beta, c0 = prm.alpha, prm.beta, prm.c0
-    n = x.shape[0]
+    n = nbr_start.shape[0] - 1  # the owned rows (images follow them)
     eta2 = 0.01 * h * h
-    q0, q1, _ = inverse_period(period)
     on_fluid = 1.0 if visc == VISC_STRESS else 0.0  # stress term weight, fluid neighbour
     morris_fluid = 1.0 if visc == VISC_MORRIS else 0.0  # Morris term weight, fluid neighbour
     morris_wall = 1.0 if visc != VISC_NONE else 0.0  # Morris term weight, wall neighbour
@@ -194,7 +187,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, mu,
         a0 = a1 = 0.0
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
-            d0, d1, r2 = _separation(x, j, xi0, xi1, period, q0, q1)
+            d0, d1, r2 = _separation(x, j, xi0, xi1)
             _, f = kernel(np.sqrt(r2), h, kid, 2, sigma_k)
             rhoj = rho[j]
             rj2 = rhoj * rhoj

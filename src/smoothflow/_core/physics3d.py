@@ -1,6 +1,6 @@
 """The two fused pair passes, written out for 3D.
 
-As :mod:`.physics2d` (branch-free minimum image, per-pair weights instead
+As :mod:`.physics2d` (Euclidean separations, per-pair weights instead
 of branches, every component named), with three components.
 """
 
@@ -9,33 +9,26 @@ import numpy as np
 
 from ._fast import FAST
 from .kernels import kernel
-from .neighbours import inverse_period
 from .physics import DIFF_FOURTAKAS, DIFF_NONE, FLUID, VISC_MORRIS, VISC_NONE, VISC_STRESS
 
 
 @nb.njit(cache=True, inline="always", fastmath=FAST)
-def _separation(x, j, xi0, xi1, xi2, period, q0, q1, q2):
-    """x_i - x_j (minimum image, branch-free) and r^2."""
+def _separation(x, j, xi0, xi1, xi2):
+    """x_i - x_j and r^2."""
     d0 = xi0 - x[j, 0]
-    d0 -= period[0] * np.rint(d0 * q0)
     d1 = xi1 - x[j, 1]
-    d1 -= period[1] * np.rint(d1 * q1)
     d2 = xi2 - x[j, 2]
-    d2 -= period[2] * np.rint(d2 * q2)
     return d0, d1, d2, d0 * d0 + d1 * d1 + d2 * d2
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def velocity_gradient(
-    x, v, v_visc, m, rho, kind, nbr_start, nbr_j, period, g, prm, grad_v, sigma, drho_dt
-):
+def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, g, prm, grad_v, sigma, drho_dt):
     """:func:`.physics2d.velocity_gradient` for ``dim = 3``."""
     h, kid, sigma_k, visc, mu, lam = prm.h, prm.kid, prm.sigma_k, prm.visc, prm.mu, prm.lam
     diff, delta, c0, rho0 = prm.diff, prm.delta, prm.c0, prm.rho0
     wall_continuity = prm.wall_continuity
-    n = x.shape[0]
+    n = nbr_start.shape[0] - 1  # the owned rows (images follow them)
     eta2 = 0.01 * h * h
-    q0, q1, q2 = inverse_period(period)
     hydro = rho0 / (c0 * c0) if diff == DIFF_FOURTAKAS else 0.0
     diffusion = delta * h * c0 if diff != DIFF_NONE else 0.0
     stress = visc == VISC_STRESS
@@ -53,7 +46,7 @@ def velocity_gradient(
         g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
-            d0, d1, d2, r2 = _separation(x, j, xi0, xi1, xi2, period, q0, q1, q2)
+            d0, d1, d2, r2 = _separation(x, j, xi0, xi1, xi2)
             _, f = kernel(np.sqrt(r2), h, kid, 3, sigma_k)
             vj = m[j] / rho[j]
             w0 = d0 * f
@@ -96,15 +89,14 @@ def velocity_gradient(
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, mu, g, prm, dv_dt):
+def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, mu, g, prm, dv_dt):
     """:func:`.physics2d.momentum` for ``dim = 3`` (term choices as in
     :func:`.physics2d.momentum`).
     """
     h, kid, sigma_k, visc = prm.h, prm.kid, prm.sigma_k, prm.visc
     alpha, beta, c0 = prm.alpha, prm.beta, prm.c0
-    n = x.shape[0]
+    n = nbr_start.shape[0] - 1  # the owned rows (images follow them)
     eta2 = 0.01 * h * h
-    q0, q1, q2 = inverse_period(period)
     on_fluid = 1.0 if visc == VISC_STRESS else 0.0
     morris_fluid = 1.0 if visc == VISC_MORRIS else 0.0
     morris_wall = 1.0 if visc != VISC_NONE else 0.0
@@ -127,7 +119,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, period, mu,
         a0 = a1 = a2 = 0.0
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
-            d0, d1, d2, r2 = _separation(x, j, xi0, xi1, xi2, period, q0, q1, q2)
+            d0, d1, d2, r2 = _separation(x, j, xi0, xi1, xi2)
             _, f = kernel(np.sqrt(r2), h, kid, 3, sigma_k)
             rhoj = rho[j]
             rj2 = rhoj * rhoj

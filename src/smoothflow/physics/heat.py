@@ -99,6 +99,8 @@ class HeatConduction(Term):
 
     def rates(self, model) -> None:
         pa, work = model.particles, model.work
-        args, lists = (pa.x, pa.m, pa.rho), model.pair_lists()
-        core.wall_temperature(*args, pa.T, pa.k, pa.kind, *lists, work.T_seen)
-        core.heat_conduction(*args, work.T_seen, pa.k, pa.kind, *lists, self.heat.c_p, work.dT_dt)
+        x, m, rho, T, k, kind = model.extended(pa, "x", "m", "rho", "T", "k", "kind")
+        lists = model.pair_lists()
+        core.wall_temperature(x, m, rho, T, k, kind, *lists, work.T_seen)
+        (T_seen,) = model.extended(work, "T_seen")
+        core.heat_conduction(x, m, rho, T_seen, k, kind, *lists, self.heat.c_p, work.dT_dt)

@@ -29,16 +29,13 @@ class Shifting(Term):
         return cls() if scheme.shifting == "sun2017" else None
 
     def after_step(self, model, dt: float) -> None:
-        pa, nbrs, work, sc = model.particles, model.neighbours, model.work, model.scheme
+        pa, work, sc = model.particles, model.work, model.scheme
         with model.clock("shifting"):
-            nbrs.update(pa.x)
+            model.update_neighbours()
             W = sc.W
             w_dx = W(np.array([sc.dx]), sc.h)[0][0]
             core.shifting(
-                pa.x,
-                pa.m,
-                pa.rho,
-                pa.kind,
+                *model.extended(pa, "x", "m", "rho", "kind"),
                 *model.pair_lists(),
                 w_dx,
                 sc.shift_coef,

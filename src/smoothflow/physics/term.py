@@ -9,8 +9,12 @@ needs, and overrides only the hooks it uses; the run calls each hook of each
 term in registration order (:data:`smoothflow.physics.TERMS`).
 
 Every hook gets the model: the object that holds ``particles``, ``scheme``,
-``neighbours``, ``period``, ``work`` (the :class:`~smoothflow.scheme.Workspace`),
-``clock``, ``stats`` and ``constrain()`` (periodic wrap and collisions).
+``neighbours``, ``work`` (the :class:`~smoothflow.scheme.Workspace`),
+``clock``, ``stats``, ``update_neighbours()``, ``constrain()`` (wall
+collisions), and for a pair pass ``pair_lists()`` and ``extended(owner,
+*names)``: the arrays of the neighbours ``j`` must come from it, since across a
+periodic face (and later from other processes) they are image rows after
+the owned ones (:mod:`smoothflow.halo`).
 """
 
 from __future__ import annotations

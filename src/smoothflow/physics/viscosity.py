@@ -67,21 +67,18 @@ class ImplicitViscosity(Term):
         return cls() if scheme.viscosity == "implicit" else None
 
     def after_kick(self, model, dt: float, v_before: np.ndarray) -> None:
-        pa, nbrs, work, sc = model.particles, model.neighbours, model.work, model.scheme
-        nbrs.update(pa.x)
-        sc.pressure_and_walls(pa, nbrs, model.period, work, v=v_before)
+        pa, work, sc = model.particles, model.work, model.scheme
+        model.update_neighbours()
+        sc.pressure_and_walls(pa, model.neighbours, model.period, work, v_before, model.halo)
         it, _ = core.implicit_viscosity(
-            pa.x,
-            pa.m,
-            pa.rho,
-            pa.kind,
+            *model.extended(pa, "x", "m", "rho", "kind"),
             *model.pair_lists(),
-            work.mu,
-            work.v_visc,
+            *model.extended(work, "mu", "v_visc"),
             dt,
             pa.v.copy(),
             pa.v,
             IMPLICIT_TOL,
             IMPLICIT_MAX_ITER,
+            model.halo.sources,
         )
         model.stats.cg_iterations += it

@@ -17,12 +17,14 @@ from .term import Term
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def xsph_velocity(x, v, m, rho, kind, nbr_start, nbr_j, period, h, kid, sigma_k, eps, dv):
+def xsph_velocity(x, v, m, rho, kind, nbr_start, nbr_j, h, kid, sigma_k, eps, dv):
     """The XSPH correction of the drift velocity, for fluid rows::
 
         dv_i = eps sum_j m_j / rho_ij (v_j - v_i) W_ij,   rho_ij = (rho_i + rho_j) / 2
 
     over fluid neighbours j (Monaghan 1989, eq. 2.6); wall rows get 0. The
+    rows ``i`` are the owned particles (``nbr_start``); the arrays read of
+    ``j`` have the images after them (:meth:`Model.extended`). The
     pair weight is symmetric and the velocity difference antisymmetric, so
     ``sum_i m_i dv_i = 0``: the correction moves no centre of mass.
 
@@ -31,7 +33,7 @@ def xsph_velocity(x, v, m, rho, kind, nbr_start, nbr_j, period, h, kid, sigma_k,
     J. J. Monaghan, "On the problem of penetration in particle methods",
     J. Comput. Phys. 82 (1989) 1.
     """
-    n, dim = x.shape
+    n, dim = nbr_start.shape[0] - 1, x.shape[1]
     for i in nb.prange(n):
         s0 = s1 = s2 = 0.0
         if kind[i] == FLUID:
@@ -39,7 +41,7 @@ def xsph_velocity(x, v, m, rho, kind, nbr_start, nbr_j, period, h, kid, sigma_k,
                 j = nbr_j[k]
                 if kind[j] != FLUID or j == i:
                     continue
-                _, _, _, r2 = separation(x, i, j, period)
+                _, _, _, r2 = separation(x, i, j)
                 w, _ = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
                 c = w * 2.0 * m[j] / (rho[i] + rho[j])
                 s0 += c * (v[j, 0] - v[i, 0])
@@ -91,8 +93,8 @@ class XSPH(Term):
         if self.dv is None or self.dv.shape != pa.v.shape:
             self.dv = np.zeros_like(pa.v)
         with model.clock(self.name):
-            model.neighbours.update(pa.x)
-            lists = model.pair_lists()
-            xsph_velocity(pa.x, pa.v, pa.m, pa.rho, pa.kind, *lists, self.eps, self.dv)
+            model.update_neighbours()
+            arrays = model.extended(pa, "x", "v", "m", "rho", "kind")
+            xsph_velocity(*arrays, *model.pair_lists(), self.eps, self.dv)
             axpy(pa.x, dt, self.dv, pa.fluid)
         model.constrain()

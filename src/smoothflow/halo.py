@@ -1,0 +1,160 @@
+"""The halo: image rows after the owned particles, so that pair passes see
+plain Euclidean separations.
+
+A pair pass loops over the N owned particles (the rows that have a
+neighbour list) and reads its neighbours ``j`` from arrays of N + M rows:
+the owned rows, then M images. A :class:`Halo` decides which images exist
+(:meth:`Halo.select`, at each neighbour build) and writes their rows
+(:meth:`Halo.fill`, before each pass that reads a field of the neighbours).
+:class:`PeriodicImages` makes them from the particles within reach of a
+periodic face, shifted by the box length; a domain-decomposed run will make
+them from other processes' particles behind the same two methods (only the
+implicit viscous solve asks for :attr:`Halo.sources`, which assumes local
+images).
+
+The model keeps each field a pass reads in one buffer of N + M rows and
+its owned array as a view of the first N (:meth:`Halo.extended`), so passes
+write owned rows in place and only the M image rows are copied.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .domain import Domain
+
+
+class Halo:
+    """No images: every field is its owned array (an open box, one process).
+
+    Attributes
+    ----------
+    n_images : int
+        M, the image rows after the owned ones.
+    """
+
+    n_images = 0
+
+    def __init__(self):
+        self._buffers: dict[str, np.ndarray] = {}
+
+    def select(self, x: np.ndarray) -> None:
+        """Choose the images for the owned positions ``x`` (N, dim); called
+        at every neighbour build, which the images then serve until the next."""
+
+    def fill(self, name: str, a: np.ndarray) -> None:
+        """Write the image rows ``a[N:]`` of field ``name`` from its owned
+        rows ``a[:N]`` (positions are shifted to the image's place)."""
+
+    @property
+    def sources(self) -> np.ndarray:
+        """The owned row each image copies (M,), for solves that iterate
+        over image values within one pass; only for local images."""
+        return np.zeros(0, np.int64)
+
+    def extended(self, owner, *names: str) -> tuple[np.ndarray, ...]:
+        """The arrays ``owner.<name>`` (N rows) with their image rows: each
+        an (N + M)-row buffer whose first N rows are ``owner.<name>``, which
+        is made a view of it (so a pass writes owned rows in place; a field
+        rebound since, by a reorder or a restore, is copied in again)."""
+        if self.n_images == 0:
+            return tuple(getattr(owner, name) for name in names)
+        out = []
+        for name in names:
+            a = getattr(owner, name)
+            n = a.shape[0]
+            buf = self._buffers.get(name)
+            if buf is None or a.base is not buf or buf.shape != (n + self.n_images, *a.shape[1:]):
+                buf = np.empty((n + self.n_images, *a.shape[1:]), a.dtype)
+                buf[:n] = a
+                setattr(owner, name, buf[:n])
+                self._buffers[name] = buf
+            self.fill(name, buf)
+            out.append(buf)
+        return tuple(out)
+
+    def append(self, name: str, a: np.ndarray) -> np.ndarray:
+        """``a`` (N rows) with its image rows, in a new array (``a`` itself
+        when there are none): for neighbour builds and one-off searches."""
+        if self.n_images == 0:
+            return a
+        buf = np.empty((a.shape[0] + self.n_images, *a.shape[1:]), a.dtype)
+        buf[: a.shape[0]] = a
+        self.fill(name, buf)
+        return buf
+
+
+class PeriodicImages(Halo):
+    """Images of the particles within ``width`` of a periodic face, shifted
+    by the box length across it; corners (a particle near two periodic faces)
+    get the images of images. With ``width`` = support + Verlet skin and
+    positions wrapped into the box at each build, every pair closer than the
+    support until the next build is a pair of an owned particle with an owned
+    particle or an image (positions move less than skin / 2 in between).
+
+    Parameters
+    ----------
+    domain : Domain
+        The box; images are made across its periodic axes.
+    width : float
+        How far from a face a particle gets an image [m]; a periodic axis
+        must be at least twice as long (each pair then has one image within
+        reach: the minimum image).
+    """
+
+    def __init__(self, domain: Domain, width: float):
+        super().__init__()
+        for d in range(domain.dim):
+            L = domain.hi[d] - domain.lo[d]
+            if domain.periodic[d] and L < 2.0 * width:
+                raise ValueError(
+                    f"periodic axis {d} is {L:g} long; it must be at least twice the "
+                    f"kernel support plus skin ({2 * width:g}) for the images to be unique"
+                )
+        self.domain = domain
+        self.width = float(width)
+        self._src = np.zeros(0, np.int64)
+        self._shift = np.zeros((0, domain.dim))
+        self._n = 0
+
+    @property
+    def n_images(self) -> int:
+        return self._src.shape[0]
+
+    @property
+    def sources(self) -> np.ndarray:
+        return self._src
+
+    def select(self, x: np.ndarray) -> None:
+        n, dim = x.shape
+        src = np.arange(n)
+        pos = x.copy()
+        shift = np.zeros((n, dim))
+        for d, periodic in enumerate(self.domain.periodic):
+            if not periodic:
+                continue
+            lo, hi = self.domain.lo[d], self.domain.hi[d]
+            L = hi - lo
+            # images of the owned rows and of the images made across earlier axes
+            rows = pos[:, d].copy()
+            for near, sign in ((rows < lo + self.width, 1.0), (rows >= hi - self.width, -1.0)):
+                k = np.flatnonzero(near)
+                s = shift[k].copy()
+                s[:, d] += sign * L
+                src = np.concatenate([src, src[k]])
+                shift = np.concatenate([shift, s])
+                pos = np.concatenate([pos, x[src[k]] + s])
+        self._n = n
+        self._src = src[n:]
+        self._shift = shift[n:]
+
+    def fill(self, name: str, a: np.ndarray) -> None:
+        n = self._n
+        if a.shape[0] != n + self.n_images:
+            raise ValueError(
+                f"field {name!r} has {a.shape[0]} rows; the halo serves {n} owned particles "
+                f"and {self.n_images} images"
+            )
+        a[n:] = a[self._src]
+        if name == "x":
+            a[n:] += self._shift
