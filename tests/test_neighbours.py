@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 from smoothflow.domain import Domain
 from smoothflow.geometry import lattice
-from smoothflow.neighbours import BruteForce, search
+from smoothflow.neighbours import BruteForce, CellList
 
 
 def _sets(nbrs, n, owner=None):
@@ -19,8 +19,9 @@ def _sets(nbrs, n, owner=None):
 
 def _search(x, domain, radius):
     """The cell list over x and its images, and each row's owned particle."""
-    cl, halo = search(domain, x, radius)
-    return cl, np.concatenate([np.arange(len(x)), halo.sources])
+    cl = CellList(domain, radius)
+    cl.update(x)
+    return cl, np.concatenate([np.arange(len(x)), cl.halo.sources])
 
 
 def _compare(x, domain, radius):
@@ -73,7 +74,7 @@ def test_periodic_two_or_three_cells():
 
 def test_periodic_box_too_small_is_a_clear_error():
     with pytest.raises(ValueError, match="at least twice the kernel support"):
-        search(Domain([0, 0], [0.3, 1], [True, False]), np.zeros((1, 2)), 0.2)
+        CellList(Domain([0, 0], [0.3, 1], [True, False]), 0.2)
 
 
 @settings(max_examples=40, deadline=None)

@@ -8,7 +8,7 @@ import reference_sph as ref
 
 from smoothflow.domain import Domain
 from smoothflow.geometry import lattice
-from smoothflow.neighbours import search
+from smoothflow.neighbours import CellList
 from smoothflow.particles import FLUID, WALL, Particles
 from smoothflow.scheme import Scheme, Workspace
 
@@ -30,10 +30,11 @@ def _random_set(dim, n=150, seed=0, walls=0):
 def _rates(pa, scheme, domain):
     """The scheme's two passes over ``pa``, with images across the periodic
     axes (the oracle takes the minimum image instead)."""
-    nb, halo = search(domain, pa.x, scheme.support)
+    nb = CellList(domain, scheme.support)
+    nb.update(pa.x)
     work = Workspace(pa.n, pa.dim)
-    scheme.density_rate(pa, nb, domain.period, work, halo=halo)
-    scheme.acceleration(pa, nb, domain.period, work, halo=halo)
+    scheme.density_rate(pa, nb, domain.period, work)
+    scheme.acceleration(pa, nb, domain.period, work)
     return work
 
 

@@ -127,7 +127,7 @@ def test_verlet_list_holds_every_close_pair_until_it_rebuilds(n, dim, skin, peri
         model.update_neighbours()
         nbrs = model.neighbours
         (xe,) = model.extended(pa, "x")
-        owner = np.concatenate([np.arange(n), model.halo.sources])
+        owner = np.concatenate([np.arange(n), model.neighbours.halo.sources])
         exact = BruteForce(domain, scheme.support)
         exact.update(pa.x)
         for i in range(n):

@@ -136,7 +136,7 @@ def test_implicit_viscous_step_matches_the_explicit_morris_term():
             v,
             1e-10,
             2000,
-            model.halo.sources,
+            model.neighbours.halo.sources,
         )
         assert res < 1e-10
         rate = (v[f, 0] - pa.v[f, 0]) / dt

@@ -16,7 +16,7 @@ from smoothflow import Domain, Model, Particles, Scheme, Simulation
 from smoothflow.cases import CASES
 from smoothflow.geometry import lattice
 from smoothflow.kernels import Kernel
-from smoothflow.neighbours import search
+from smoothflow.neighbours import CellList
 from smoothflow.params import ConfigError, make
 from smoothflow.physics import XSPH
 from smoothflow.physics.xsph import xsph_velocity
@@ -88,9 +88,10 @@ def test_xsph_moves_no_centre_of_mass():
         kind=0,
     )
     W = Kernel("quintic", 2)
-    nbrs, halo = search(Domain([0.0, 0.0], [L, L], [True, True]), pa.x, W.kappa * H)
+    nbrs = CellList(Domain([0.0, 0.0], [L, L], [True, True]), W.kappa * H)
+    nbrs.update(pa.x)
     dv = np.zeros_like(pa.v)
-    arrays = [halo.append(k, getattr(pa, k)) for k in ("x", "v", "m", "rho", "kind")]
+    arrays = [nbrs.halo.append(k, getattr(pa, k)) for k in ("x", "v", "m", "rho", "kind")]
     xsph_velocity(*arrays, nbrs.nbr_start, nbrs.nbr_j, H, W.id, W.sigma, 1.0, dv)
     scale = np.abs(pa.m[:, None] * dv).sum(axis=0)
     assert np.all(np.abs((pa.m[:, None] * dv).sum(axis=0)) < 1e-12 * scale)

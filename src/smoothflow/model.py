@@ -23,7 +23,6 @@ import numpy as np
 from ._core.update import fluid_extremes, wrap_periodic
 from .domain import Domain
 from .fields import of_role
-from .halo import Halo, PeriodicImages
 from .integrators import INTEGRATORS
 from .neighbours import CellList
 from .particles import Particles
@@ -91,10 +90,9 @@ class Model:
     Attributes
     ----------
     neighbours : CellList
-        Lists of the owned particles over the owned rows and the images.
-    halo : Halo
-        The image rows across periodic faces (:mod:`smoothflow.halo`); the
-        fields a pass reads of its neighbours come from :meth:`extended`.
+        Lists of the owned particles over the owned rows and, across
+        periodic faces, the images of its ``halo`` (:mod:`smoothflow.halo`);
+        the fields a pass reads of its neighbours come from :meth:`extended`.
     work : Workspace
         Rates and scratch arrays.
     terms : list of Term
@@ -130,11 +128,8 @@ class Model:
         self.walls = walls
         self.reorder_every = reorder_every
         self.integrator = INTEGRATORS[integrator](scheme.evolved, scheme.kicked)
-        self.neighbours = CellList(scheme.support, skin * scheme.support)
+        self.neighbours = CellList(domain, scheme.support, skin * scheme.support)
         self.period = domain.period
-        self.halo = (
-            PeriodicImages(domain, self.neighbours.radius) if any(domain.periodic) else Halo()
-        )
         self.clock = Stopwatch()
         self.stats = Stats()
         self.steps = 0
@@ -188,16 +183,12 @@ class Model:
             if not np.isfinite(pa.x).all():
                 raise Unstable("non-finite", "non-finite positions", ~np.isfinite(pa.x).all(1))
             self.update_neighbours()
-            self.scheme.density_rate(
-                pa, self.neighbours, self.period, self.work, self.clock, self.halo
-            )
+            self.scheme.density_rate(pa, self.neighbours, self.period, self.work, self.clock)
             for term in self._hooks["rates"]:
                 with self.clock(term.name):
                     term.rates(self)
         if "dv_dt" in names:
-            self.scheme.acceleration(
-                pa, self.neighbours, self.period, self.work, self.clock, self.halo
-            )
+            self.scheme.acceleration(pa, self.neighbours, self.period, self.work, self.clock)
             self.stats.rhs_evaluations += 1
         return self.work.rates()
 
@@ -213,7 +204,7 @@ class Model:
             if any(self.domain.periodic):
                 wrap_periodic(pa.x, self._lo_wrap, self.period)
             try:
-                self._build(pa.x)
+                self.neighbours.build(pa.x)
             except ValueError:  # the search grid would be huge: particles have flown off
                 dim = self.domain.dim
                 away = ((pa.x < self._lo_box[:dim]) | (pa.x > self._hi_box[:dim])).any(1)
@@ -224,10 +215,6 @@ class Model:
                     np.linalg.norm(pa.v, axis=1),
                     "|u| [m/s]",
                 ) from None
-
-    def _build(self, x: np.ndarray) -> None:
-        self.halo.select(x)
-        self.neighbours.build(self.halo.append("x", x), x.shape[0])
 
     def in_box(self) -> Particles:
         """The particles with positions wrapped into the box on periodic axes
@@ -244,7 +231,7 @@ class Model:
     def extended(self, owner, *names: str) -> tuple[np.ndarray, ...]:
         """The fields ``owner.<name>`` (of the particles or the workspace)
         with the image rows a pair pass reads: :meth:`Halo.extended`."""
-        return self.halo.extended(owner, *names)
+        return self.neighbours.halo.extended(owner, *names)
 
     def rates(self) -> dict[str, np.ndarray]:
         """The rates of the current state: kept from the last step, or
@@ -371,5 +358,5 @@ class Model:
                 raise ValueError(
                     f"neighbour-list positions {x0.shape} do not match the particles {pa.x.shape}"
                 )
-            self._build(np.array(x0))
+            self.neighbours.build(np.array(x0))
         self.steps = int(attrs["step"])

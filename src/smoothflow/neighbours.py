@@ -13,7 +13,7 @@ import numpy as np
 
 from ._core import neighbours as core
 from .domain import Domain
-from .halo import PeriodicImages
+from .halo import Halo, PeriodicImages
 
 
 class CellList:
@@ -24,8 +24,10 @@ class CellList:
     build, so that no pair closer than ``radius`` can be missing. The list
     then also holds pairs a little beyond ``radius``; kernels are zero there.
 
-    Separations are Euclidean: across periodic faces the neighbours are
-    image rows appended after the owned ones (:mod:`smoothflow.halo`), and
+    Separations are Euclidean: across the periodic faces of ``domain`` the
+    neighbours are image rows after the owned ones, which :attr:`halo`
+    selects at each build (:mod:`smoothflow.halo`; ``nbr_j`` indexes the
+    rows of ``halo.append(name, a)`` or ``halo.extended(owner, name)``), and
     :meth:`build` makes lists for the owned rows only. The grid spans the
     positions' extent.
 
@@ -33,9 +35,11 @@ class CellList:
     :meth:`Model.reorder` uses to put particles in memory order.
     """
 
-    def __init__(self, radius: float, skin: float = 0.0):
+    def __init__(self, domain: Domain, radius: float, skin: float = 0.0):
         self.skin = float(skin)
         self.radius = float(radius) + self.skin
+        #: the image rows across the periodic faces, within the search radius
+        self.halo = PeriodicImages(domain, self.radius) if any(domain.periodic) else Halo()
         self.builds = 0
         self._x0 = None
         self.nbr_start = np.zeros(1, np.int64)
@@ -75,18 +79,21 @@ class CellList:
         )
 
     def update(self, x: np.ndarray) -> bool:
-        """Make the list valid for positions ``x`` (N, dim, no images);
+        """Make the list valid for the owned positions ``x`` (N, dim);
         returns whether it was rebuilt."""
         if self.valid(x):
             return False
         self.build(x)
         return True
 
-    def build(self, x: np.ndarray, n: int | None = None) -> None:
-        """Rebuild the lists of the first ``n`` rows of ``x`` (default all)
-        over all its rows (the owned particles, then their images)."""
+    def build(self, x: np.ndarray) -> None:
+        """Rebuild for the owned positions ``x`` (N, dim), inside the box on
+        periodic axes: select the images, then the lists of the N owned rows
+        over the owned and image rows."""
+        n = x.shape[0]
+        self.halo.select(x)
+        x = self.halo.append("x", x)
         n_all = x.shape[0]
-        n = n_all if n is None else n
         lo, cell, ncell = self._grid(x)
         cell_of = np.empty(n_all, np.int64)
         cell_start = np.empty(int(np.prod(ncell)) + 1, np.int64)
@@ -118,14 +125,3 @@ class BruteForce:
         self.nbr_j = np.nonzero(close)[1].astype(np.int32)
         self.order = np.arange(n)
         return True
-
-
-def search(domain: Domain, x: np.ndarray, radius: float) -> tuple[CellList, PeriodicImages]:
-    """A one-off neighbour search of positions ``x`` (inside the box) within
-    ``radius``, with the images across the periodic axes of ``domain``: the
-    list (``nbr_j`` indexes the rows of ``halo.append(name, a)``) and the halo."""
-    halo = PeriodicImages(domain, radius)
-    halo.select(x)
-    cells = CellList(radius)
-    cells.build(halo.append("x", x), x.shape[0])
-    return cells, halo

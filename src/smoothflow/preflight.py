@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .neighbours import search
+from .neighbours import CellList
 from .particles import WALL
 from .simulation import KEEP_CHECKPOINTS
 
@@ -125,9 +125,10 @@ def _overlaps(sim, dx: float) -> list[str]:
     pa, out = sim.particles, []
     walls = pa.kind == WALL
     if walls.any() and pa.fluid.any():
-        near, halo = search(sim.domain, pa.x, 0.5 * dx)
+        near = CellList(sim.domain, 0.5 * dx)
+        near.update(pa.x)
         i = np.repeat(np.arange(pa.n), np.diff(near.nbr_start))
-        hit = pa.fluid[i] & halo.append("kind", walls)[near.nbr_j]
+        hit = pa.fluid[i] & near.halo.append("kind", walls)[near.nbr_j]
         if hit.any():
             ids = np.unique(pa.id[i[hit]])
             out.append(

@@ -22,7 +22,7 @@ import numpy as np
 
 from .domain import Domain
 from .kernels import Kernel
-from .neighbours import search
+from .neighbours import CellList
 from .output import read_h5
 
 #: field name -> (unit, colour map, fallback colour map for older matplotlib)
@@ -131,8 +131,9 @@ def vorticity(
     x = np.ascontiguousarray(x, dtype=np.float64)
     if domain is None or not any(domain.periodic):
         domain = Domain(x.min(0) - radius, x.max(0) + radius, (False,) * dim)
-    cells, halo = search(domain, x, radius)
-    start, nbr = cells.nbr_start, cells.nbr_j
+    cells = CellList(domain, radius)
+    cells.update(x)
+    start, nbr, halo = cells.nbr_start, cells.nbr_j, cells.halo
     xe, ve, vol = halo.append("x", x), halo.append("v", v), halo.append("vol", m / rho)
     i0 = 0
     while i0 < n:  # rows i0..i1-1, about `chunk` pairs at a time

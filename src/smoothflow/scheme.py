@@ -16,7 +16,6 @@ import numpy as np
 from ._core import physics as core
 from ._core import physics2d, physics3d
 from .fields import evolved, of_role
-from .halo import Halo
 from .kernels import Kernel
 from .particles import Particles
 from .physics.heat import Heat
@@ -30,8 +29,6 @@ PASSES = {2: physics2d, 3: physics3d}
 NO_CLOCK = Stopwatch()
 #: the temperatures passed to the core when there are none
 NO_T = np.zeros(0)
-#: the default halo of the stage methods: no images (an open box)
-NO_HALO = Halo()
 
 EOS = {"tait": core.TAIT, "linear": core.LINEAR}
 #: viscous term -> what the explicit passes compute (``implicit``: none; the
@@ -236,15 +233,14 @@ class Scheme:
     #: the drift-type fields); the others are drift-type
     kicked = ("v",)
 
-    def pressure_and_walls(
-        self, pa: Particles, nbrs, period, work, v=None, halo: Halo = NO_HALO
-    ) -> None:
+    def pressure_and_walls(self, pa: Particles, nbrs, period, work, v=None) -> None:
         """EOS (seed eq. 14), then the wall model's pressure and ghost
         velocity, from the velocities ``v`` (default ``pa.v``)."""
         W = self.W
         eos = EOS[self.eos]
         core.pressure(pa.rho, eos, self.rho0, self.c0, self.gamma, pa.p)
         if self.wall == "adami":
+            halo = nbrs.halo
             x, m, rho, kind, p = halo.extended(pa, "x", "m", "rho", "kind", "p")
             (v,) = halo.extended(pa, "v") if v is None else (halo.append("v", v),)
             if work.near_fluid_build != (id(nbrs), nbrs.builds):
@@ -276,24 +272,18 @@ class Scheme:
             work.v_visc[:] = pa.v if v is None else v
 
     def density_rate(
-        self,
-        pa: Particles,
-        nbrs,
-        period: np.ndarray,
-        work: Workspace,
-        clock=NO_CLOCK,
-        halo: Halo = NO_HALO,
+        self, pa: Particles, nbrs, period: np.ndarray, work: Workspace, clock=NO_CLOCK
     ) -> None:
         """Stages EOS, wall model, velocity gradient: writes ``drho_dt``,
         ``grad_v``, ``sigma`` (seed eqs. 12, 13, 15) and ``mu``. ``clock`` (a
-        :class:`~smoothflow.timing.Stopwatch`) times each stage; ``halo``
-        gives the neighbours' rows (:mod:`smoothflow.halo`) and ``period``
-        the periodic axes (for :meth:`hydrostatic_g`)."""
+        :class:`~smoothflow.timing.Stopwatch`) times each stage; the
+        neighbours' rows come from ``nbrs.halo`` (:mod:`smoothflow.halo`) and
+        ``period`` gives the periodic axes (for :meth:`hydrostatic_g`)."""
         with clock("eos_walls"):
-            self.pressure_and_walls(pa, nbrs, period, work, halo=halo)
+            self.pressure_and_walls(pa, nbrs, period, work)
         with clock("velocity_gradient"):
-            x, v, m, rho, kind = halo.extended(pa, "x", "v", "m", "rho", "kind")
-            (v_visc,) = halo.extended(work, "v_visc")
+            x, v, m, rho, kind = nbrs.halo.extended(pa, "x", "v", "m", "rho", "kind")
+            (v_visc,) = nbrs.halo.extended(work, "v_visc")
             PASSES[self.dim].velocity_gradient(
                 x,
                 v,
@@ -324,21 +314,15 @@ class Scheme:
                 work.mu_value = self.mu
 
     def acceleration(
-        self,
-        pa: Particles,
-        nbrs,
-        period: np.ndarray,
-        work: Workspace,
-        clock=NO_CLOCK,
-        halo: Halo = NO_HALO,
+        self, pa: Particles, nbrs, period: np.ndarray, work: Workspace, clock=NO_CLOCK
     ) -> None:
         """Stages EOS, wall model, momentum: writes ``dv_dt`` (seed eq. 16),
         using the ``sigma`` of the last :meth:`density_rate`."""
         with clock("eos_walls"):
-            self.pressure_and_walls(pa, nbrs, period, work, halo=halo)
+            self.pressure_and_walls(pa, nbrs, period, work)
         with clock("momentum"):
-            x, v, m, rho, p, kind = halo.extended(pa, "x", "v", "m", "rho", "p", "kind")
-            v_visc, sigma, mu = halo.extended(work, "v_visc", "sigma", "mu")
+            x, v, m, rho, p, kind = nbrs.halo.extended(pa, "x", "v", "m", "rho", "p", "kind")
+            v_visc, sigma, mu = nbrs.halo.extended(work, "v_visc", "sigma", "mu")
             PASSES[self.dim].momentum(
                 x,
                 v,

@@ -84,7 +84,7 @@ class FrontRecorder(Table):
     def sample(self, sim) -> None:
         # a neighbour list of its own, for this sample only: rebuilding the run's would
         # change when the run rebuilds it, and keeping one would double its memory
-        nbrs = CellList(sim.scheme.support)
+        nbrs = CellList(sim.domain, sim.scheme.support)
         nbrs.update(sim.particles.x)
         x = front_position(sim.particles, nbrs)
         self.add([sim.t, x, sim.t * np.sqrt(2 * self.p.g / self.p.a), x / self.p.a])

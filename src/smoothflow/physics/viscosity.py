@@ -69,7 +69,7 @@ class ImplicitViscosity(Term):
     def after_kick(self, model, dt: float, v_before: np.ndarray) -> None:
         pa, work, sc = model.particles, model.work, model.scheme
         model.update_neighbours()
-        sc.pressure_and_walls(pa, model.neighbours, model.period, work, v_before, model.halo)
+        sc.pressure_and_walls(pa, model.neighbours, model.period, work, v_before)
         it, _ = core.implicit_viscosity(
             *model.extended(pa, "x", "m", "rho", "kind"),
             *model.pair_lists(),
@@ -79,6 +79,6 @@ class ImplicitViscosity(Term):
             pa.v,
             IMPLICIT_TOL,
             IMPLICIT_MAX_ITER,
-            model.halo.sources,
+            model.neighbours.halo.sources,
         )
         model.stats.cg_iterations += it
