@@ -46,12 +46,15 @@ def momentum(
     period=None,
     wall=None,
     v_wall=None,
+    n_wall=None,
 ):
     """Fluid accelerations. ``sig`` given: the stress form over fluid pairs
     and, with ``wall`` (a mask), the Morris term with ``mu_morris`` for
     fluid-wall pairs; without ``sig``, the Morris term over all pairs. Wall
     neighbours enter the Morris term with their ghost velocities ``v_wall``
-    where given."""
+    where given. With ``n_wall`` (wall normals, rows of zeros for none) the
+    artificial viscosity against a wall neighbour j acts between i and its
+    mirror image: u_ij = 2 ((u_i - u_j) . n_j) n_j along (x_ij . n_j) n_j."""
     dx, r, _, dW = pairs(x, kernel, h, period)
     P = p / rho**2
     acc = -np.einsum("j,ij,ijd->id", m, P[:, None] + P[None, :], dW)
@@ -63,11 +66,20 @@ def momentum(
     vij = v[:, None, :] - v[None, :, :]
     eta2 = 0.01 * h * h
     if alpha > 0 or beta > 0:
-        vx = (vij * dx).sum(-1)
+        q, k_u = dx, 1.0
+        if (
+            n_wall is not None
+        ):  # against walls: x_ij -> (x_ij . n_j) n_j, u_ij -> 2 (u_ij . n_j) n_j
+            nj = n_wall[None, :, :]
+            q = np.where(wall[None, :, None], (nj * dx).sum(-1, keepdims=True) * nj, dx)
+            k_u = np.where(wall[None, :], 2.0, 1.0)
+        vx = k_u * (vij * q).sum(-1)
         mu = h * vx / (r**2 + eta2)
         rhobar = 0.5 * (rho[:, None] + rho[None, :])
         Pi = np.where(vx < 0, (-alpha * c0 * mu + beta * mu**2) / rhobar, 0.0)
-        acc -= np.einsum("j,ij,ijd->id", m, Pi, dW)
+        f = kernel(r.ravel(), h)[1].reshape(r.shape)  # grad_i W_ij = f x_ij
+        np.fill_diagonal(f, 0.0)
+        acc -= np.einsum("j,ij,ijd->id", m, Pi * f, q)
     if mu_morris is not None:
         xdW = (dx * dW).sum(-1)
         c = m[None, :] * 2 * mu_morris * xdW / (rho[:, None] * rho[None, :] * (r**2 + eta2))

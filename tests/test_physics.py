@@ -336,3 +336,160 @@ def test_pressure_balances_the_body_force_only_along_walled_axes():
     np.testing.assert_array_equal(sc.hydrostatic_g(np.array([0.5, 0.0, 0.0])), [0.0, -9.81, 0.0])
     np.testing.assert_array_equal(sc.hydrostatic_g(np.zeros(3)), [1.0, -9.81, 0.0])
     np.testing.assert_array_equal(sc.g3, [1.0, -9.81, 0.0])
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_wall_normals_point_into_the_tank(dim):
+    """wall_normals on the walls of a tank, against the colour gradient by
+    brute force; on the faces away from corners and edges the normal is the
+    face's own to round-off (the wall lattice is symmetric along a face),
+    in a corner it points into the tank."""
+    from smoothflow.geometry import tank_walls
+
+    dx = 0.1
+    size = [1.2, 1.0, 0.8][:dim]
+    xw = tank_walls(size, 0.8, dx, 3)
+    n = len(xw)
+    pa = Particles(x=xw, m=1000 * dx**dim, rho=1000.0, kind=np.ones(n, np.int8))
+    g = (0.0, -9.81, 0.0)[:dim]
+    s = Scheme(dim=dim, h=1.3 * dx, c0=20.0, kernel="wendland_c2", wall_av="mirror", g=g)
+    lo, hi = xw.min(0) - dx, xw.max(0) + dx
+    domain = Domain(lo, hi, [False] * dim)
+    work = _rates(pa, s, domain)
+    _, r, _, dW = ref.pairs(xw, s.W, s.h)
+    col = -np.einsum("j,ijd->id", pa.m / pa.rho, dW)
+    size_of = np.linalg.norm(col, axis=1)
+    scale = np.einsum("j,ij->i", pa.m / pa.rho, np.linalg.norm(dW, axis=-1))
+    has = size_of > 0.05 * scale
+    own = np.where(has[:, None], col / np.where(has, size_of, 1.0)[:, None], 0.0)
+    np.testing.assert_allclose(work.n_wall[has], own[has], atol=1e-12)
+    # the others: the normal of the nearest wall neighbour that has one
+    within = (r < s.support) & (r > 0) & has[None, :]
+    for i in np.flatnonzero(~has):
+        k = np.flatnonzero(within[i])
+        nearest = k[np.isclose(r[i, k], r[i, k].min(), rtol=1e-12)] if len(k) else []
+        wants = [own[j] for j in nearest] if len(k) else [np.zeros(dim)]
+        assert any(np.allclose(work.n_wall[i], w, rtol=0, atol=1e-12) for w in wants)
+    assert (~has).sum() > 3 and np.all(np.abs(work.n_wall).sum(1) > 0)
+    # the floor's first row, away from the sides by more than the support
+    side = [d for d in range(dim) if d != 1]
+    far = np.all(
+        (xw[:, side] > s.support) & (xw[:, side] < np.array(size)[side] - s.support), axis=1
+    )
+    floor = far & np.isclose(xw[:, 1], -0.5 * dx)
+    up = np.eye(dim)[1]
+    assert floor.sum() > 3
+    np.testing.assert_allclose(
+        work.n_wall[floor], np.broadcast_to(up, (floor.sum(), dim)), atol=1e-12
+    )
+    # the corner particle nearest the tank's origin points into the tank
+    corner = np.argmin(np.linalg.norm(xw, axis=1))
+    assert np.all(work.n_wall[corner] > 0.0)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_mirror_wall_viscosity_matches_reference(dim):
+    """Monaghan's viscosity against walls with the mirror of the fluid
+    particle (u_ij = 2 ((u_i - u_j) . n_j) n_j), brute force."""
+    pa, dx, L = _random_set(dim, seed=13, walls=40)
+    domain = Domain([0.0] * dim, [L] * dim, [False] * dim)
+    alpha, beta, c0 = 0.3, 0.2, 25.0
+    s = Scheme(
+        dim=dim,
+        h=1.3 * dx,
+        c0=c0,
+        viscosity="none",
+        alpha=alpha,
+        beta=beta,
+        diffusion="none",
+        wall="dynamic",
+        wall_av="mirror",
+        g=(0.0,) * dim,
+        kernel="wendland_c2",
+    )
+    x, v, m, rho = pa.x.copy(), pa.v.copy(), pa.m.copy(), pa.rho.copy()
+    work = _rates(pa, s, domain)
+    wall = pa.kind == WALL
+    assert np.count_nonzero(np.abs(work.n_wall[wall]).sum(1)) > 20
+    p = 1000 * c0**2 / 7 * ((rho / 1000) ** 7 - 1)
+    want = ref.momentum(
+        x, v, m, rho, p, None, s.W, s.h, alpha, beta, c0, wall=wall, n_wall=work.n_wall
+    )
+    _close(work.dv_dt, want)
+
+
+@pytest.mark.parametrize("wall_av", ["wall_velocity", "mirror"])
+def test_wall_viscosity_along_and_towards_a_wall(wall_av):
+    """One fluid particle over a flat wall, at rest density (no pressure):
+    sliding along the wall, the artificial viscosity brakes it with the wall's
+    velocity and leaves it alone with the mirror (no wall friction); moving
+    towards the wall, both push it back."""
+    from smoothflow.geometry import lattice
+
+    dx = 0.1
+    xw = lattice([-1.0, -0.3], [1.0, 0.0], dx)
+    x = np.r_[[[0.03, 0.07]], xw]
+    kind = np.r_[[FLUID], np.ones(len(xw), np.int8)]
+    s = Scheme(
+        dim=2,
+        h=1.3 * dx,
+        c0=20.0,
+        eos="linear",
+        viscosity="none",
+        alpha=0.1,
+        diffusion="none",
+        wall="dynamic",
+        wall_av=wall_av,
+        g=(0.0, 0.0),
+        kernel="wendland_c2",
+    )
+    domain = Domain([-1.1, -0.4], [1.1, 0.4], [False, False])
+    acc = {}
+    for name, u in (("along", [1.0, 0.0]), ("towards", [0.0, -1.0])):
+        v = np.zeros_like(x)
+        v[0] = u
+        pa = Particles(x=x, v=v, m=1000 * dx**2, rho=1000.0, kind=kind)
+        acc[name] = _rates(pa, s, domain).dv_dt[0]
+    assert acc["towards"][1] > 1.0  # pushed back out of the wall
+    if wall_av == "mirror":
+        assert np.all(np.abs(acc["along"]) < 1e-12 * np.abs(acc["towards"]).max())
+    else:
+        assert acc["along"][0] < -0.1  # braked: the wall friction
+
+
+@pytest.mark.parametrize("wall_av", ["auto", "wall_velocity"])
+def test_free_slip_plug_flow_feels_no_wall(wall_av):
+    """A channel with free-slip walls driven by a body force F accelerates
+    as a plug, u = F t everywhere (no wall shear: an exact solution of the
+    Navier-Stokes equations). With the artificial viscosity against the
+    mirror image (``auto`` for free slip) the SPH plug keeps it to 1e-7
+    (round-off over 64 steps); with the wall's velocity in it (a friction of
+    viscosity alpha h c0 / 8, here 20 times the fluid's) the rows next to the
+    walls lag by more than 1 %."""
+    from smoothflow.cases import CASES
+    from smoothflow.params import make
+
+    module, cls = CASES["channel"]
+    p = make(
+        cls,
+        dict(
+            slip="free_slip",
+            wall_av=wall_av,
+            alpha=0.5,
+            mu=1e-4,
+            resolution=10,
+            length=8,
+            end_time=0.2,
+            output_interval=0.0,
+            sample_times="0.2",
+        ),
+    )
+    sim = module.build(p)
+    sim.run()
+    pa = sim.particles
+    u = pa.v[pa.fluid, 0] / (p.F * sim.t)
+    near_wall = np.minimum(pa.x[pa.fluid, 1], p.L - pa.x[pa.fluid, 1]) < 0.1 * p.L
+    if wall_av == "auto":
+        assert np.abs(u - 1).max() < 1e-7
+    else:
+        assert u[near_wall].mean() < 0.99

@@ -191,6 +191,15 @@ declare(
         snapshot=False,
     ),
     Field(
+        "n_wall",
+        "unit normal of a wall particle into the fluid (0: none; with wall_av = mirror)",
+        "",
+        ("dim",),
+        role="work",
+        checkpoint=False,
+        snapshot=False,
+    ),
+    Field(
         "near_fluid",
         "wall particle with a fluid neighbour",
         dtype=np.bool_,

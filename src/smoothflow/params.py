@@ -15,7 +15,7 @@ from .kernels import KERNELS
 from .physics import TERMS
 from .physics.heat import Heat
 from .rheology import MODELS, REGULARISATIONS, Rheology
-from .scheme import DIFFUSION, EOS, SHIFTING, VISCOSITY, WALLS, Scheme
+from .scheme import DIFFUSION, EOS, SHIFTING, VISCOSITY, WALL_AV, WALLS, Scheme
 
 #: heat conduction models (``heat`` key)
 HEAT = ("none", "cleary_monaghan")
@@ -205,6 +205,13 @@ class MethodParams:
         "no_slip" if SCHEME["no_slip"] else "free_slip",
         "wall condition for the viscous terms",
         choices=("no_slip", "free_slip"),
+    )
+    wall_av: str = param(
+        SCHEME["wall_av"],
+        "what the artificial viscosity sees of a wall: its velocity (also a wall friction), the"
+        " fluid particle's mirror image (the normal approach only), or auto (the mirror for"
+        " free-slip walls)",
+        choices=tuple(WALL_AV),
     )
     wall_layers: int = param(3, "layers of wall particles", lo=1, hi=8)
     restitution: float = param(

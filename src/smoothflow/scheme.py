@@ -41,6 +41,8 @@ VISCOSITY = {
 }
 DIFFUSION = {"none": core.DIFF_NONE, "molteni": core.DIFF_MOLTENI, "fourtakas": core.DIFF_FOURTAKAS}
 WALLS = ("adami", "dynamic")
+#: what the artificial viscosity sees of a wall neighbour
+WALL_AV = {"auto": None, "wall_velocity": core.WALL_AV_VELOCITY, "mirror": core.WALL_AV_MIRROR}
 SHIFTING = ("none", "sun2017")
 
 
@@ -81,6 +83,15 @@ class Scheme:
         ``adami`` (Adami et al. 2012) or ``dynamic`` (Crespo et al. 2007).
     no_slip : bool
         No-slip (True) or free-slip (False) walls for the viscous terms.
+    wall_av : str
+        What the artificial viscosity sees of a wall neighbour:
+        ``wall_velocity`` (the wall particle's own velocity: the normal
+        approach is damped, and tangential flow along the wall feels a
+        friction of viscosity about alpha h c0 / 8), ``mirror`` (the
+        fluid particle's mirror image across the wall, along the wall
+        particle's normal: the normal approach only, no friction) or
+        ``auto``: the mirror for free-slip walls (which then exert no
+        tangential force at all), the wall velocity for no-slip ones.
     g : tuple of float
         Body force per unit mass [m/s^2], length ``dim``.
     shifting : str
@@ -117,6 +128,7 @@ class Scheme:
     delta: float = 0.1
     wall: str = "adami"
     no_slip: bool = True
+    wall_av: str = "auto"
     g: tuple = (0.0, -9.81)
     shifting: str = "none"
     shift_coef: float = 0.025
@@ -131,6 +143,7 @@ class Scheme:
             ("viscosity", self.viscosity, VISCOSITY),
             ("diffusion", self.diffusion, DIFFUSION),
             ("wall", self.wall, WALLS),
+            ("wall_av", self.wall_av, WALL_AV),
             ("shifting", self.shifting, SHIFTING),
         ):
             if value not in allowed:
@@ -158,6 +171,13 @@ class Scheme:
         return self.rheology.model != "newtonian" or (
             self.heat is not None and self.heat.beta_T != 0.0
         )
+
+    @property
+    def wall_av_used(self) -> str:
+        """``wall_av`` with ``auto`` resolved by the slip condition."""
+        if self.wall_av != "auto":
+            return self.wall_av
+        return "wall_velocity" if self.no_slip else "mirror"
 
     @cached_property
     def W(self) -> Kernel:
@@ -205,6 +225,7 @@ class Scheme:
             alpha=float(self.alpha),
             beta=float(self.beta),
             wall_continuity=self.wall == "dynamic",
+            wall_av=WALL_AV[self.wall_av_used],
         )
 
     def step_limits(self, u_max: float, a_max: float) -> dict[str, float]:
@@ -239,13 +260,20 @@ class Scheme:
         W = self.W
         eos = EOS[self.eos]
         core.pressure(pa.rho, eos, self.rho0, self.c0, self.gamma, pa.p)
+        halo = nbrs.halo
+        if work.near_fluid_build != (id(nbrs), nbrs.builds):  # a new neighbour list
+            x, m, rho, kind = halo.extended(pa, "x", "m", "rho", "kind")
+            core.walls_near_fluid(kind, nbrs.nbr_start, nbrs.nbr_j, work.near_fluid)
+            if self.wall_av_used == "mirror":
+                core.wall_normals(
+                    x, m, rho, kind, nbrs.nbr_start, nbrs.nbr_j, self.h, W.id, W.sigma, work.n_wall
+                )
+                (n_wall,) = halo.extended(work, "n_wall")
+                core.fill_wall_normals(x, kind, nbrs.nbr_start, nbrs.nbr_j, n_wall)
+            work.near_fluid_build = (id(nbrs), nbrs.builds)
         if self.wall == "adami":
-            halo = nbrs.halo
             x, m, rho, kind, p = halo.extended(pa, "x", "m", "rho", "kind", "p")
             (v,) = halo.extended(pa, "v") if v is None else (halo.append("v", v),)
-            if work.near_fluid_build != (id(nbrs), nbrs.builds):
-                core.walls_near_fluid(kind, nbrs.nbr_start, nbrs.nbr_j, work.near_fluid)
-                work.near_fluid_build = (id(nbrs), nbrs.builds)
             core.adami_wall(
                 x,
                 v,
@@ -339,16 +367,30 @@ class Scheme:
                 self.pair_params,
                 work.dv_dt,
             )
+            if self.wall_av_used == "mirror":
+                (n_wall,) = nbrs.halo.extended(work, "n_wall")
+                core.mirror_wall_viscosity(
+                    x,
+                    v,
+                    m,
+                    rho,
+                    kind,
+                    nbrs.nbr_start,
+                    nbrs.nbr_j,
+                    n_wall,
+                    self.pair_params,
+                    work.dv_dt,
+                )
 
 
 class Workspace:
     """Rate and scratch arrays for N particles: one attribute per ``work``
     field of :mod:`smoothflow.fields` (``dv_dt``, ``drho_dt``, ``dT_dt``,
-    ``grad_v``, ``sigma``, ``mu``, ``v_visc``, ``dr``, ``near_fluid``,
-    ``T_seen``), allocated once.
+    ``grad_v``, ``sigma``, ``mu``, ``v_visc``, ``dr``, ``n_wall``,
+    ``near_fluid``, ``T_seen``), allocated once.
 
     Besides the fields, ``near_fluid_build`` is the neighbour-list build
-    (list id, build count) that ``near_fluid`` belongs to, and ``mu_value``
+    (list id, build count) that ``near_fluid`` and ``n_wall`` belong to, and ``mu_value``
     the constant viscosity ``mu`` holds for a Newtonian fluid.
     """
 

@@ -52,6 +52,7 @@ class PairParams(NamedTuple):
     alpha: float  # Monaghan artificial viscosity
     beta: float
     wall_continuity: bool  # walls get a continuity rate (dynamic boundary particles)
+    wall_av: int  # WALL_AV_*: what the artificial viscosity sees of a wall neighbour
 
 
 TAIT, LINEAR = 0, 1
@@ -59,6 +60,7 @@ VISC_NONE, VISC_STRESS, VISC_MORRIS = 0, 1, 2
 NEWTONIAN, POWER_LAW, CROSS, CARREAU, BINGHAM, HERSCHEL_BULKLEY, MENDES_DUTRA = 0, 1, 2, 3, 4, 5, 6
 PAPANASTASIOU, CAP = 0, 1
 DIFF_NONE, DIFF_MOLTENI, DIFF_FOURTAKAS = 0, 1, 2
+WALL_AV_VELOCITY, WALL_AV_MIRROR = 0, 1
 
 
 @nb.njit(cache=True, inline="always", fastmath=FAST)
@@ -110,6 +112,129 @@ def walls_near_fluid(kind, nbr_start, nbr_j, near):
                     found = True
                     break
         near[i] = found
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FAST)
+def wall_normals(x, m, rho, kind, nbr_start, nbr_j, h, kid, sigma_k, n_wall):
+    """Unit normal of each wall particle, into the fluid, from the gradient
+    of the walls' own colour function::
+
+        n_w = s / |s|,   s = -sum_k (m_k / rho_k) grad_w W_wk   (wall neighbours k)
+
+    ``s`` points to where wall particles are missing: out of the wall's
+    face (diagonally out of a corner; the outermost layer's points out of
+    the wall, the same axis). Where it nearly vanishes (``|s|`` under 5 %
+    of ``sum_k (m_k / rho_k) |grad_w W_wk|``: a middle layer, whose
+    neighbours lie symmetrically above and below) the normal is 0 here and
+    :func:`fill_wall_normals` gives it one. Only the normal's axis matters
+    to :func:`mirror_wall_viscosity`, not its sign. Fluid rows get 0.
+    """
+    n, dim = nbr_start.shape[0] - 1, x.shape[1]
+    for i in nb.prange(n):
+        s0 = s1 = s2 = scale = 0.0
+        if kind[i] != FLUID:
+            for k in range(nbr_start[i], nbr_start[i + 1]):
+                j = nbr_j[k]
+                if kind[j] == FLUID:
+                    continue
+                d0, d1, d2, r2 = separation(x, i, j)
+                _, f = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
+                c = -f * m[j] / rho[j]  # -grad_w W_wk = -f x_wk, f < 0
+                s0 += c * d0
+                s1 += c * d1
+                s2 += c * d2
+                scale += c * np.sqrt(r2)
+        norm = np.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+        inv = 1.0 / norm if norm > 0.05 * scale and norm > 0.0 else 0.0
+        n_wall[i, 0] = s0 * inv
+        if dim > 1:
+            n_wall[i, 1] = s1 * inv
+        if dim > 2:
+            n_wall[i, 2] = s2 * inv
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FAST)
+def fill_wall_normals(x, kind, nbr_start, nbr_j, n_wall):
+    """A wall particle without a normal from :func:`wall_normals` takes the
+    normal of its nearest wall neighbour that has one (none: it stays 0,
+    as in the middle of a thin plate). ``n_wall`` has the image rows too."""
+    n, dim = nbr_start.shape[0] - 1, x.shape[1]
+    own = n_wall.copy()
+    for i in nb.prange(n):
+        if kind[i] == FLUID or _has_normal(own, i, dim):
+            continue
+        best, r_best = -1, np.inf
+        for k in range(nbr_start[i], nbr_start[i + 1]):
+            j = nbr_j[k]
+            if kind[j] != FLUID and _has_normal(own, j, dim):
+                _, _, _, r2 = separation(x, i, j)
+                if r2 < r_best:
+                    best, r_best = j, r2
+        if best >= 0:
+            for d in range(dim):
+                n_wall[i, d] = own[best, d]
+
+
+@nb.njit(cache=True, inline="always")
+def _has_normal(n_wall, i, dim):
+    s = 0.0
+    for d in range(dim):
+        s += abs(n_wall[i, d])
+    return s > 0.0
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FAST)
+def mirror_wall_viscosity(x, v, m, rho, kind, nbr_start, nbr_j, n_wall, prm, dv_dt):
+    """Monaghan's artificial viscosity between each fluid particle i and its
+    mirror image across the walls, added to ``dv_dt``: for each wall
+    neighbour j with the normal ``n_j = n_wall[j]`` (:func:`wall_normals`),
+    the pair term of :func:`.physics2d.momentum` with::
+
+        u_ij . x_ij -> 2 ((u_i - u_j) . n_j) (x_ij . n_j),   grad_i W_ij -> F_ij (x_ij . n_j) n_j
+
+    that is, i against a particle at its mirror position moving with its
+    mirrored velocity, seen through the wall particle's kernel weight. The
+    force is along n_j, damps the normal approach only and does negative
+    work for any u_i: no wall friction (with the wall particle's own x_ij in
+    the force and a mirrored velocity, its tangential part could do
+    positive work). A wall particle without a normal exerts none. The
+    scalars come in ``prm`` (:class:`PairParams`).
+    """
+    h, kid, sigma_k, alpha, beta, c0 = prm.h, prm.kid, prm.sigma_k, prm.alpha, prm.beta, prm.c0
+    n, dim = nbr_start.shape[0] - 1, x.shape[1]
+    eta2 = 0.01 * h * h
+    for i in nb.prange(n):
+        if kind[i] != FLUID:
+            continue
+        a0 = a1 = a2 = 0.0
+        for k in range(nbr_start[i], nbr_start[i + 1]):
+            j = nbr_j[k]
+            if kind[j] == FLUID:
+                continue
+            d0, d1, d2, r2 = separation(x, i, j)
+            n0 = n_wall[j, 0]
+            n1 = n_wall[j, 1] if dim > 1 else 0.0
+            n2 = n_wall[j, 2] if dim > 2 else 0.0
+            dn = n0 * d0 + n1 * d1 + n2 * d2
+            un = (v[i, 0] - v[j, 0]) * n0
+            if dim > 1:
+                un += (v[i, 1] - v[j, 1]) * n1
+            if dim > 2:
+                un += (v[i, 2] - v[j, 2]) * n2
+            mu_ij = h * min(2.0 * un * dn, 0.0) / (r2 + eta2)
+            if mu_ij == 0.0:
+                continue
+            _, f = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
+            pi_ij = (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (0.5 * (rho[i] + rho[j]))
+            c = -m[j] * pi_ij * f * dn
+            a0 += c * n0
+            a1 += c * n1
+            a2 += c * n2
+        dv_dt[i, 0] += a0
+        if dim > 1:
+            dv_dt[i, 1] += a1
+        if dim > 2:
+            dv_dt[i, 2] += a2
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)

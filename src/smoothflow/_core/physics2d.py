@@ -17,7 +17,15 @@ import numpy as np
 
 from ._fast import FAST
 from .kernels import kernel
-from .physics import DIFF_FOURTAKAS, DIFF_NONE, FLUID, VISC_MORRIS, VISC_NONE, VISC_STRESS
+from .physics import (
+    DIFF_FOURTAKAS,
+    DIFF_NONE,
+    FLUID,
+    VISC_MORRIS,
+    VISC_NONE,
+    VISC_STRESS,
+    WALL_AV_MIRROR,
+)
 
 
 @nb.njit(cache=True, inline="always", fastmath=FAST)
@@ -146,7 +154,11 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, mu, g, prm,
         Pi_ij = (-alpha c0 mu_ij + beta mu_ij^2) / rho_ij,  mu_ij = h u_ij.x_ij / (r_ij^2 + 0.01 h^2)
 
     for approaching pairs (u_ij . x_ij < 0) and zero otherwise, with
-    rho_ij = (rho_i + rho_j)/2. Wall rows get zero.
+    rho_ij = (rho_i + rho_j)/2. Wall rows get zero. Against a wall
+    neighbour j, u_ij = u_i - u_j: tangential flow along the wall is damped
+    too, a wall friction. With the mirror (``prm.wall_av ==
+    WALL_AV_MIRROR``) this pass leaves out Pi_ij for wall neighbours and
+    :func:`.physics.mirror_wall_viscosity` adds its mirror form after it.
 
     References
     ----------
@@ -166,6 +178,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, mu, g, prm,
     on_fluid = 1.0 if visc == VISC_STRESS else 0.0  # stress term weight, fluid neighbour
     morris_fluid = 1.0 if visc == VISC_MORRIS else 0.0  # Morris term weight, fluid neighbour
     morris_wall = 1.0 if visc != VISC_NONE else 0.0  # Morris term weight, wall neighbour
+    wall_av = 0.0 if prm.wall_av == WALL_AV_MIRROR else 1.0  # the mirror: mirror_wall_viscosity
     for i in nb.prange(n):
         if kind[i] != FLUID:
             dv_dt[i, 0] = 0.0
@@ -193,14 +206,15 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, mu, g, prm,
             rj2 = rhoj * rhoj
             mf = m[j] * f
             # pressure and Monaghan viscosity (zero for receding pairs) along grad W = f x_ij
+            fluid_j = kind[j] == FLUID
             vx = (vi0 - v[j, 0]) * d0 + (vi1 - v[j, 1]) * d1
             mu_ij = h * min(vx, 0.0) / (r2 + eta2)
-            s = -(pi_ + p[j] / rj2) - (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (
+            w_av = 1.0 if fluid_j else wall_av
+            s = -(pi_ + p[j] / rj2) - w_av * (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (
                 0.5 * (rhoi + rhoj)
             )
             a0 += mf * s * d0
             a1 += mf * s * d1
-            fluid_j = kind[j] == FLUID
             ws = on_fluid if fluid_j else 0.0
             wm = morris_fluid if fluid_j else morris_wall
             # (sigma_i/rho_i^2 + sigma_j/rho_j^2) . grad_i W_ij

@@ -9,7 +9,15 @@ import numpy as np
 
 from ._fast import FAST
 from .kernels import kernel
-from .physics import DIFF_FOURTAKAS, DIFF_NONE, FLUID, VISC_MORRIS, VISC_NONE, VISC_STRESS
+from .physics import (
+    DIFF_FOURTAKAS,
+    DIFF_NONE,
+    FLUID,
+    VISC_MORRIS,
+    VISC_NONE,
+    VISC_STRESS,
+    WALL_AV_MIRROR,
+)
 
 
 @nb.njit(cache=True, inline="always", fastmath=FAST)
@@ -100,6 +108,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, mu, g, prm,
     on_fluid = 1.0 if visc == VISC_STRESS else 0.0
     morris_fluid = 1.0 if visc == VISC_MORRIS else 0.0
     morris_wall = 1.0 if visc != VISC_NONE else 0.0
+    wall_av = 0.0 if prm.wall_av == WALL_AV_MIRROR else 1.0  # the mirror: mirror_wall_viscosity
     for i in nb.prange(n):
         if kind[i] != FLUID:
             dv_dt[i, 0] = 0.0
@@ -124,15 +133,16 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, mu, g, prm,
             rhoj = rho[j]
             rj2 = rhoj * rhoj
             mf = m[j] * f
+            fluid_j = kind[j] == FLUID
             vx = (vi0 - v[j, 0]) * d0 + (vi1 - v[j, 1]) * d1 + (vi2 - v[j, 2]) * d2
             mu_ij = h * min(vx, 0.0) / (r2 + eta2)
-            s = -(pi_ + p[j] / rj2) - (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (
+            w_av = 1.0 if fluid_j else wall_av
+            s = -(pi_ + p[j] / rj2) - w_av * (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (
                 0.5 * (rhoi + rhoj)
             )
             a0 += mf * s * d0
             a1 += mf * s * d1
             a2 += mf * s * d2
-            fluid_j = kind[j] == FLUID
             ws = on_fluid if fluid_j else 0.0
             wm = morris_fluid if fluid_j else morris_wall
             t0 = (

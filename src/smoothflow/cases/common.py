@@ -63,6 +63,7 @@ def scheme_for(params, dx: float, u_ref: float, g: tuple | None = None) -> Schem
         delta=params.delta,
         wall=params.wall,
         no_slip=params.slip == "no_slip",
+        wall_av=params.wall_av,
         g=gravity(params) if g is None else g,
         shifting=params.shifting,
         dx=dx,
