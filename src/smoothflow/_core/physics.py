@@ -13,7 +13,9 @@ reads its result):
 
 the two fused pair passes, one implementation each, written out per
 dimension in :mod:`.physics2d` and :mod:`.physics3d`, with their scalars in
-one :class:`PairParams` record.
+one :class:`PairParams` record; then, with the mirror form of the
+artificial viscosity against walls, :func:`mirror_wall_viscosity` (its wall
+normals from :func:`wall_normals` at each neighbour build).
 
 Array arguments: ``x, v (N, dim)``; ``m, rho, p (N,)``; ``kind (N,) int8``
 (0 fluid, 1 wall); ``v_visc (N, dim)`` is the velocity the viscous terms
