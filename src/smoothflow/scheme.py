@@ -90,8 +90,8 @@ class Scheme:
         friction of viscosity about alpha h c0 / 8), ``mirror`` (the
         fluid particle's mirror image across the wall, along the wall
         particle's normal: the normal approach only, no friction) or
-        ``auto``: the mirror for free-slip walls (which then exert no
-        tangential force at all), the wall velocity for no-slip ones.
+        ``auto``: the mirror for free-slip walls (no friction from the
+        artificial viscosity there), the wall velocity for no-slip ones.
     g : tuple of float
         Body force per unit mass [m/s^2], length ``dim``.
     shifting : str
