@@ -260,19 +260,14 @@ class Scheme:
         W = self.W
         eos = EOS[self.eos]
         core.pressure(pa.rho, eos, self.rho0, self.c0, self.gamma, pa.p)
+        adami, mirror = self.wall == "adami", self.wall_av_used == "mirror"
         halo = nbrs.halo
-        if work.near_fluid_build != (id(nbrs), nbrs.builds):  # a new neighbour list
+        if adami or mirror:
             x, m, rho, kind = halo.extended(pa, "x", "m", "rho", "kind")
-            core.walls_near_fluid(kind, nbrs.nbr_start, nbrs.nbr_j, work.near_fluid)
-            if self.wall_av_used == "mirror":
-                core.wall_normals(
-                    x, m, rho, kind, nbrs.nbr_start, nbrs.nbr_j, self.h, W.id, W.sigma, work.n_wall
-                )
-                (n_wall,) = halo.extended(work, "n_wall")
-                core.fill_wall_normals(x, kind, nbrs.nbr_start, nbrs.nbr_j, n_wall)
-            work.near_fluid_build = (id(nbrs), nbrs.builds)
-        if self.wall == "adami":
-            x, m, rho, kind, p = halo.extended(pa, "x", "m", "rho", "kind", "p")
+            if work.near_fluid_build != (id(nbrs), nbrs.builds):  # a new neighbour list
+                self._wall_geometry(x, m, rho, kind, nbrs, work)
+        if adami:
+            (p,) = halo.extended(pa, "p")
             (v,) = halo.extended(pa, "v") if v is None else (halo.append("v", v),)
             core.adami_wall(
                 x,
@@ -298,6 +293,21 @@ class Scheme:
             )
         else:
             work.v_visc[:] = pa.v if v is None else v
+
+    def _wall_geometry(self, x, m, rho, kind, nbrs, work) -> None:
+        """What the wall stages need of each neighbour list: the wall
+        particles near the fluid (Adami walls) and the wall normals (the
+        mirror form of the artificial viscosity)."""
+        if self.wall == "adami":
+            core.walls_near_fluid(kind, nbrs.nbr_start, nbrs.nbr_j, work.near_fluid)
+        if self.wall_av_used == "mirror":
+            W = self.W
+            core.wall_normals(
+                x, m, rho, kind, nbrs.nbr_start, nbrs.nbr_j, self.h, W.id, W.sigma, work.n_wall
+            )
+            (n_wall,) = nbrs.halo.extended(work, "n_wall")
+            core.fill_wall_normals(x, kind, nbrs.nbr_start, nbrs.nbr_j, n_wall)
+        work.near_fluid_build = (id(nbrs), nbrs.builds)
 
     def density_rate(
         self, pa: Particles, nbrs, period: np.ndarray, work: Workspace, clock=NO_CLOCK
