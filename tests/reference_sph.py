@@ -30,6 +30,13 @@ def velocity_gradient(x, v, m, rho, kernel, h, period=None):
     return np.einsum("j,ija,ijb->iab", V, du, dW)
 
 
+def kernel_sum(x, m, rho, kernel, h, period=None):
+    """sum_j (m_j / rho_j) W_ij, the particle itself included."""
+    _, _, w, _ = pairs(x, kernel, h, period)
+    V = m / rho
+    return w @ V + V * kernel(np.zeros(1), h)[0][0]
+
+
 def momentum(
     x,
     v,
@@ -47,6 +54,7 @@ def momentum(
     wall=None,
     v_wall=None,
     n_wall=None,
+    wall_tension=True,
 ):
     """Fluid accelerations. ``sig`` given: the stress form over fluid pairs
     and, with ``wall`` (a mask), the Morris term with ``mu_morris`` for
@@ -54,11 +62,16 @@ def momentum(
     neighbours enter the Morris term with their ghost velocities ``v_wall``
     where given. With ``n_wall`` (wall normals, rows of zeros for none) the
     artificial viscosity against a wall neighbour j acts between i and its
-    mirror image: u_ij = 2 ((u_i - u_j) . n_j) n_j along (x_ij . n_j) n_j."""
+    mirror image: u_ij = 2 ((u_i - u_j) . n_j) n_j along (x_ij . n_j) n_j.
+    Without ``wall_tension`` fluid-wall pairs see max(p, 0)."""
     dx, r, _, dW = pairs(x, kernel, h, period)
-    P = p / rho**2
-    acc = -np.einsum("j,ij,ijd->id", m, P[:, None] + P[None, :], dW)
     wall = np.zeros(len(x), bool) if wall is None else wall
+    P = p / rho**2
+    Pij = P[:, None] + P[None, :]
+    if not wall_tension:
+        Q = np.maximum(P, 0.0)
+        Pij = np.where(wall[None, :], Q[:, None] + Q[None, :], Pij)
+    acc = -np.einsum("j,ij,ijd->id", m, Pij, dW)
     if sig is not None:
         S = sig / rho[:, None, None] ** 2
         fluid_j = (~wall)[None, :, None, None]

@@ -493,3 +493,114 @@ def test_free_slip_plug_flow_feels_no_wall(wall_av):
         assert np.abs(u - 1).max() < 1e-7
     else:
         assert u[near_wall].mean() < 0.99
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_tension_bulk_matches_reference(dim):
+    """``tension = bulk`` against the oracle: the kernel sums of the fluid
+    particles, their pressures clipped at 0 where the sum is under
+    SURFACE_W_SUM, and the accelerations with fluid-wall pairs seeing
+    max(p, 0) (random set, dynamic walls, densities 1000 +- 1 %: pressures
+    of both signs, masses that put kernel sums on both sides of the
+    threshold)."""
+    from smoothflow.scheme import SURFACE_W_SUM
+
+    pa, dx, L = _random_set(dim, seed=5, walls=40)
+    domain = Domain([0.0] * dim, [L] * dim, [False] * dim)
+    c0 = 25.0
+    s = Scheme(
+        dim=dim,
+        h=1.3 * dx,
+        c0=c0,
+        viscosity="none",
+        alpha=0.0,
+        diffusion="none",
+        wall="dynamic",
+        tension="bulk",
+        g=(0.0,) * dim,
+        kernel="wendland_c2",
+    )
+    # masses that put half the kernel sums under the threshold
+    pa.m *= SURFACE_W_SUM / np.median(ref.kernel_sum(pa.x, pa.m, pa.rho, s.W, s.h))
+    x, m, rho = pa.x.copy(), pa.m.copy(), pa.rho.copy()
+    work = _rates(pa, s, domain)
+    fluid, wall = pa.kind == FLUID, pa.kind == WALL
+    w_sum = ref.kernel_sum(x, m, rho, s.W, s.h)
+    _close(work.w_sum[fluid], w_sum[fluid])
+    p = 1000 * c0**2 / 7 * ((rho / 1000) ** 7 - 1)
+    surface = fluid & (w_sum < SURFACE_W_SUM)
+    assert (
+        5 < np.count_nonzero(surface & (p < 0)) and np.count_nonzero(~surface & fluid & (p < 0)) > 5
+    )
+    p = np.where(surface, np.maximum(p, 0.0), p)
+    _close(pa.p, p)
+    want = ref.momentum(x, pa.v, m, rho, p, None, s.W, s.h, 0, 0, c0, wall=wall, wall_tension=False)
+    _close(work.dv_dt, want)
+
+
+def test_a_wall_pushes_but_does_not_pull_with_tension_bulk():
+    """One fluid particle over a flat wall, expanded (rho 0.99 rho0, so p < 0)
+    and at rest: with tension everywhere the wall pulls it in (the suction
+    of a particle leaving a wall); with ``tension = bulk`` it feels nothing,
+    and compressed (p > 0) the same push either way."""
+    dx = 0.1
+    xw = lattice([-1.0, -0.3], [1.0, 0.0], dx)
+    x = np.r_[[[0.03, 0.07]], xw]
+    kind = np.r_[[FLUID], np.ones(len(xw), np.int8)]
+    domain = Domain([-1.1, -0.4], [1.1, 0.4], [False, False])
+    acc = {}
+    for tension in ("full", "bulk"):
+        s = Scheme(
+            dim=2,
+            h=1.3 * dx,
+            c0=20.0,
+            viscosity="none",
+            alpha=0.0,
+            diffusion="none",
+            wall="dynamic",
+            tension=tension,
+            g=(0.0, 0.0),
+            kernel="wendland_c2",
+        )
+        for rho in (990.0, 1010.0):
+            pa = Particles(x=x, v=np.zeros_like(x), m=1000 * dx**2, rho=1000.0, kind=kind)
+            pa.rho[0] = rho
+            acc[tension, rho] = _rates(pa, s, domain).dv_dt[0]
+    assert acc["full", 990.0][1] < -1.0  # pulled into the wall
+    assert np.all(acc["bulk", 990.0] == 0.0)
+    assert acc["full", 1010.0][1] > 1.0
+    assert np.array_equal(acc["full", 1010.0], acc["bulk", 1010.0])
+
+
+def test_density_error_judges_expansion_in_the_bulk_only_with_tension_bulk():
+    """The guard's density error: compression everywhere; expansion only
+    where the kernel sum is that of the bulk with ``tension = bulk`` (the
+    free-surface particles carry no pressure), everywhere with ``full``;
+    the core's extremes and the scheme's rule agree."""
+    from smoothflow._core.update import fluid_extremes
+
+    rho = np.array([900.0, 900.0, 1050.0, 1050.0, 980.0])
+    w_sum = np.array([0.5, 1.0, 0.5, 1.0, 0.9])
+    fluid = np.ones(5, np.bool_)
+    zeros = np.zeros((5, 2))
+    want = {"full": [0.1, 0.1, 0.05, 0.05, 0.02], "bulk": [0.0, 0.1, 0.05, 0.05, 0.02]}
+    for tension, e in want.items():
+        s = Scheme(dim=2, h=0.1, c0=10.0, tension=tension)
+        np.testing.assert_allclose(s.density_error(rho, w_sum), e, rtol=1e-12)
+        rows = np.zeros((5, 4))
+        err = fluid_extremes(
+            zeros,
+            zeros,
+            zeros,
+            np.ones(5),
+            rho,
+            fluid,
+            1000.0,
+            w_sum,
+            s.expansion_w_sum,
+            np.full(2, -1.0),
+            np.full(2, 1.0),
+            rows,
+        )[2]
+        np.testing.assert_allclose(rows[:, 2], e, rtol=1e-12)
+        assert err == pytest.approx(max(e))

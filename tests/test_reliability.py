@@ -211,17 +211,22 @@ def test_same_configuration_gives_bit_identical_results(tmp_path):
     _same_results(*runs)
 
 
-def test_stop_and_restart_is_bit_identical_in_process(tmp_path):
+@pytest.mark.parametrize(
+    "case, kw",
+    [("taylor_green", {}), ("dam_break", {"tension": "bulk", "reorder_every": 10})],
+)
+def test_stop_and_restart_is_bit_identical_in_process(tmp_path, case, kw):
     """A run that stopped (in memory, at any step) and went on from its
-    state ends exactly where an uninterrupted run does."""
-    ref = _build("taylor_green", resolution=16, end_time=0.2)
+    state ends exactly where an uninterrupted run does (also with the
+    kernel sums of ``tension = bulk``, across cell reorders)."""
+    ref = _build(case, resolution=16, end_time=0.2, **kw)
     ref.run()
-    sim = _build("taylor_green", resolution=16, end_time=0.2)
+    sim = _build(case, resolution=16, end_time=0.2, **kw)
     for _ in range(37):
         sim.step()
         sim._run_due()
     groups, attrs = sim.state()
-    again = _build("taylor_green", resolution=16, end_time=0.2)
+    again = _build(case, resolution=16, end_time=0.2, **kw)
     again.restore(groups, attrs)
     again.run()
     assert again.step_count == ref.step_count

@@ -182,6 +182,13 @@ declare(
         snapshot=False,
     ),
     Field(
+        "w_sum",
+        "kernel sum sum_j V_j W_ij, itself included (1 inside, about 0.5 at a free surface)",
+        default=1.0,
+        role="work",
+        snapshot=False,
+    ),
+    Field(
         "dr",
         "particle shift of the last shifting step",
         "m",

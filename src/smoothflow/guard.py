@@ -66,7 +66,9 @@ class Guard:
     Parameters
     ----------
     density : float
-        Largest allowed ``|rho / rho0 - 1|`` over the fluid.
+        Largest allowed ``|rho / rho0 - 1|`` over the fluid (with the
+        scheme's ``tension = bulk``, expansions in the bulk only: the
+        free-surface particles then carry no pressure).
     energy_jump : float
         Largest allowed kinetic-energy gain in one step, as a fraction of
         ``max(E_k, E_ref)`` with ``E_ref = M (c0 / 10)^2 / 2``, the energy of
@@ -86,10 +88,15 @@ class Guard:
         energy now and one step before."""
         pa = sim.particles
         if self.density > 0 and err > self.density:
-            e = np.abs(pa.rho / sim.scheme.rho0 - 1.0)
+            e = sim.model.extremes_rows[:, 2]
+            where = (
+                " (expansion in the bulk only: tension = bulk)"
+                if sim.scheme.tension == "bulk"
+                else ""
+            )
             raise sim.blow_up(
                 "density",
-                f"|rho/rho0 - 1| = {err:.3g} > {self.density:g}",
+                f"|rho/rho0 - 1| = {err:.3g} > {self.density:g}{where}",
                 pa.fluid & (e > self.density),
                 e,
                 "|rho/rho0 - 1|",

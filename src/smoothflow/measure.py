@@ -104,7 +104,7 @@ class Integrals(Table):
         pa = sim.particles
         f = pa.fluid
         m, v = pa.m[f], pa.v[f]
-        err = np.abs(pa.rho[f] / sim.scheme.rho0 - 1.0).max() if f.any() else 0.0
+        err = sim.scheme.density_error(pa.rho[f], sim.model.work.w_sum[f]).max() if f.any() else 0.0
         heat = []
         if self.heat is not None:
             heat = [self.heat.c_p * (m * pa.T[f]).sum(), (m * pa.T[f]).sum() / m.sum()]

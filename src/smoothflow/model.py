@@ -258,9 +258,7 @@ class Model:
         list and kernel arguments a term's pair pass takes after its particle
         arrays (the list must be valid for the positions, and the arrays
         :meth:`extended`)."""
-        nbrs, sc = self.neighbours, self.scheme
-        W = sc.W
-        return nbrs.nbr_start, nbrs.nbr_j, sc.h, W.id, W.sigma
+        return self.scheme.pair_lists(self.neighbours)
 
     def step_limits(self, u_max: float, a_max: float) -> dict[str, float]:
         """Every time-step limit by name [s], before the safety factor: the
@@ -271,9 +269,10 @@ class Model:
         return limits
 
     def extremes(self) -> tuple:
-        """Over fluid particles: ``|u|max``, ``|a|max``, ``max |rho/rho0 - 1|``,
-        the kinetic energy, whether all are finite and how many particles are
-        outside the domain; :attr:`extremes_rows` holds the per-particle
+        """Over fluid particles: ``|u|max``, ``|a|max``, ``max |rho/rho0 - 1|``
+        (expansions only in the bulk with ``tension = bulk``), the kinetic
+        energy, whether all are finite and how many particles are outside
+        the domain; :attr:`extremes_rows` holds the per-particle
         values (``|u|^2``, ``|a|^2``, density error, outside)."""
         pa = self.particles
         self.rates()
@@ -285,6 +284,8 @@ class Model:
             pa.rho,
             pa.fluid,
             self.scheme.rho0,
+            self.work.w_sum,
+            self.scheme.expansion_w_sum,
             self._lo_box,
             self._hi_box,
             self.extremes_rows,

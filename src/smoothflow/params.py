@@ -15,7 +15,7 @@ from .kernels import KERNELS
 from .physics import TERMS
 from .physics.heat import Heat
 from .rheology import MODELS, REGULARISATIONS, Rheology
-from .scheme import DIFFUSION, EOS, SHIFTING, VISCOSITY, WALL_AV, WALLS, Scheme
+from .scheme import DIFFUSION, EOS, SHIFTING, TENSION, VISCOSITY, WALL_AV, WALLS, Scheme
 
 #: heat conduction models (``heat`` key)
 HEAT = ("none", "cleary_monaghan")
@@ -212,6 +212,12 @@ class MethodParams:
         " fluid particle's mirror image (the normal approach only), or auto (the mirror for"
         " free-slip walls)",
         choices=tuple(WALL_AV),
+    )
+    tension: str = param(
+        SCHEME["tension"],
+        "where a negative pressure acts: everywhere, or in the bulk only (no pull across"
+        " fluid-wall pairs, none at free-surface particles: the wall does not suck fluid in)",
+        choices=TENSION,
     )
     wall_layers: int = param(3, "layers of wall particles", lo=1, hi=8)
     restitution: float = param(

@@ -44,6 +44,11 @@ WALLS = ("adami", "dynamic")
 #: what the artificial viscosity sees of a wall neighbour
 WALL_AV = {"auto": None, "wall_velocity": core.WALL_AV_VELOCITY, "mirror": core.WALL_AV_MIRROR}
 SHIFTING = ("none", "sun2017")
+#: where the fluid may be in tension (negative pressure): everywhere, or in the bulk only
+TENSION = ("full", "bulk")
+#: the kernel sum below which a fluid particle counts as at the free surface
+#: (``tension = bulk``): 1 with a full support, about 0.5 at a flat surface
+SURFACE_W_SUM = 0.85
 
 
 @dataclass(frozen=True)
@@ -92,6 +97,14 @@ class Scheme:
         particle's normal: the normal approach only, no friction) or
         ``auto``: the mirror for free-slip walls (no friction from the
         artificial viscosity there), the wall velocity for no-slip ones.
+    tension : str
+        Where a negative pressure acts: ``full`` (everywhere) or ``bulk``:
+        not across fluid-wall pairs (a wall pushes but never pulls) and not
+        at free-surface particles (kernel sum ``sum_j V_j W_ij`` under
+        :data:`SURFACE_W_SUM`, whose pressure is clipped at 0). A particle
+        leaving a wall or the bulk loses part of its continuity sum, its
+        density falls and, with ``full``, the pressure pulls it back (into
+        the wall); the blow-up guard then judges expansion in the bulk only.
     g : tuple of float
         Body force per unit mass [m/s^2], length ``dim``.
     shifting : str
@@ -129,6 +142,7 @@ class Scheme:
     wall: str = "adami"
     no_slip: bool = True
     wall_av: str = "auto"
+    tension: str = "full"
     g: tuple = (0.0, -9.81)
     shifting: str = "none"
     shift_coef: float = 0.025
@@ -144,6 +158,7 @@ class Scheme:
             ("diffusion", self.diffusion, DIFFUSION),
             ("wall", self.wall, WALLS),
             ("wall_av", self.wall_av, WALL_AV),
+            ("tension", self.tension, TENSION),
             ("shifting", self.shifting, SHIFTING),
         ):
             if value not in allowed:
@@ -171,6 +186,20 @@ class Scheme:
         return self.rheology.model != "newtonian" or (
             self.heat is not None and self.heat.beta_T != 0.0
         )
+
+    @property
+    def expansion_w_sum(self) -> float:
+        """The kernel sum from which a fluid particle's expansion is a
+        density error (:func:`~smoothflow._core.update.fluid_extremes`): 0
+        (everywhere) with ``tension = full``; with ``bulk``, free-surface
+        particles carry no pressure, so their expansion is no error."""
+        return SURFACE_W_SUM if self.tension == "bulk" else 0.0
+
+    def density_error(self, rho: np.ndarray, w_sum: np.ndarray) -> np.ndarray:
+        """``|rho/rho0 - 1|``, expansions counted from the kernel sum
+        :attr:`expansion_w_sum` on (the rule of the blow-up guard)."""
+        e = rho / self.rho0 - 1.0
+        return np.abs(np.where((e < 0.0) & (w_sum < self.expansion_w_sum), 0.0, e))
 
     @property
     def wall_av_used(self) -> str:
@@ -254,16 +283,29 @@ class Scheme:
     #: the drift-type fields); the others are drift-type
     kicked = ("v",)
 
-    def pressure_and_walls(self, pa: Particles, nbrs, period, work, v=None) -> None:
-        """EOS (seed eq. 14), then the wall model's pressure and ghost
-        velocity, from the velocities ``v`` (default ``pa.v``)."""
+    def pair_lists(self, nbrs) -> tuple:
+        """``(nbr_start, nbr_j, h, kernel id, kernel sigma)``: the neighbour
+        list and kernel arguments a pair pass takes after its particle arrays."""
         W = self.W
+        return nbrs.nbr_start, nbrs.nbr_j, self.h, W.id, W.sigma
+
+    def pressure_and_walls(self, pa: Particles, nbrs, period, work, v=None, momentum=False) -> None:
+        """EOS (seed eq. 14), then the wall model's pressure and ghost
+        velocity, from the velocities ``v`` (default ``pa.v``). For the
+        ``momentum`` equation with ``tension = bulk``, free-surface particles
+        get no tension (:func:`~smoothflow._core.physics.surface_pressure`)."""
         eos = EOS[self.eos]
         core.pressure(pa.rho, eos, self.rho0, self.c0, self.gamma, pa.p)
         adami, mirror = self.wall == "adami", self.wall_av_used == "mirror"
+        surface = momentum and self.tension == "bulk"
         halo = nbrs.halo
-        if adami or mirror:
+        if adami or mirror or surface:
             x, m, rho, kind = halo.extended(pa, "x", "m", "rho", "kind")
+        if surface:
+            core.surface_pressure(
+                x, m, rho, kind, *self.pair_lists(nbrs), SURFACE_W_SUM, pa.p, work.w_sum
+            )
+        if adami or mirror:
             if work.near_fluid_build != (id(nbrs), nbrs.builds):  # a new neighbour list
                 self._wall_geometry(x, m, rho, kind, nbrs, work)
         if adami:
@@ -275,11 +317,7 @@ class Scheme:
                 m,
                 rho,
                 kind,
-                nbrs.nbr_start,
-                nbrs.nbr_j,
-                self.h,
-                W.id,
-                W.sigma,
+                *self.pair_lists(nbrs),
                 self.hydrostatic_g(period),
                 self.no_slip,
                 eos,
@@ -301,10 +339,7 @@ class Scheme:
         if self.wall == "adami":
             core.walls_near_fluid(kind, nbrs.nbr_start, nbrs.nbr_j, work.near_fluid)
         if self.wall_av_used == "mirror":
-            W = self.W
-            core.wall_normals(
-                x, m, rho, kind, nbrs.nbr_start, nbrs.nbr_j, self.h, W.id, W.sigma, work.n_wall
-            )
+            core.wall_normals(x, m, rho, kind, *self.pair_lists(nbrs), work.n_wall)
             (n_wall,) = nbrs.halo.extended(work, "n_wall")
             core.fill_wall_normals(x, kind, nbrs.nbr_start, nbrs.nbr_j, n_wall)
         work.near_fluid_build = (id(nbrs), nbrs.builds)
@@ -357,7 +392,7 @@ class Scheme:
         """Stages EOS, wall model, momentum: writes ``dv_dt`` (seed eq. 16),
         using the ``sigma`` of the last :meth:`density_rate`."""
         with clock("eos_walls"):
-            self.pressure_and_walls(pa, nbrs, period, work)
+            self.pressure_and_walls(pa, nbrs, period, work, momentum=True)
         with clock("momentum"):
             x, v, m, rho, p, kind = nbrs.halo.extended(pa, "x", "v", "m", "rho", "p", "kind")
             v_visc, sigma, mu = nbrs.halo.extended(work, "v_visc", "sigma", "mu")
@@ -377,6 +412,10 @@ class Scheme:
                 self.pair_params,
                 work.dv_dt,
             )
+            if self.tension == "bulk":
+                core.wall_pairs_without_tension(
+                    x, m, rho, p, kind, *self.pair_lists(nbrs), work.dv_dt
+                )
             if self.wall_av_used == "mirror":
                 (n_wall,) = nbrs.halo.extended(work, "n_wall")
                 core.mirror_wall_viscosity(
@@ -396,7 +435,7 @@ class Scheme:
 class Workspace:
     """Rate and scratch arrays for N particles: one attribute per ``work``
     field of :mod:`smoothflow.fields` (``dv_dt``, ``drho_dt``, ``dT_dt``,
-    ``grad_v``, ``sigma``, ``mu``, ``v_visc``, ``dr``, ``n_wall``,
+    ``grad_v``, ``sigma``, ``mu``, ``v_visc``, ``w_sum``, ``dr``, ``n_wall``,
     ``near_fluid``, ``T_seen``), allocated once.
 
     Besides the fields, ``near_fluid_build`` is the neighbour-list build

@@ -117,6 +117,36 @@ def walls_near_fluid(kind, nbr_start, nbr_j, near):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
+def surface_pressure(x, m, rho, kind, nbr_start, nbr_j, h, kid, sigma_k, surface, p, w_sum):
+    """No tension at the free surface: the kernel sum (Shepard's sum, the
+    particle itself included) of each fluid particle::
+
+        w_sum_i = sum_j (m_j / rho_j) W_ij
+
+    about 1 with a full support (fluid or wall particles), about 0.5 at a
+    flat free surface; and ``p_i = max(p_i, 0)`` where it is below
+    ``surface``. Such a particle's negative pressure is the lost share of
+    its continuity sum (it has moved away from the bulk or from a wall),
+    not a tension of the liquid, and would pull it back. Wall rows get 1.
+    """
+    n, dim = nbr_start.shape[0] - 1, x.shape[1]
+    w_self, _ = kernel(0.0, h, kid, dim, sigma_k)
+    for i in nb.prange(n):
+        if kind[i] != FLUID:
+            w_sum[i] = 1.0
+            continue
+        s = w_self * m[i] / rho[i]
+        for k in range(nbr_start[i], nbr_start[i + 1]):
+            j = nbr_j[k]
+            _, _, _, r2 = separation(x, i, j)
+            w, _ = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
+            s += w * m[j] / rho[j]
+        w_sum[i] = s
+        if s < surface and p[i] < 0.0:
+            p[i] = 0.0
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FAST)
 def wall_normals(x, m, rho, kind, nbr_start, nbr_j, h, kid, sigma_k, n_wall):
     """Unit normal of each wall particle, into the fluid, from the gradient
     of the walls' own colour function::
@@ -185,6 +215,51 @@ def _has_normal(n_wall, i, dim):
     return s > 0.0
 
 
+@nb.njit(cache=True, inline="always")
+def _add(a, i, a0, a1, a2):
+    """``a[i] += (a0, a1, a2)``, the components ``a`` has."""
+    dim = a.shape[1]
+    a[i, 0] += a0
+    if dim > 1:
+        a[i, 1] += a1
+    if dim > 2:
+        a[i, 2] += a2
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FAST)
+def wall_pairs_without_tension(x, m, rho, p, kind, nbr_start, nbr_j, h, kid, sigma_k, dv_dt):
+    """Takes the tension out of the fluid-wall pairs of the pressure term of
+    :func:`.physics2d.momentum`: adds to ``dv_dt`` of each fluid particle i,
+    over its wall neighbours j::
+
+        sum_j m_j (min(p_i, 0) / rho_i^2 + min(p_j, 0) / rho_j^2) grad_i W_ij
+
+    so that these pairs see ``max(p, 0)``: a wall pushes the fluid away but
+    never pulls it in. A fluid particle leaving a wall loses the wall
+    particles' share of its continuity sum, its density falls and its
+    pressure goes negative, and the symmetric pressure term would pull it
+    back into the wall (the scheme's ``tension = bulk``). Its own pass, so
+    that the momentum pass is the same without it.
+    """
+    n, dim = nbr_start.shape[0] - 1, x.shape[1]
+    for i in nb.prange(n):
+        if kind[i] != FLUID:
+            continue
+        ti = min(p[i], 0.0) / (rho[i] * rho[i])
+        a0 = a1 = a2 = 0.0
+        for k in range(nbr_start[i], nbr_start[i + 1]):
+            j = nbr_j[k]
+            if kind[j] == FLUID or (ti == 0.0 and p[j] >= 0.0):
+                continue
+            d0, d1, d2, r2 = separation(x, i, j)
+            _, f = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
+            c = m[j] * f * (ti + min(p[j], 0.0) / (rho[j] * rho[j]))
+            a0 += c * d0
+            a1 += c * d1
+            a2 += c * d2
+        _add(dv_dt, i, a0, a1, a2)
+
+
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
 def mirror_wall_viscosity(x, v, m, rho, kind, nbr_start, nbr_j, n_wall, prm, dv_dt):
     """Monaghan's artificial viscosity between each fluid particle i and its
@@ -232,11 +307,7 @@ def mirror_wall_viscosity(x, v, m, rho, kind, nbr_start, nbr_j, n_wall, prm, dv_
             a0 += c * n0
             a1 += c * n1
             a2 += c * n2
-        dv_dt[i, 0] += a0
-        if dim > 1:
-            dv_dt[i, 1] += a1
-        if dim > 2:
-            dv_dt[i, 2] += a2
+        _add(dv_dt, i, a0, a1, a2)
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)

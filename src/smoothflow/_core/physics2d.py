@@ -159,6 +159,9 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, mu, g, prm,
     too, a wall friction. With the mirror (``prm.wall_av ==
     WALL_AV_MIRROR``) this pass leaves out Pi_ij for wall neighbours and
     :func:`.physics.mirror_wall_viscosity` adds its mirror form after it.
+    With the scheme's ``tension = bulk``,
+    :func:`.physics.wall_pairs_without_tension` then takes the negative
+    pressures out of the fluid-wall pairs.
 
     References
     ----------

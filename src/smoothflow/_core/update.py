@@ -60,9 +60,11 @@ def collide_planes(x, v, mask, plane_p, plane_n, restitution, gap, hits):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def fluid_extremes(x, v, a, m, rho, mask, rho0, lo, hi, out):
+def fluid_extremes(x, v, a, m, rho, mask, rho0, w_sum, w_bulk, lo, hi, out):
     """Per fluid row: ``|v|^2``, ``|a|^2``, ``|rho/rho0 - 1|`` and whether x lies outside
-    the box [lo, hi], into ``out`` (N, 4) (zero on other rows).
+    the box [lo, hi], into ``out`` (N, 4) (zero on other rows). An expansion
+    (rho < rho0) counts only where the kernel sum ``w_sum`` is at least
+    ``w_bulk`` (0: everywhere).
 
     Returns ``max |v|``, ``max |a|``, ``max |rho/rho0 - 1|``, the kinetic energy
     ``sum m |v|^2 / 2``, whether all of them are finite, and the number of fluid
@@ -80,7 +82,9 @@ def fluid_extremes(x, v, a, m, rho, mask, rho0, lo, hi, out):
                 sa += a[i, d] * a[i, d]
                 if not (lo[d] <= x[i, d] <= hi[d]):
                     away = 1.0
-            e = abs(rho[i] / rho0 - 1.0)
+            e = rho[i] / rho0 - 1.0
+            e = e if e >= 0.0 or w_sum[i] >= w_bulk else 0.0
+            e = abs(e)
         out[i, 0] = sv
         out[i, 1] = sa
         out[i, 2] = e

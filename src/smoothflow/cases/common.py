@@ -64,6 +64,7 @@ def scheme_for(params, dx: float, u_ref: float, g: tuple | None = None) -> Schem
         wall=params.wall,
         no_slip=params.slip == "no_slip",
         wall_av=params.wall_av,
+        tension=params.tension,
         g=gravity(params) if g is None else g,
         shifting=params.shifting,
         dx=dx,
