@@ -521,11 +521,12 @@ def test_tension_bulk_matches_reference(dim):
         kernel="wendland_c2",
     )
     # masses that put half the kernel sums under the threshold
-    pa.m *= SURFACE_W_SUM / np.median(ref.kernel_sum(pa.x, pa.m, pa.rho, s.W, s.h))
+    rest = np.full(pa.n, s.rho0)  # the sums take the rest volumes m / rho0
+    pa.m *= SURFACE_W_SUM / np.median(ref.kernel_sum(pa.x, pa.m, rest, s.W, s.h))
     x, m, rho = pa.x.copy(), pa.m.copy(), pa.rho.copy()
     work = _rates(pa, s, domain)
     fluid, wall = pa.kind == FLUID, pa.kind == WALL
-    w_sum = ref.kernel_sum(x, m, rho, s.W, s.h)
+    w_sum = ref.kernel_sum(x, m, rest, s.W, s.h)
     _close(work.w_sum[fluid], w_sum[fluid])
     p = 1000 * c0**2 / 7 * ((rho / 1000) ** 7 - 1)
     surface = fluid & (w_sum < SURFACE_W_SUM)

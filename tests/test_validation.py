@@ -68,3 +68,20 @@ def test_buchner_run_stopped_by_the_guard_is_a_failed_metric(tmp_path, monkeypat
     assert len(stopped) == 1 and stopped[0].status == "fail" and 0 < stopped[0].value < 1
     assert not any(m.metric.startswith("P1 (0.2 H)") for m in rows)  # no figures from a partial run
     assert (tmp_path / "buchner.png").stat().st_size > 0
+
+
+def test_validate_judges_another_method_when_asked(tmp_path, monkeypatch):
+    """``method`` (``smoothflow validate --set``) reaches every run of the
+    case, is named in the report, and is gone after the run; keys that are
+    not method or guard keys, and bad values, are refused before any run."""
+    seen = []
+    make = suite.make
+    monkeypatch.setattr(suite, "make", lambda cls, kw: seen.append(kw) or make(cls, kw))
+    suite.run(["couette_morris"], quick=True, out=tmp_path, method={"tension": "bulk"})
+    assert seen and all(kw["tension"] == "bulk" for kw in seen if "resolution" in kw)
+    assert "tension = bulk in every case" in (tmp_path / "report.md").read_text()
+    assert suite._method == {}
+    with pytest.raises(suite.ConfigError) as exc:
+        suite.run(["couette_morris"], out=tmp_path, method={"mu": "1", "tension": "bulky"})
+    text = "\n".join(exc.value.problems)
+    assert "--set mu: not a method key" in text and "tension = 'bulky'" in text

@@ -240,12 +240,17 @@ def cmd_validate(args) -> int:
         return EXIT_CONFIG
     if problem := _threads_problem(args.threads):
         return _bad_config([problem])
+    method, problems = _parse_sets(args.set or [])
+    if problems:
+        return _bad_config(problems)
     if args.threads:
         import numba
 
         numba.set_num_threads(args.threads)
     try:
-        metrics = suite.run(args.cases or None, quick=args.quick, out=args.out)
+        metrics = suite.run(args.cases or None, quick=args.quick, out=args.out, method=method)
+    except ConfigError as exc:
+        return _bad_config(exc.problems)
     except KeyboardInterrupt:
         print(f"interrupted; the report so far is in {Path(args.out).resolve()}", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -379,6 +384,12 @@ def main(argv=None) -> int:
         "--out", default="validation", metavar="DIR", help="report folder (default ./validation)"
     )
     val.add_argument("--threads", type=int, help="number of threads")
+    val.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="judge another method: change a method or guard key in every case (e.g. tension=bulk)",
+    )
     bench = sub.add_parser("bench", help="time the standard dam-break workloads stage by stage")
     bench.add_argument(
         "--size",

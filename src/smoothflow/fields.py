@@ -183,7 +183,7 @@ declare(
     ),
     Field(
         "w_sum",
-        "kernel sum sum_j V_j W_ij, itself included (1 inside, about 0.5 at a free surface)",
+        "kernel sum sum_j (m_j / rho0) W_ij, itself included (1 inside, about 0.5 at a surface)",
         default=1.0,
         role="work",
         snapshot=False,

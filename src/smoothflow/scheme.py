@@ -100,7 +100,7 @@ class Scheme:
     tension : str
         Where a negative pressure acts: ``full`` (everywhere) or ``bulk``:
         not across fluid-wall pairs (a wall pushes but never pulls) and not
-        at free-surface particles (kernel sum ``sum_j V_j W_ij`` under
+        at free-surface particles (kernel sum ``sum_j (m_j / rho0) W_ij`` under
         :data:`SURFACE_W_SUM`, whose pressure is clipped at 0). A particle
         leaving a wall or the bulk loses part of its continuity sum, its
         density falls and, with ``full``, the pressure pulls it back (into
@@ -303,7 +303,7 @@ class Scheme:
             x, m, rho, kind = halo.extended(pa, "x", "m", "rho", "kind")
         if surface:
             core.surface_pressure(
-                x, m, rho, kind, *self.pair_lists(nbrs), SURFACE_W_SUM, pa.p, work.w_sum
+                x, m, kind, *self.pair_lists(nbrs), self.rho0, SURFACE_W_SUM, pa.p, work.w_sum
             )
         if adami or mirror:
             if work.near_fluid_build != (id(nbrs), nbrs.builds):  # a new neighbour list

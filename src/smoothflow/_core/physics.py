@@ -117,16 +117,19 @@ def walls_near_fluid(kind, nbr_start, nbr_j, near):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def surface_pressure(x, m, rho, kind, nbr_start, nbr_j, h, kid, sigma_k, surface, p, w_sum):
-    """No tension at the free surface: the kernel sum (Shepard's sum, the
-    particle itself included) of each fluid particle::
+def surface_pressure(x, m, kind, nbr_start, nbr_j, h, kid, sigma_k, rho0, surface, p, w_sum):
+    """No tension at the free surface: the kernel sum of each fluid particle
+    over the rest volumes ``m_j / rho0`` (Shepard's sum, the particle itself
+    included)::
 
-        w_sum_i = sum_j (m_j / rho_j) W_ij
+        w_sum_i = sum_j (m_j / rho0) W_ij
 
-    about 1 with a full support (fluid or wall particles), about 0.5 at a
-    flat free surface; and ``p_i = max(p_i, 0)`` where it is below
-    ``surface``. Such a particle's negative pressure is the lost share of
-    its continuity sum (it has moved away from the bulk or from a wall),
+    the fraction of its support that particles fill (about 1 inside the
+    fluid or next to a wall, about 0.5 at a flat free surface), whatever
+    their densities (with m_j / rho_j, expanded particles would fill their
+    support by their own growth); and ``p_i = max(p_i, 0)`` where it is
+    below ``surface``. Such a particle's negative pressure is the lost share
+    of its continuity sum (it has moved away from the bulk or from a wall),
     not a tension of the liquid, and would pull it back. Wall rows get 1.
     """
     n, dim = nbr_start.shape[0] - 1, x.shape[1]
@@ -135,12 +138,13 @@ def surface_pressure(x, m, rho, kind, nbr_start, nbr_j, h, kid, sigma_k, surface
         if kind[i] != FLUID:
             w_sum[i] = 1.0
             continue
-        s = w_self * m[i] / rho[i]
+        s = w_self * m[i]
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
             _, _, _, r2 = separation(x, i, j)
             w, _ = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
-            s += w * m[j] / rho[j]
+            s += w * m[j]
+        s /= rho0
         w_sum[i] = s
         if s < surface and p[i] < 0.0:
             p[i] = 0.0

@@ -15,14 +15,14 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
 import numpy as np
 
 from ..cases import CASES as RUN_CASES
 from ..output import pyplot, save_figure
-from ..params import NumericsParams, make
+from ..params import ConfigError, GuardParams, MethodParams, NumericsParams, make
 from ..schedules import TimeInterval
 
 
@@ -86,10 +86,23 @@ def _save(fig, ax, path: Path, xlabel: str, ylabel: str, title: str = "") -> Non
     pyplot().close(fig)
 
 
+#: the keys ``smoothflow validate --set`` may change in every case: the
+#: method and the blow-up guard (not the physical inputs, resolutions or times)
+METHOD_KEYS = tuple(f.name for cls in (MethodParams, GuardParams) for f in fields(cls))
+#: the method changes of this run (:func:`run`'s ``method``)
+_method: dict = {}
+
+
+def _params(cls, kw: dict):
+    """``make(cls, kw)`` with the run's method changes, which win over the
+    case's own choices."""
+    return make(cls, {**kw, **_method})
+
+
 def _build(case: str, **kw):
     """The registered case with parameters ``kw``: (simulation, params)."""
     module, cls = RUN_CASES[case]
-    params = make(cls, kw)
+    params = _params(cls, kw)
     return module.build(params), params
 
 
@@ -371,7 +384,7 @@ def hydrostatic(quick: bool, out: Path) -> list[Metric]:
     for res in (20,) if quick else (40, 80):
         end, window = (2.0, 1.0) if quick else (5.0, 2.0)
         module, cls = RUN_CASES["hydrostatic"]
-        p = make(cls, dict(resolution=res, end_time=end))
+        p = _params(cls, dict(resolution=res, end_time=end))
         p = replace(p, c0=HYDROSTATIC_MACH_FACTOR * np.sqrt(2 * p.g * p.H))
         sim = module.build(p)
         before, bottom = {}, []
@@ -1214,7 +1227,7 @@ def hydrostatic_long(quick: bool, out: Path) -> list[Metric]:
 
     steps = LONG_STEPS // 10 if quick else LONG_STEPS
     module, cls = RUN_CASES["hydrostatic"]
-    p = make(cls, dict(resolution=10))
+    p = _params(cls, dict(resolution=10))
     first = module.build(p)
     dt0, _ = first.policy(first.step_limits(0.0, p.g))
     end = 1.02 * steps * dt0  # the adaptive step is at most dt0 in a column at rest
@@ -1700,19 +1713,40 @@ CASES = {
 }
 
 
-def run(names=None, quick: bool = False, out: Path | str = "validation") -> list[Metric]:
+def run(
+    names=None, quick: bool = False, out: Path | str = "validation", method: dict | None = None
+) -> list[Metric]:
     """Run the named cases (all by default); write report.md, metrics.json
-    and the figures into ``out``; return every metric."""
+    and the figures into ``out``; return every metric. ``method`` changes
+    keys of :data:`METHOD_KEYS` in every case (``tension = "bulk"``, a
+    kernel): the suite then judges that method; a case's own choice of such
+    a key gives way. Raises ConfigError for other keys or bad values."""
     names = list(names or CASES)
     unknown = [n for n in names if n not in CASES]
     if unknown:
         raise ValueError(f"unknown validation case(s) {unknown}; cases: {', '.join(CASES)}")
+    method = dict(method or {})
+    problems = [
+        f"--set {k}: not a method key; validate changes only {', '.join(METHOD_KEYS)}"
+        for k in method
+        if k not in METHOD_KEYS
+    ]
+    try:  # the values, before any case runs
+        make(NumericsParams, {k: v for k, v in method.items() if k in METHOD_KEYS})
+    except ConfigError as exc:
+        problems += exc.problems
+    if problems:
+        raise ConfigError(problems)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     metrics: list[Metric] = []
-    for name in names:
-        metrics += CASES[name](quick, out)
-        write_report(metrics, out, quick)
+    _method.update(method)
+    try:
+        for name in names:
+            metrics += CASES[name](quick, out)
+            write_report(metrics, out, quick)
+    finally:
+        _method.clear()
     return metrics
 
 
@@ -1774,7 +1808,8 @@ def write_report(metrics: list[Metric], out: Path, quick: bool) -> None:
             f"| {m.case} | {metric} | {m.value:.4g} | {tol} | "
             f"{'**fail**' if m.status == 'fail' else m.status} | {m.resolution} | {m.wall_s:.1f} |"
         )
-    lines += ["", f"Default scheme: {default_scheme()}. Case choices:", ""]
+    changed = "".join(f"; {k} = {v} in every case (--set)" for k, v in _method.items())
+    lines += ["", f"Default scheme: {default_scheme()}{changed}. Case choices:", ""]
     for case in dict.fromkeys(m.case for m in metrics):
         lines.append(f"- {case}: {CHOICES.get(case, 'default scheme')}")
     lines.append("")
