@@ -99,6 +99,11 @@ def _params(cls, kw: dict):
     return make(cls, {**kw, **_method})
 
 
+def _scene_sets() -> list[str]:
+    """The run's method changes as a scene's ``--set`` items."""
+    return [f"{k}={v}" for k, v in _method.items()]
+
+
 def _build(case: str, **kw):
     """The registered case with parameters ``kw``: (simulation, params)."""
     module, cls = RUN_CASES[case]
@@ -891,7 +896,7 @@ def heat_conduction(quick: bool, out: Path) -> list[Metric]:
     t_wave = 1.0 / (chi * k_wave**2)
     rows = []
     fig, (ax_a, ax_b) = pyplot().subplots(1, 2, figsize=(10, 4), dpi=110)
-    sim = scene.build(scene.load(_heat_scene(res, True, t_wave)))
+    sim = scene.build(scene.load(_heat_scene(res, True, t_wave), _scene_sets()))
     pa = sim.particles
     pa.T[:] = HEAT_T0 + 10.0 * np.sin(k_wave * pa.x[:, 1])
     heat0 = pa.T.sum()
@@ -934,7 +939,7 @@ def heat_conduction(quick: bool, out: Path) -> list[Metric]:
     ax_a.set_ylabel("amplitude [K]")
     ax_a.set_title("(a) decaying temperature wave")
     ax_a.legend(fontsize=8)
-    sim = scene.build(scene.load(_heat_scene(res, False, 25.0)))
+    sim = scene.build(scene.load(_heat_scene(res, False, 25.0), _scene_sets()))
     wall = _timed(sim)
     pa = sim.particles
     f = pa.fluid
