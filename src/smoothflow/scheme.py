@@ -105,6 +105,8 @@ class Scheme:
         leaving a wall or the bulk loses part of its continuity sum, its
         density falls and, with ``full``, the pressure pulls it back (into
         the wall); the blow-up guard then judges expansion in the bulk only.
+        Made for free-surface flows (gauge pressure above an atmosphere at
+        0); in a confined flow a negative pressure at a wall can be physical.
     g : tuple of float
         Body force per unit mass [m/s^2], length ``dim``.
     shifting : str
