@@ -308,7 +308,7 @@ class Scheme:
                 x, m, kind, *self.pair_lists(nbrs), self.rho0, SURFACE_W_SUM, pa.p, work.w_sum
             )
         if adami or mirror:
-            if work.near_fluid_build != (id(nbrs), nbrs.builds):  # a new neighbour list
+            if work.wall_geometry_build != (id(nbrs), nbrs.builds):  # a new neighbour list
                 self._wall_geometry(x, m, rho, kind, nbrs, work)
         if adami:
             (p,) = halo.extended(pa, "p")
@@ -344,7 +344,7 @@ class Scheme:
             core.wall_normals(x, m, rho, kind, *self.pair_lists(nbrs), work.n_wall)
             (n_wall,) = nbrs.halo.extended(work, "n_wall")
             core.fill_wall_normals(x, kind, nbrs.nbr_start, nbrs.nbr_j, n_wall)
-        work.near_fluid_build = (id(nbrs), nbrs.builds)
+        work.wall_geometry_build = (id(nbrs), nbrs.builds)
 
     def density_rate(
         self, pa: Particles, nbrs, period: np.ndarray, work: Workspace, clock=NO_CLOCK
@@ -440,7 +440,7 @@ class Workspace:
     ``grad_v``, ``sigma``, ``mu``, ``v_visc``, ``w_sum``, ``dr``, ``n_wall``,
     ``near_fluid``, ``T_seen``), allocated once.
 
-    Besides the fields, ``near_fluid_build`` is the neighbour-list build
+    Besides the fields, ``wall_geometry_build`` is the neighbour-list build
     (list id, build count) that ``near_fluid`` and ``n_wall`` belong to, and ``mu_value``
     the constant viscosity ``mu`` holds for a Newtonian fluid.
     """
@@ -448,7 +448,7 @@ class Workspace:
     def __init__(self, n: int, dim: int):
         for f in of_role("work"):
             setattr(self, f.name, f.make(None, n, dim))
-        self.near_fluid_build = None
+        self.wall_geometry_build = None
         self.mu_value = None
 
     def rates(self) -> dict[str, np.ndarray]:
@@ -462,4 +462,4 @@ class Workspace:
     def permute(self, order: np.ndarray) -> None:
         for name, a in self.arrays("permute").items():
             setattr(self, name, np.ascontiguousarray(a[order]))
-        self.near_fluid_build = None
+        self.wall_geometry_build = None

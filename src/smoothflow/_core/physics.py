@@ -77,6 +77,36 @@ def separation(x, i, j):
     return d0, d1, d2, d0 * d0 + d1 * d1 + d2 * d2
 
 
+@nb.njit(cache=True, inline="always")
+def _has_normal(n_wall, i, dim):
+    s = 0.0
+    for d in range(dim):
+        s += abs(n_wall[i, d])
+    return s > 0.0
+
+
+@nb.njit(cache=True, inline="always")
+def _put(a, i, a0, a1, a2):
+    """``a[i] = (a0, a1, a2)``, the components ``a`` has."""
+    dim = a.shape[1]
+    a[i, 0] = a0
+    if dim > 1:
+        a[i, 1] = a1
+    if dim > 2:
+        a[i, 2] = a2
+
+
+@nb.njit(cache=True, inline="always")
+def _add(a, i, a0, a1, a2):
+    """``a[i] += (a0, a1, a2)``, the components ``a`` has."""
+    dim = a.shape[1]
+    a[i, 0] += a0
+    if dim > 1:
+        a[i, 1] += a1
+    if dim > 2:
+        a[i, 2] += a2
+
+
 @nb.njit(cache=True, inline="always", fastmath=FAST)
 def eos_p(rho, eos, rho0, c0, gamma):
     """Seed eq. (14). Tait: p = B((rho/rho0)^gamma - 1), B = rho0 c0^2/gamma;
@@ -182,11 +212,7 @@ def wall_normals(x, m, rho, kind, nbr_start, nbr_j, h, kid, sigma_k, n_wall):
                 scale += c * np.sqrt(r2)
         norm = np.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
         inv = 1.0 / norm if norm > 0.05 * scale and norm > 0.0 else 0.0
-        n_wall[i, 0] = s0 * inv
-        if dim > 1:
-            n_wall[i, 1] = s1 * inv
-        if dim > 2:
-            n_wall[i, 2] = s2 * inv
+        _put(n_wall, i, s0 * inv, s1 * inv, s2 * inv)
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
@@ -209,25 +235,6 @@ def fill_wall_normals(x, kind, nbr_start, nbr_j, n_wall):
         if best >= 0:
             for d in range(dim):
                 n_wall[i, d] = own[best, d]
-
-
-@nb.njit(cache=True, inline="always")
-def _has_normal(n_wall, i, dim):
-    s = 0.0
-    for d in range(dim):
-        s += abs(n_wall[i, d])
-    return s > 0.0
-
-
-@nb.njit(cache=True, inline="always")
-def _add(a, i, a0, a1, a2):
-    """``a[i] += (a0, a1, a2)``, the components ``a`` has."""
-    dim = a.shape[1]
-    a[i, 0] += a0
-    if dim > 1:
-        a[i, 1] += a1
-    if dim > 2:
-        a[i, 2] += a2
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
@@ -515,11 +522,7 @@ def shifting(x, m, rho, kind, nbr_start, nbr_j, h, kid, sigma_k, w_dx, coef, max
         s2 *= -scale
         norm = np.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
         clip = max_shift / norm if norm > max_shift else 1.0
-        dr[i, 0] = s0 * clip
-        if dim > 1:
-            dr[i, 1] = s1 * clip
-        if dim > 2:
-            dr[i, 2] = s2 * clip
+        _put(dr, i, s0 * clip, s1 * clip, s2 * clip)
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
