@@ -34,7 +34,7 @@ model = Model(
     skin=0.05,
 )
 sim = Simulation(
-    model, end_time, TimeStepPolicy(cfl=0.25), out=out, output_interval=0.05, name="API dam break"
+    model, end_time, TimeStepPolicy(), out=out, output_interval=0.05, name="API dam break"
 )
 sim.record(Probes(sim, {"right_wall": [2.0, 0.05]}, interval=0.005))
 stats = sim.run(progress=True)

@@ -18,7 +18,7 @@ from smoothflow.render import snapshots
 from smoothflow.rheology import Rheology
 from smoothflow.scheme import Scheme
 from smoothflow.simulation import Simulation
-from smoothflow.timestep import TimeStepPolicy
+from smoothflow.timestep import CFL, TimeStepPolicy
 from smoothflow.validation.suite import _heat_scene
 
 
@@ -128,10 +128,10 @@ def test_the_thermal_time_step_limit_binds_when_conduction_is_fast():
     sim = _wave(20)
     k = 20.0  # chi = 0.02 m^2/s: 0.125 h^2 / chi = 3.1e-4 s, below the acoustic 0.05 / 1 s
     sim.particles.k[:] = k  # the thermal limit takes the largest conductivity of the fluid
-    sim.t_end = 0.01
+    sim.t_end = 0.03  # several whole steps before the last is shortened
     sim.run()
     assert set(sim.stats.limit_counts) == {"thermal"}
-    assert sim.stats.dt_max == pytest.approx(0.25 * 0.125 * 0.05**2 / 0.02, rel=1e-6)
+    assert sim.stats.dt_max == pytest.approx(CFL * 0.125 * 0.05**2 / 0.02, rel=1e-6)
 
 
 def test_particles_carry_temperature_and_conductivity_together():

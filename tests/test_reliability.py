@@ -21,10 +21,11 @@ from smoothflow.cli import main
 from smoothflow.guard import BlowUp
 from smoothflow.output import read_h5
 from smoothflow.params import make
+from smoothflow.timestep import CFL
 
 #: a dam break small enough to run in a few seconds and long enough to interrupt
 SMALL = ["--set", "resolution=20", "--set", "end_time=0.6", "--set", "checkpoint_steps=50"]
-#: fixed dt 22x the acoustic limit 0.25 h / c0 of the resolution-8 dam break
+#: fixed dt 14x the acoustic limit 0.4 h / c0 of the resolution-8 dam break
 UNSTABLE = [
     "--set",
     "resolution=8",
@@ -384,7 +385,7 @@ def test_rollback_gives_up_and_reports_every_attempt(tmp_path, capsys):
         ]
     )
     err = capsys.readouterr().err
-    assert code == 3 and "gave up after 1 rollbacks" in err and "cfl 0.125" in err
+    assert code == 3 and "gave up after 1 rollbacks" in err and f"cfl {CFL / 2:.4g}" in err
 
 
 def test_injected_nan_is_caught_with_the_particle_named():

@@ -6,6 +6,7 @@ import pytest
 from smoothflow import Domain, Model, Particles, Scheme, Simulation
 from smoothflow.geometry import lattice
 from smoothflow.physics import TERMS, Term, terms_for
+from smoothflow.timestep import CFL
 
 
 class Counter(Term):
@@ -53,7 +54,7 @@ def test_a_term_limit_sets_the_step_and_is_named():
     sim = _box([Counter(limit=1e-4)])
     sim.run()
     assert set(sim.stats.limit_counts) == {"counter"}
-    assert sim.stats.dt_max == pytest.approx(0.25 * 1e-4)
+    assert sim.stats.dt_max == pytest.approx(CFL * 1e-4)
 
 
 def test_the_scheme_options_bring_their_terms_in_registration_order():

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .timestep import CFL
+
 #: what usually causes each failed check, and what to change
 CAUSES = {
     "non-finite": "the time step is above the stability limit (lower cfl, or dt if fixed), or the sound speed c0 "
@@ -163,11 +165,11 @@ def describe(
             f"{counts[i]} neighbours{val}"
         )
     pol = sim.policy
-    limit = 0.25 * sim.scheme.step_limits(0.0, 0.0)["acoustic"]
+    limit = CFL * sim.scheme.step_limits(0.0, 0.0)["acoustic"]
     if pol.dt_fixed > limit:
         lines.append(
             f"first suspect: the fixed dt = {pol.dt_fixed:.3g} s is {pol.dt_fixed / limit:.3g} x the acoustic "
-            f"limit 0.25 h / c0 = {limit:.3g} s; lower dt, or set dt = 0 for the adaptive step"
+            f"limit {CFL} h / c0 = {limit:.3g} s; lower dt, or set dt = 0 for the adaptive step"
         )
     lines.append(f"likely causes: {CAUSES[check]}")
     return BlowUp("\n".join(lines), check, sim.t, sim.step_count, pa.id[rows].tolist())

@@ -79,8 +79,8 @@ class KickDriftKick(_Integrator):
     def step(self, state, rhs, constrain, dt: float) -> None:
         drift, density = self._split(state)
         everyone = self._everyone(state)
-        if self.rates is None:
-            self.rates = rhs(tuple(self.kicked.values()))
+        if self.rates is None:  # every rate: the acceleration needs the gradient pass first
+            self.rates = rhs(tuple(r for f, r in self.evolved.items() if f not in drift))
         self._kick(state, 0.5 * dt, everyone)
         for f, r in drift.items():
             axpy(getattr(state, f), dt, getattr(state, r), state.fluid)

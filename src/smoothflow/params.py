@@ -16,6 +16,7 @@ from .physics import TERMS
 from .physics.heat import Heat
 from .rheology import MODELS, REGULARISATIONS, Rheology
 from .scheme import DIFFUSION, EOS, SHIFTING, TENSION, VISCOSITY, WALL_AV, WALLS, Scheme
+from .timestep import CFL
 
 #: heat conduction models (``heat`` key)
 HEAT = ("none", "cleary_monaghan")
@@ -228,7 +229,7 @@ class MethodParams:
         "time integrator: symplectic kick-drift-kick or predictor-corrector",
         choices=tuple(INTEGRATORS),
     )
-    cfl: float = param(0.25, "time-step safety factor C", lo=0.0, hi=1.0, lo_open=True)
+    cfl: float = param(CFL, "time-step safety factor C", lo=0.0, hi=1.0, lo_open=True)
     dt: float = param(0.0, "fixed time step; 0 means adaptive", "s", lo=0.0)
     skin: float = param(
         0.05,

@@ -15,6 +15,7 @@ import numpy as np
 from .neighbours import CellList
 from .particles import WALL
 from .simulation import KEEP_CHECKPOINTS
+from .timestep import CFL
 
 #: h / dx ranges commonly used with each kernel: the cubic spline pairs
 #: particles beyond about 1.5 (Monaghan 2005, Rep. Prog. Phys. 68); the
@@ -28,8 +29,6 @@ H_RANGE = {
 }
 #: fewer particles than this across the fluid's thinnest extent is too coarse
 MIN_ACROSS = 10
-#: the acoustic safety factor a fixed dt is compared with (Monaghan 1992)
-CFL_STABLE = 0.25
 
 
 def writable_folder(out: Path) -> str | None:
@@ -108,11 +107,11 @@ def warnings(sim) -> list[str]:
     if pol.dt_fixed > 0:
         limits = sim.step_limits(sc.u_ref, float(np.linalg.norm(sc.g)))
         name = min(limits, key=limits.get)
-        stable = CFL_STABLE * limits[name]
+        stable = CFL * limits[name]
         if pol.dt_fixed > stable:
             out.append(
                 f"fixed dt = {pol.dt_fixed:.3g} s is above the {name} stability limit "
-                f"{CFL_STABLE} x {limits[name]:.3g} = {stable:.3g} s"
+                f"{CFL} x {limits[name]:.3g} = {stable:.3g} s"
             )
     if dx > 0:
         out += _overlaps(sim, dx)

@@ -20,6 +20,7 @@ from .kernels import Kernel
 from .particles import Particles
 from .physics.heat import Heat
 from .rheology import Rheology
+from .timestep import CFL
 from .timing import Stopwatch
 
 #: the fused pair passes, one implementation per dimension
@@ -44,6 +45,10 @@ WALLS = ("adami", "dynamic")
 #: what the artificial viscosity sees of a wall neighbour
 WALL_AV = {"auto": None, "wall_velocity": core.WALL_AV_VELOCITY, "mirror": core.WALL_AV_MIRROR}
 SHIFTING = ("none", "sun2017")
+#: the Mach number of Sun et al.'s shifting law, whose per-step coefficient
+#: is C * Ma: with Ma fixed, the shift per unit time does not depend on the
+#: time step
+SHIFT_MACH = 0.1
 #: where the fluid may be in tension (negative pressure): everywhere, or in the bulk only
 TENSION = ("full", "bulk")
 #: the kernel sum below which a fluid particle counts as at the free surface
@@ -113,7 +118,8 @@ class Scheme:
         Particle regularisation after each step: ``none`` or ``sun2017``
         (for flows without a free surface).
     shift_coef : float
-        CFL * Mach of the shifting law (Sun et al. 2017).
+        CFL * Mach of the shifting law (Sun et al. 2017), the run's safety
+        factor C times :data:`SHIFT_MACH`.
     dx : float
         Particle spacing [m] (the shifting law's W(dx)).
     u_ref : float
@@ -147,7 +153,7 @@ class Scheme:
     tension: str = "full"
     g: tuple = (0.0, -9.81)
     shifting: str = "none"
-    shift_coef: float = 0.025
+    shift_coef: float = CFL * SHIFT_MACH
     dx: float = 0.0
     u_ref: float = 0.0
     rheology: Rheology = Rheology()

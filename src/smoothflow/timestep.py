@@ -5,6 +5,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+#: the default safety factor C. Measured with the kick-drift-kick integrator
+#: and the quintic spline at h = dx (docs, theory page "Time step"): the
+#: default dam break runs to t = 1 s at C = 0.6 and is stopped by the density
+#: guard at 0.8 (t = 0.92 s) and 1.0 (t = 0.76 s); the hydrostatic tank at
+#: H/dx = 20 holds still for 10^5 steps at every C up to 0.8. C = 0.4 keeps a
+#: margin of 1.5 to the largest value that ran and 2 to the first that failed.
+CFL = 0.4
+
 
 @dataclass(frozen=True)
 class TimeStepPolicy:
@@ -23,7 +31,7 @@ class TimeStepPolicy:
         If > 0, use this step instead (no adaptivity).
     """
 
-    cfl: float = 0.25
+    cfl: float = CFL
     dt_fixed: float = 0.0
 
     def __call__(self, limits: dict[str, float]) -> tuple[float, str]:

@@ -14,7 +14,7 @@ from ..params import NumericsParams, default, param
 from ..particles import FLUID, WALL, Particles
 from ..physics import MovingWalls, from_params
 from ..schedules import AnyOf, IterationInterval, WallTimeInterval
-from ..scheme import Scheme
+from ..scheme import SHIFT_MACH, Scheme
 from ..simulation import Simulation
 from ..timestep import TimeStepPolicy
 from ..walls import Planes
@@ -67,6 +67,7 @@ def scheme_for(params, dx: float, u_ref: float, g: tuple | None = None) -> Schem
         tension=params.tension,
         g=gravity(params) if g is None else g,
         shifting=params.shifting,
+        shift_coef=params.cfl * SHIFT_MACH,
         dx=dx,
         u_ref=u_ref,
         rheology=params.rheology_model(),
