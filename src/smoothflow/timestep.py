@@ -8,10 +8,11 @@ from dataclasses import dataclass
 #: the default safety factor C. Measured with the kick-drift-kick integrator
 #: and the quintic spline at h = dx (docs, theory page "Time step"): the
 #: default dam break runs to t = 1 s at C = 0.6 and is stopped by the density
-#: guard at 0.8 (t = 0.92 s) and 1.0 (t = 0.76 s); the hydrostatic tank at
-#: H/dx = 20 holds still for 10^5 steps at every C up to 0.8. C = 0.4 keeps a
-#: margin of 1.5 to the largest value that ran and 2 to the first that failed.
-CFL = 0.4
+#: guard at 0.8 and 1.0; the hydrostatic tank at H/dx = 20 holds still for
+#: 10^5 steps at every C up to 0.8; but at C = 0.4 the Buchner impact at
+#: H/dx = 40 compresses the fluid past the guard's 10 % (T = 2.54), which at
+#: C = 0.25 it does not (8.6 %)
+CFL = 0.25
 
 
 @dataclass(frozen=True)
