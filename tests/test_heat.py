@@ -126,7 +126,7 @@ def test_a_wall_at_fixed_temperature_sits_on_the_wall_surface():
 
 def test_the_thermal_time_step_limit_binds_when_conduction_is_fast():
     sim = _wave(20)
-    k = 20.0  # chi = 0.02 m^2/s: 0.125 h^2 / chi = 3.1e-4 s, below the acoustic 0.05 / 1 s
+    k = 20.0  # chi = 0.02 m^2/s: 0.125 h^2 / chi = 1.6e-2 s, below the acoustic 0.05 / 1 s
     sim.particles.k[:] = k  # the thermal limit takes the largest conductivity of the fluid
     sim.t_end = 0.03  # several whole steps before the last is shortened
     sim.run()
