@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import reference_sph as ref
 
+from smoothflow._core import physics as core
 from smoothflow.domain import Domain
 from smoothflow.geometry import lattice
 from smoothflow.neighbours import CellList
@@ -219,6 +220,29 @@ def test_adami_wall_pressure_and_ghost_velocity():
     ) + np.where((kind == WALL)[:, None], 0, g)
     _close(work.dv_dt, want)
     assert has.sum() > len(wall) // 2
+
+
+def test_fluid_neighbours_first_is_a_stable_partition():
+    """Each wall particle's row keeps its neighbours, the fluid ones first
+    and each part in its old order, and counts them; fluid rows stay as
+    they are."""
+    rng = np.random.default_rng(5)
+    n = 60
+    kind = np.where(rng.random(n) < 0.5, FLUID, WALL).astype(np.int8)
+    start = np.r_[0, np.cumsum(rng.integers(0, 12, n))].astype(np.int64)
+    nbr = rng.integers(0, n, start[-1]).astype(np.int32)
+    before = nbr.copy()
+    count = np.full(n, -1, np.int32)
+    core.fluid_neighbours_first(kind, start, nbr, count)
+    for i in range(n):
+        row, old = nbr[start[i] : start[i + 1]], before[start[i] : start[i + 1]]
+        if kind[i] == FLUID:
+            assert count[i] == 0 and np.array_equal(row, old)
+        else:
+            fluid = old[kind[old] == FLUID]
+            assert count[i] == len(fluid)
+            assert np.array_equal(row, np.r_[fluid, old[kind[old] != FLUID]])
+    assert (count[kind == WALL] > 0).any()
 
 
 def test_pair_forces_conserve_linear_momentum():

@@ -335,17 +335,17 @@ class Scheme:
                 p,
                 rho,
                 work.v_visc,
-                work.near_fluid,
+                work.fluid_neighbours,
             )
         else:
             work.v_visc[:] = pa.v if v is None else v
 
     def _wall_geometry(self, x, m, rho, kind, nbrs, work) -> None:
-        """What the wall stages need of each neighbour list: the wall
-        particles near the fluid (Adami walls) and the wall normals (the
-        mirror form of the artificial viscosity)."""
+        """What the wall stages need of each neighbour list: each wall
+        particle's fluid neighbours, first in its row (Adami walls), and the
+        wall normals (the mirror form of the artificial viscosity)."""
         if self.wall == "adami":
-            core.walls_near_fluid(kind, nbrs.nbr_start, nbrs.nbr_j, work.near_fluid)
+            core.fluid_neighbours_first(kind, nbrs.nbr_start, nbrs.nbr_j, work.fluid_neighbours)
         if self.wall_av_used == "mirror":
             core.wall_normals(x, m, rho, kind, *self.pair_lists(nbrs), work.n_wall)
             (n_wall,) = nbrs.halo.extended(work, "n_wall")
@@ -444,10 +444,10 @@ class Workspace:
     """Rate and scratch arrays for N particles: one attribute per ``work``
     field of :mod:`smoothflow.fields` (``dv_dt``, ``drho_dt``, ``dT_dt``,
     ``grad_v``, ``sigma``, ``mu``, ``v_visc``, ``w_sum``, ``dr``, ``n_wall``,
-    ``near_fluid``, ``T_seen``), allocated once.
+    ``fluid_neighbours``, ``T_seen``), allocated once.
 
     Besides the fields, ``wall_geometry_build`` is the neighbour-list build
-    (list id, build count) that ``near_fluid`` and ``n_wall`` belong to, and ``mu_value``
+    (list id, build count) that ``fluid_neighbours`` and ``n_wall`` belong to, and ``mu_value``
     the constant viscosity ``mu`` holds for a Newtonian fluid.
     """
 

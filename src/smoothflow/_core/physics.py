@@ -132,18 +132,67 @@ def pressure(rho, eos, rho0, c0, gamma, p):
         p[i] = eos_p(rho[i], eos, rho0, c0, gamma)
 
 
+@nb.njit(cache=True, parallel=True, fastmath=FAST)
+def momentum_factors(rho, p, sigma):
+    """The per-particle factors of the momentum pass, once per particle
+    instead of once per pair: columns ``1/rho``, ``p/rho^2`` and the upper
+    triangle of ``sigma/rho^2`` by rows (sigma is symmetric, seed eq. 15:
+    ``xx, xy, yy`` in 2D, ``xx, xy, xz, yy, yz, zz`` in 3D), for every row
+    of ``rho`` (images included): three divisions fewer per pair. Measured
+    on the 103k-particle dam break (2D), one thread: momentum pass 34 ->
+    30 ms."""
+    n, dim = sigma.shape[0], sigma.shape[1]
+    q = np.empty((n, 2 + dim * (dim + 1) // 2))
+    for i in nb.prange(n):
+        ir = 1.0 / rho[i]
+        ir2 = ir * ir
+        q[i, 0] = ir
+        q[i, 1] = p[i] * ir2
+        c = 2
+        for a in range(dim):
+            for b in range(a, dim):
+                q[i, c] = sigma[i, a, b] * ir2
+                c += 1
+    return q
+
+
+#: wall rows per block of :func:`fluid_neighbours_first` (one scratch row each)
+_PARTITION_BLOCK = 256
+
+
 @nb.njit(cache=True, parallel=True)
-def walls_near_fluid(kind, nbr_start, nbr_j, near):
-    """``near[i]``: wall particle i has a fluid particle in its neighbour
-    list (the others need no wall-model sum until the next build)."""
-    for i in nb.prange(nbr_start.shape[0] - 1):
-        found = False
-        if kind[i] == WALL:
-            for k in range(nbr_start[i], nbr_start[i + 1]):
-                if kind[nbr_j[k]] == FLUID:
-                    found = True
-                    break
-        near[i] = found
+def fluid_neighbours_first(kind, nbr_start, nbr_j, count):
+    """Reorder the neighbour row of every wall particle so that its fluid
+    neighbours come first (a stable partition: each part keeps its order),
+    and set ``count[i]`` to how many there are (0 for fluid rows, whose
+    rows are left as they are). The wall model then sums over
+    ``nbr_j[nbr_start[i]:nbr_start[i] + count[i]]`` without testing each
+    neighbour's kind (the same sums in the same order). Measured on the
+    105k-particle 3D dam break, one thread, busy machine: :func:`adami_wall`
+    14-15 -> 7-13 ms per call."""
+    n = nbr_start.shape[0] - 1
+    longest = 0
+    for i in range(n):
+        longest = max(longest, nbr_start[i + 1] - nbr_start[i])
+    for b in nb.prange((n + _PARTITION_BLOCK - 1) // _PARTITION_BLOCK):
+        walls = np.empty(longest, nbr_j.dtype)
+        for i in range(b * _PARTITION_BLOCK, min(n, (b + 1) * _PARTITION_BLOCK)):
+            if kind[i] != WALL:
+                count[i] = 0
+                continue
+            s, e = nbr_start[i], nbr_start[i + 1]
+            nf = nw = 0
+            for k in range(s, e):
+                j = nbr_j[k]
+                if kind[j] == FLUID:
+                    nbr_j[s + nf] = j
+                    nf += 1
+                else:
+                    walls[nw] = j
+                    nw += 1
+            for k in range(nw):
+                nbr_j[s + nf + k] = walls[k]
+            count[i] = nf
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
@@ -342,7 +391,7 @@ def adami_wall(
     p,
     rho_out,
     v_visc,
-    near,
+    n_fluid,
 ):
     """Generalised wall boundary condition, Adami, Hu & Adams (2012).
 
@@ -354,10 +403,10 @@ def adami_wall(
         u~_w = sum_f u_f W_wf / sum_f W_wf
         v_visc_w = 2 u_w - u~_w  (no-slip)   or   u~_w  (free-slip)
 
-    A wall particle with no fluid neighbour gets p = 0, rho = rho0 and its
-    own velocity; ``near`` (from :func:`walls_near_fluid`) marks the wall
-    particles that may have one, the others skip the sum. Fluid rows of
-    ``v_visc`` are set to ``v``.
+    The sums run over the first ``n_fluid[i]`` neighbours of wall particle
+    i, its fluid ones (:func:`fluid_neighbours_first`). A wall particle with
+    no fluid neighbour gets p = 0, rho = rho0 and its own velocity. Fluid
+    rows of ``v_visc`` are set to ``v``.
 
     References
     ----------
@@ -376,10 +425,8 @@ def adami_wall(
         su0 = 0.0  # Shepard sum of the fluid velocity, by component (no allocation per particle)
         su1 = 0.0
         su2 = 0.0
-        for k in range(nbr_start[i], nbr_start[i + 1] if near[i] else nbr_start[i]):
+        for k in range(nbr_start[i], nbr_start[i] + n_fluid[i]):
             j = nbr_j[k]
-            if kind[j] != FLUID:
-                continue
             d0, d1, d2, r2 = separation(x, i, j)
             gx = g[0] * d0 + g[1] * d1 + g[2] * d2
             w, _ = kernel(np.sqrt(r2), h, kid, dim, sigma_k)

@@ -25,6 +25,7 @@ from .physics import (
     VISC_NONE,
     VISC_STRESS,
     WALL_AV_MIRROR,
+    momentum_factors,
 )
 
 
@@ -172,7 +173,8 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, mu, g, prm,
     Morris term (the wall traction) over wall neighbours; with Morris
     viscosity, the Morris term over all. The scalars come in ``prm``, a
     :class:`.physics.PairParams`; ``mu`` is the array of per-particle
-    viscosities.
+    viscosities. ``1/rho``, ``p/rho^2`` and ``sigma/rho^2`` are taken once
+    per particle (:func:`.physics.momentum_factors`), not per pair.
     """
     h, kid, sigma_k, visc = prm.h, prm.kid, prm.sigma_k, prm.visc
     alpha, beta, c0 = prm.alpha, prm.beta, prm.c0
@@ -182,6 +184,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, mu, g, prm,
     morris_fluid = 1.0 if visc == VISC_MORRIS else 0.0  # Morris term weight, fluid neighbour
     morris_wall = 1.0 if visc != VISC_NONE else 0.0  # Morris term weight, wall neighbour
     wall_av = 0.0 if prm.wall_av == WALL_AV_MIRROR else 1.0  # the mirror: mirror_wall_viscosity
+    q = momentum_factors(rho, p, sigma)  # 1/rho, p/rho^2, sigma/rho^2: xx, xy, yy
     for i in nb.prange(n):
         if kind[i] != FLUID:
             dv_dt[i, 0] = 0.0
@@ -191,40 +194,31 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, mu, g, prm,
         vi0, vi1 = v[i, 0], v[i, 1]
         ui0, ui1 = v_visc[i, 0], v_visc[i, 1]
         rhoi = rho[i]
-        ri2 = rhoi * rhoi
-        pi_ = p[i] / ri2
-        mui = mu[i]
-        s00, s01, s10, s11 = (
-            sigma[i, 0, 0] / ri2,
-            sigma[i, 0, 1] / ri2,
-            sigma[i, 1, 0] / ri2,
-            sigma[i, 1, 1] / ri2,
-        )
+        pi_, s00, s01, s11 = q[i, 1], q[i, 2], q[i, 3], q[i, 4]
+        mui2 = 2.0 * mu[i] * q[i, 0]  # 2 mu_i / rho_i
         a0 = a1 = 0.0
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
             d0, d1, r2 = _separation(x, j, xi0, xi1)
             _, f = kernel(np.sqrt(r2), h, kid, 2, sigma_k)
-            rhoj = rho[j]
-            rj2 = rhoj * rhoj
             mf = m[j] * f
-            # pressure and Monaghan viscosity (zero for receding pairs) along grad W = f x_ij
             fluid_j = kind[j] == FLUID
+            ire = 1.0 / (r2 + eta2)
+            # pressure and Monaghan viscosity (zero for receding pairs) along grad W = f x_ij
             vx = (vi0 - v[j, 0]) * d0 + (vi1 - v[j, 1]) * d1
-            mu_ij = h * min(vx, 0.0) / (r2 + eta2)
+            mu_ij = h * min(vx, 0.0) * ire
             w_av = 1.0 if fluid_j else wall_av
-            s = -(pi_ + p[j] / rj2) - w_av * (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (
-                0.5 * (rhoi + rhoj)
+            s = -(pi_ + q[j, 1]) - w_av * (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (
+                0.5 * (rhoi + rho[j])
             )
-            a0 += mf * s * d0
-            a1 += mf * s * d1
             ws = on_fluid if fluid_j else 0.0
             wm = morris_fluid if fluid_j else morris_wall
-            # (sigma_i/rho_i^2 + sigma_j/rho_j^2) . grad_i W_ij
-            t0 = (s00 + sigma[j, 0, 0] / rj2) * d0 + (s01 + sigma[j, 0, 1] / rj2) * d1
-            t1 = (s10 + sigma[j, 1, 0] / rj2) * d0 + (s11 + sigma[j, 1, 1] / rj2) * d1
-            cm = wm * 2.0 * mui * r2 / (rhoi * rhoj * (r2 + eta2))
-            a0 += mf * (ws * t0 + cm * (ui0 - v_visc[j, 0]))
-            a1 += mf * (ws * t1 + cm * (ui1 - v_visc[j, 1]))
+            # (sigma_i/rho_i^2 + sigma_j/rho_j^2) . grad_i W_ij, and the Morris term
+            S00 = s00 + q[j, 2]
+            S01 = s01 + q[j, 3]
+            S11 = s11 + q[j, 4]
+            cm = wm * mui2 * r2 * ire * q[j, 0]
+            a0 += mf * (s * d0 + ws * (S00 * d0 + S01 * d1) + cm * (ui0 - v_visc[j, 0]))
+            a1 += mf * (s * d1 + ws * (S01 * d0 + S11 * d1) + cm * (ui1 - v_visc[j, 1]))
         dv_dt[i, 0] = a0 + g[0]
         dv_dt[i, 1] = a1 + g[1]

@@ -17,6 +17,7 @@ from .physics import (
     VISC_NONE,
     VISC_STRESS,
     WALL_AV_MIRROR,
+    momentum_factors,
 )
 
 
@@ -109,6 +110,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, mu, g, prm,
     morris_fluid = 1.0 if visc == VISC_MORRIS else 0.0
     morris_wall = 1.0 if visc != VISC_NONE else 0.0
     wall_av = 0.0 if prm.wall_av == WALL_AV_MIRROR else 1.0  # the mirror: mirror_wall_viscosity
+    q = momentum_factors(rho, p, sigma)  # 1/rho, p/rho^2, sigma/rho^2: xx, xy, xz, yy, yz, zz
     for i in nb.prange(n):
         if kind[i] != FLUID:
             dv_dt[i, 0] = 0.0
@@ -119,51 +121,38 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, mu, g, prm,
         vi0, vi1, vi2 = v[i, 0], v[i, 1], v[i, 2]
         ui0, ui1, ui2 = v_visc[i, 0], v_visc[i, 1], v_visc[i, 2]
         rhoi = rho[i]
-        ri2 = rhoi * rhoi
-        pi_ = p[i] / ri2
-        mui = mu[i]
-        s00, s01, s02 = sigma[i, 0, 0] / ri2, sigma[i, 0, 1] / ri2, sigma[i, 0, 2] / ri2
-        s10, s11, s12 = sigma[i, 1, 0] / ri2, sigma[i, 1, 1] / ri2, sigma[i, 1, 2] / ri2
-        s20, s21, s22 = sigma[i, 2, 0] / ri2, sigma[i, 2, 1] / ri2, sigma[i, 2, 2] / ri2
+        pi_ = q[i, 1]
+        s00, s01, s02, s11, s12, s22 = q[i, 2], q[i, 3], q[i, 4], q[i, 5], q[i, 6], q[i, 7]
+        mui2 = 2.0 * mu[i] * q[i, 0]  # 2 mu_i / rho_i
         a0 = a1 = a2 = 0.0
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
             d0, d1, d2, r2 = _separation(x, j, xi0, xi1, xi2)
             _, f = kernel(np.sqrt(r2), h, kid, 3, sigma_k)
-            rhoj = rho[j]
-            rj2 = rhoj * rhoj
             mf = m[j] * f
             fluid_j = kind[j] == FLUID
+            ire = 1.0 / (r2 + eta2)
             vx = (vi0 - v[j, 0]) * d0 + (vi1 - v[j, 1]) * d1 + (vi2 - v[j, 2]) * d2
-            mu_ij = h * min(vx, 0.0) / (r2 + eta2)
+            mu_ij = h * min(vx, 0.0) * ire
             w_av = 1.0 if fluid_j else wall_av
-            s = -(pi_ + p[j] / rj2) - w_av * (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (
-                0.5 * (rhoi + rhoj)
+            s = -(pi_ + q[j, 1]) - w_av * (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (
+                0.5 * (rhoi + rho[j])
             )
-            a0 += mf * s * d0
-            a1 += mf * s * d1
-            a2 += mf * s * d2
             ws = on_fluid if fluid_j else 0.0
             wm = morris_fluid if fluid_j else morris_wall
-            t0 = (
-                (s00 + sigma[j, 0, 0] / rj2) * d0
-                + (s01 + sigma[j, 0, 1] / rj2) * d1
-                + (s02 + sigma[j, 0, 2] / rj2) * d2
-            )
-            t1 = (
-                (s10 + sigma[j, 1, 0] / rj2) * d0
-                + (s11 + sigma[j, 1, 1] / rj2) * d1
-                + (s12 + sigma[j, 1, 2] / rj2) * d2
-            )
-            t2 = (
-                (s20 + sigma[j, 2, 0] / rj2) * d0
-                + (s21 + sigma[j, 2, 1] / rj2) * d1
-                + (s22 + sigma[j, 2, 2] / rj2) * d2
-            )
-            cm = wm * 2.0 * mui * r2 / (rhoi * rhoj * (r2 + eta2))
-            a0 += mf * (ws * t0 + cm * (ui0 - v_visc[j, 0]))
-            a1 += mf * (ws * t1 + cm * (ui1 - v_visc[j, 1]))
-            a2 += mf * (ws * t2 + cm * (ui2 - v_visc[j, 2]))
+            S00 = s00 + q[j, 2]
+            S01 = s01 + q[j, 3]
+            S02 = s02 + q[j, 4]
+            S11 = s11 + q[j, 5]
+            S12 = s12 + q[j, 6]
+            S22 = s22 + q[j, 7]
+            t0 = S00 * d0 + S01 * d1 + S02 * d2
+            t1 = S01 * d0 + S11 * d1 + S12 * d2
+            t2 = S02 * d0 + S12 * d1 + S22 * d2
+            cm = wm * mui2 * r2 * ire * q[j, 0]
+            a0 += mf * (s * d0 + ws * t0 + cm * (ui0 - v_visc[j, 0]))
+            a1 += mf * (s * d1 + ws * t1 + cm * (ui1 - v_visc[j, 1]))
+            a2 += mf * (s * d2 + ws * t2 + cm * (ui2 - v_visc[j, 2]))
         dv_dt[i, 0] = a0 + g[0]
         dv_dt[i, 1] = a1 + g[1]
         dv_dt[i, 2] = a2 + g[2]
