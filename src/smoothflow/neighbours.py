@@ -48,9 +48,9 @@ class CellList:
 
     def _grid(self, x):
         dim = x.shape[1]
-        lo = x.min(0)
+        lo, hi = core.extent(x)
         ncell = np.ones(3, np.int64)
-        ncell[:dim] = ((x.max(0) - lo) / self.radius).astype(np.int64) + 1
+        ncell[:dim] = ((hi - lo) / self.radius).astype(np.int64) + 1
         total = int(np.prod(ncell))
         if total > max(64 * x.shape[0], 1 << 22):
             raise ValueError(

@@ -19,6 +19,23 @@ from ._fast import FAST
 
 
 @nb.njit(cache=True)
+def extent(x):
+    """``(lo, hi)``: the smallest and largest coordinate on each axis, in
+    one pass (NumPy's ``x.min(0)`` and ``x.max(0)`` on an (N, dim) array
+    took 7 ms for 103k particles, a quarter of a 2D build)."""
+    n, dim = x.shape
+    if n == 0:
+        return np.zeros(dim), np.zeros(dim)
+    lo = x[0].copy()
+    hi = x[0].copy()
+    for i in range(1, n):
+        for d in range(dim):
+            lo[d] = min(lo[d], x[i, d])
+            hi[d] = max(hi[d], x[i, d])
+    return lo, hi
+
+
+@nb.njit(cache=True)
 def sort_by_cell(x, lo, cell, ncell, cell_of, cell_start, cell_particles):
     """Counting sort of particles into cells.
 
