@@ -11,7 +11,8 @@ from dataclasses import dataclass
 #: guard at 0.8 and 1.0; the hydrostatic tank at H/dx = 20 holds still for
 #: 10^5 steps at every C up to 0.8; but at C = 0.4 the Buchner impact at
 #: H/dx = 40 compresses the fluid past the guard's 10 % (T = 2.54), which at
-#: C = 0.25 it does not (8.6 %)
+#: C = 0.25 it does not (8.6 %), and at C = 0.35 the quick suite's Buchner
+#: plateau (H/dx = 20) misses its tolerance (0.112 against 0.1)
 CFL = 0.25
 
 
