@@ -6,6 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from smoothflow._core.neighbours import extent
 from smoothflow.domain import Domain
 from smoothflow.geometry import lattice
 from smoothflow.neighbours import BruteForce, CellList
@@ -70,6 +71,14 @@ def test_periodic_two_or_three_cells():
     for L in (0.45, 0.65):
         x = rng.uniform(0, L, (150, 2))
         _compare(x, Domain([0, 0], [L, L], [True, True]), 0.21)
+
+
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_extent_is_the_coordinate_range(dim):
+    """The grid's one-pass extent equals NumPy's min and max per axis."""
+    x = np.random.default_rng(dim).normal(size=(257, dim)) * [3.0, 0.5, 20.0][:dim] - 1.0
+    lo, hi = extent(x)
+    assert np.array_equal(lo, x.min(0)) and np.array_equal(hi, x.max(0))
 
 
 def test_periodic_box_too_small_is_a_clear_error():
