@@ -58,6 +58,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from smoothflow.timestep import CFL
+
 G = 9.81
 RHO0 = 1000.0
 #: PySPH's sound speed, 10 sqrt(2 g H) with H = 2 (the column height)
@@ -225,7 +227,7 @@ def splishsplash_scene(dx: float, tf: float, method: str, dim: int, box_obj: str
     * WCSPH: PySPH's Tait EOS, stiffness B = rho0 c0^2 / 7, exponent 7
       (SPlisHSPlasH clamps negative pressure). Its own CFL (cflMethod 1)
       only looks at the velocity, so its maximum step (and the first step)
-      is set to the acoustic limit 0.25 dx / c0 (smoothflow's C = 0.25 at
+      is set to the acoustic limit C dx / c0 (smoothflow's default C at
       h = dx) and its minimum step (a floor applied after the maximum,
       1e-4 s by default) to a thousandth of that.
     * DFSPH: the library's defaults for the solver (density error 0.01 %,
@@ -255,7 +257,7 @@ def splishsplash_scene(dx: float, tf: float, method: str, dim: int, box_obj: str
         "enableStateExport": False,
     }
     if method == "WCSPH":
-        dt_acoustic = 0.25 * dx / C0
+        dt_acoustic = CFL * dx / C0
         config.update(
             cflMethod=1,
             cflMaxTimeStepSize=dt_acoustic,

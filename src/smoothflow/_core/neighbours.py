@@ -66,7 +66,7 @@ def sort_by_cell(x, lo, cell, ncell, cell_of, cell_start, cell_particles):
         fill[c] += 1
 
 
-@nb.njit(cache=True, inline="always", fastmath=FAST)
+@nb.njit(cache=True, inline="always")
 def _axis_offsets(c, n):
     """First neighbouring cell offset and how many there are."""
     lo = -1 if c > 0 else 0
@@ -74,7 +74,7 @@ def _axis_offsets(c, n):
     return lo, hi - lo + 1
 
 
-@nb.njit(cache=True, inline="always", fastmath=FAST)
+@nb.njit(cache=True, inline="always")
 def _rows(c, ncell, cell_start, rows):
     """The candidate blocks of a particle in cell ``c``: for each of the
     3^(dim-1) rows of neighbouring cells along y and z, the range of
