@@ -7,17 +7,32 @@ Written from the formulas in the docstrings (seed eqs. 12-16, Adami et al.
 import numpy as np
 
 
+def pair_h(h):
+    """h_ij: ``h`` itself, or (h_i + h_j) / 2 (N, N) for per-particle ``h``."""
+    h = np.asarray(h, float)
+    return h if h.ndim == 0 else 0.5 * (h[:, None] + h[None, :])
+
+
+def kernel_at(kernel, r, h):
+    """W and F = (dW/dr) / r at the separations ``r`` with the pair
+    smoothing lengths ``pair_h(h)``, from the kernel at h = 1:
+    ``W = w1(r/h) / h^d``, ``F = f1(r/h) / h^(d+2)``."""
+    hij = np.broadcast_to(pair_h(h), r.shape)
+    w, f = kernel((r / hij).ravel(), 1.0)
+    d = kernel.dim
+    return w.reshape(r.shape) / hij**d, f.reshape(r.shape) / hij ** (d + 2)
+
+
 def pairs(x, kernel, h, period=None):
-    """x_ij (N, N, dim), r_ij, W_ij and grad_i W_ij, with minimum image."""
+    """x_ij (N, N, dim), r_ij, W_ij and grad_i W_ij, with minimum image;
+    ``h`` a scalar or per particle (pairs at h_ij, :func:`pair_h`)."""
     dx = x[:, None, :] - x[None, :, :]
     if period is not None:
         L = np.asarray(period, float)
         per = L > 0
         dx[..., per] -= L[per] * np.rint(dx[..., per] / L[per])
     r = np.linalg.norm(dx, axis=-1)
-    w, f = kernel(r.ravel(), h)
-    w = w.reshape(r.shape)
-    f = f.reshape(r.shape)
+    w, f = kernel_at(kernel, r, h)
     np.fill_diagonal(w, 0.0)  # self excluded, as in the neighbour lists
     np.fill_diagonal(f, 0.0)
     return dx, r, w, f[..., None] * dx
@@ -34,7 +49,8 @@ def kernel_sum(x, m, rho, kernel, h, period=None):
     """sum_j (m_j / rho_j) W_ij, the particle itself included."""
     _, _, w, _ = pairs(x, kernel, h, period)
     V = m / rho
-    return w @ V + V * kernel(np.zeros(1), h)[0][0]
+    w_self = kernel(np.zeros(1), 1.0)[0][0] / np.asarray(h, float) ** kernel.dim
+    return w @ V + V * w_self
 
 
 def momentum(
@@ -77,7 +93,8 @@ def momentum(
         fluid_j = (~wall)[None, :, None, None]
         acc += np.einsum("j,ijab,ijb->ia", m, np.where(fluid_j, S[:, None] + S[None, :], 0.0), dW)
     vij = v[:, None, :] - v[None, :, :]
-    eta2 = 0.01 * h * h
+    hij = pair_h(h)
+    eta2 = 0.01 * hij * hij
     if alpha > 0 or beta > 0:
         q, k_u = dx, 1.0
         if (
@@ -87,10 +104,10 @@ def momentum(
             q = np.where(wall[None, :, None], (nj * dx).sum(-1, keepdims=True) * nj, dx)
             k_u = np.where(wall[None, :], 2.0, 1.0)
         vx = k_u * (vij * q).sum(-1)
-        mu = h * vx / (r**2 + eta2)
+        mu = hij * vx / (r**2 + eta2)
         rhobar = 0.5 * (rho[:, None] + rho[None, :])
         Pi = np.where(vx < 0, (-alpha * c0 * mu + beta * mu**2) / rhobar, 0.0)
-        f = kernel(r.ravel(), h)[1].reshape(r.shape)  # grad_i W_ij = f x_ij
+        f = kernel_at(kernel, r, h)[1].copy()  # grad_i W_ij = f x_ij
         np.fill_diagonal(f, 0.0)
         acc -= np.einsum("j,ij,ijd->id", m, Pi * f, q)
     if mu_morris is not None:

@@ -76,7 +76,7 @@ def test_time_step_policy_and_clipping():
     dt, which = pol(scheme.step_limits(u_max=1.0, a_max=9.81))
     assert which == "acoustic" and dt == pytest.approx(0.25 * 0.01 / 11.0)
     limits = scheme.step_limits(0.0, 0.0) | ViscousLimit(nu=1.0, variable=False).limits(
-        SimpleNamespace(scheme=scheme, particles=None)
+        SimpleNamespace(scheme=scheme, particles=None, h_min=scheme.h)
     )
     dt, which = pol(limits)
     assert which == "viscous" and dt == pytest.approx(0.25 * 0.125 * 1e-4)

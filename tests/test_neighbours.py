@@ -47,6 +47,34 @@ def test_random_points(dim, periodic):
     assert pairs > 0
 
 
+@pytest.mark.parametrize("dim", [1, 2, 3])
+@pytest.mark.parametrize("periodic", [False, True])
+def test_variable_smoothing_lengths(dim, periodic):
+    """Two refinement levels (h and h/2) with a Verlet skin: each pair is
+    kept within its own reach kappa h_ij + skin, h_ij = (h_i + h_j) / 2
+    (brute force with the minimum image), and the list's smoothing
+    lengths follow the image rows."""
+    rng = np.random.default_rng(3 * dim + periodic)
+    L = np.array([1.0, 0.7, 0.55][:dim])
+    x = rng.uniform(0, 1, (400, dim)) * L
+    h0, kappa, skin = 0.07, 3.0, 0.03
+    h = h0 / 2.0 ** rng.integers(0, 2, len(x))
+    domain = Domain([0.0] * dim, L, [periodic] * dim)
+    cl = CellList(domain, kappa * h0, skin)
+    cl.build(x, h, kappa)
+    owner = np.concatenate([np.arange(len(x)), cl.halo.sources])
+    r = np.linalg.norm(domain.min_image(x[:, None, :] - x[None, :, :]), axis=-1)
+    close = r < kappa * 0.5 * (h[:, None] + h[None, :]) + skin
+    np.fill_diagonal(close, False)
+    want = [set(np.nonzero(row)[0].tolist()) for row in close]
+    assert _sets(cl, len(x), owner) == want
+    assert cl.nbr_start[-1] == close.sum()  # no duplicates
+    assert 0 < close.sum() < (r < kappa * h0 + skin).sum() - len(x)  # h_ij cut pairs
+    np.testing.assert_array_equal(cl.h, h[owner])
+    with pytest.raises(ValueError, match="beyond the neighbour search radius"):
+        cl.build(x, 2 * h, kappa)
+
+
 @pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize(
     "periodic", [(False, False, False), (True, False, True), (True, True, True)]

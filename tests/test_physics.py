@@ -32,7 +32,7 @@ def _rates(pa, scheme, domain):
     """The scheme's two passes over ``pa``, with images across the periodic
     axes (the oracle takes the minimum image instead)."""
     nb = CellList(domain, scheme.support)
-    nb.update(pa.x)
+    nb.build(pa.x, pa.h if "refine" in pa.groups else None, scheme.W.kappa)
     work = Workspace(pa.n, pa.dim)
     scheme.density_rate(pa, nb, domain.period, work)
     scheme.acceleration(pa, nb, domain.period, work)
@@ -150,6 +150,60 @@ def test_density_diffusion_matches_reference(kind, dim):
     psi_dW = 2 * drho * (-(dxij * dW).sum(-1)) / (r**2 + eta2)
     D = delta * s.h * c0 * np.where(both, psi_dW * (pa.m / rho)[None, :], 0).sum(1)
     _close(d_with - d_without, D)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("periodic", [False, True])
+@pytest.mark.parametrize("viscosity", ["stress", "morris"])
+def test_variable_resolution_matches_reference(dim, periodic, viscosity):
+    """Particles of two refinement levels (h and h/2, masses in the ratio
+    2^dim): every pair term at h_ij = (h_i + h_j)/2, with density
+    diffusion and Monaghan viscosity, against the oracle at h_ij."""
+    pa, dx, L = _random_set(dim, seed=11 + dim)
+    rng = np.random.default_rng(dim)
+    level = rng.integers(0, 2, pa.n)
+    h0 = 1.3 * dx
+    pa.add_group("refine", h=h0 / 2.0**level, level=level)
+    pa.m /= 2.0 ** (dim * level)
+    domain = Domain([0.0] * dim, [L] * dim, [periodic] * dim)
+    mu, alpha, beta, c0, delta = 0.7, 0.1, 0.2, 20.0, 0.1
+    s = Scheme(
+        dim=dim,
+        h=h0,
+        c0=c0,
+        kernel="wendland_c2",
+        viscosity=viscosity,
+        mu=mu,
+        alpha=alpha,
+        beta=beta,
+        diffusion="molteni",
+        delta=delta,
+        wall="dynamic",
+        g=(0.0,) * dim,
+    )
+    x, v, m, rho, h = pa.x.copy(), pa.v.copy(), pa.m.copy(), pa.rho.copy(), pa.h.copy()
+    work = _rates(pa, s, domain)
+    per = domain.period[:dim] if periodic else None
+    gv = ref.velocity_gradient(x, v, m, rho, s.W, h, per)
+    _close(work.grad_v, gv)
+    dxij, r, _, dW = ref.pairs(x, s.W, h, per)
+    hij = ref.pair_h(h)
+    psi_dW = 2 * (rho[None, :] - rho[:, None]) * (-(dxij * dW).sum(-1)) / (r**2 + 0.01 * hij**2)
+    D = delta * c0 * (hij * psi_dW * (m / rho)[None, :]).sum(1)
+    _close(work.drho_dt, -rho * np.einsum("iaa->i", gv) + D)
+    p = 1000 * c0**2 / 7 * ((rho / 1000) ** 7 - 1)
+    if viscosity == "stress":
+        D = 0.5 * (gv + gv.transpose(0, 2, 1))
+        sig = -2 * mu / dim * np.einsum("iaa->i", D)[:, None, None] * np.eye(dim) + 2 * mu * D
+        want = ref.momentum(x, v, m, rho, p, sig, s.W, h, alpha, beta, c0, period=per)
+    else:
+        want = ref.momentum(
+            x, v, m, rho, p, None, s.W, h, alpha, beta, c0, mu_morris=mu, period=per
+        )
+    _close(work.dv_dt, want)
+    # Newton's third law across levels: the pair forces sum to zero
+    total = (m[:, None] * work.dv_dt).sum(0)
+    assert np.abs(total).max() < 1e-12 * (m[:, None] * np.abs(work.dv_dt)).sum(0).max()
 
 
 def test_adami_wall_pressure_and_ghost_velocity():

@@ -92,7 +92,7 @@ def test_xsph_moves_no_centre_of_mass():
     nbrs.update(pa.x)
     dv = np.zeros_like(pa.v)
     arrays = [nbrs.halo.append(k, getattr(pa, k)) for k in ("x", "v", "m", "rho", "kind")]
-    xsph_velocity(*arrays, nbrs.nbr_start, nbrs.nbr_j, H, W.id, W.sigma, 1.0, dv)
+    xsph_velocity(*arrays, nbrs.nbr_start, nbrs.nbr_j, H, None, W.id, W.sigma, 1.0, dv)
     scale = np.abs(pa.m[:, None] * dv).sum(axis=0)
     assert np.all(np.abs((pa.m[:, None] * dv).sum(axis=0)) < 1e-12 * scale)
 

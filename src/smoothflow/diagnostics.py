@@ -18,6 +18,12 @@ def front_position(pa, nbrs, min_neighbours: int = 3) -> float:
     return float(pa.x[attached, 0].max()) if attached.any() else float("nan")
 
 
+def particle_h(pa, h: float):
+    """The smoothing length of each particle of a variable-resolution run
+    (its field ``h``), else the scheme's ``h``."""
+    return pa.h if "refine" in pa.groups else h
+
+
 def interpolate(
     pa, points: np.ndarray, field: np.ndarray, kernel: Kernel, h: float, kinds=(FLUID,)
 ) -> np.ndarray:
@@ -25,17 +31,20 @@ def interpolate(
 
         f(x) = sum_j f_j W(x - x_j) V_j / sum_j W(x - x_j) V_j,   V_j = m_j / rho_j
 
-    over particles whose kind is in ``kinds``. NaN where no particle is
-    within the support.
+    over particles whose kind is in ``kinds``, each with its own smoothing
+    length at variable resolution (``h`` otherwise). NaN where no particle
+    is within the support.
     """
     sel = np.isin(pa.kind, kinds)
     xj, fj, vj = pa.x[sel], field[sel], pa.m[sel] / pa.rho[sel]
+    hj = particle_h(pa, h)
+    hj = hj[sel] if np.ndim(hj) else hj
     out = np.full(len(points), np.nan)
     for k, pt in enumerate(np.atleast_2d(points)):
         r = np.linalg.norm(xj - pt, axis=1)
-        near = r < kernel.kappa * h
+        near = r < kernel.kappa * hj
         if near.any():
-            w, _ = kernel(r[near], h)
+            w, _ = kernel(r[near], hj[near] if np.ndim(hj) else hj)
             wv = w * vj[near]
             out[k] = (wv * fj[near]).sum() / wv.sum()
     return out

@@ -10,7 +10,8 @@ writers, checkpoints, restarts and integrators enumerate them. Adding a field
 is one :func:`declare`.
 
 Fields with a ``group`` exist only together and only in runs that use them
-(``heat``: ``T`` and ``k``); the others are always there.
+(``heat``: ``T`` and ``k``; ``refine``: ``h`` and ``level``, variable
+resolution); the others are always there.
 """
 
 from __future__ import annotations
@@ -148,6 +149,21 @@ declare(
         "W/(m K)",
         vtk="conductivity",
         group="heat",
+    ),
+    Field(
+        "h",
+        "smoothing length of a variable-resolution run (pairs use h_ij = (h_i + h_j) / 2)",
+        "m",
+        default=None,
+        vtk="smoothing_length",
+        group="refine",
+    ),
+    Field(
+        "level",
+        "refinement level L: spacing dx / 2^L, mass m0 / 2^(dim L), h = h0 / 2^L",
+        dtype=np.int8,
+        default=0,
+        group="refine",
     ),
     # the workspace: rates and scratch of the physics stages
     Field("dv_dt", "acceleration", "m/s^2", ("dim",), role="work", snapshot=False),

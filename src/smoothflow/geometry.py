@@ -22,6 +22,26 @@ def lattice(lo, hi, dx: float) -> np.ndarray:
     return np.stack([g.ravel() for g in grid], axis=1)
 
 
+def refine(points: np.ndarray, dx: float, level: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Split each cell-centred lattice point of spacing ``dx`` into the
+    ``2^(dim L)`` centres of its sub-cells of spacing ``dx / 2^L``
+    (``L = level[i]``; 0 keeps the point). The sub-lattices tile the parent
+    cells exactly, so the volume (and, at the density of the parent, the
+    mass) is the parent's. Returns the points and each one's parent index.
+    """
+    points = np.asarray(points, float)
+    dim = points.shape[1]
+    out, parent = [], []
+    for L in np.unique(level):
+        sel = np.nonzero(level == L)[0]
+        k = 2**L
+        offsets = lattice([-0.5 * dx] * dim, [0.5 * dx] * dim, dx / k)  # k^dim sub-cell centres
+        out.append((points[sel, None, :] + offsets[None, :, :]).reshape(-1, dim))
+        parent.append(np.repeat(sel, k**dim))
+    order = np.argsort(np.concatenate(parent), kind="stable")  # children in parent order
+    return np.concatenate(out)[order], np.concatenate(parent)[order]
+
+
 def tank_walls(size, height: float, dx: float, layers: int) -> np.ndarray:
     """Wall particles of an open-topped box tank ``[0, size]`` (inner faces).
 

@@ -59,9 +59,15 @@ class Kernel:
         """Normalisation constant sigma_d (W = sigma_d / h^d w(r/h))."""
         return float(core.SIGMA[self.id, self.dim - 1])
 
-    def __call__(self, r, h: float):
-        """``(W, F)`` at distances ``r``: the kernel and ``(dW/dr)/r``."""
+    def __call__(self, r, h):
+        """``(W, F)`` at distances ``r``: the kernel and ``(dW/dr)/r``; ``h``
+        a number or one per distance (``W = W_1(r/h) / h^dim``, ``F =
+        F_1(r/h) / h^(dim+2)`` from the kernel at h = 1)."""
         r = np.ascontiguousarray(np.atleast_1d(r), dtype=np.float64).ravel()
+        if np.ndim(h) > 0:
+            h = np.asarray(h, float).ravel()
+            w, f = self(r / h, 1.0)
+            return w / h**self.dim, f / h ** (self.dim + 2)
         w = np.empty_like(r)
         f = np.empty_like(r)
         _evaluate(r, float(h), self.id, self.dim, self.sigma, w, f)

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .checkpoint import CheckpointError
-from .diagnostics import interpolate, sensor_face
+from .diagnostics import interpolate, particle_h, sensor_face
 from .output import atomic, pyplot, save_figure
 from .particles import FLUID, WALL
 
@@ -250,10 +250,12 @@ class Gauges(Table):
             (pa.x[f] > pts.min(0) - sc.support) & (pa.x[f] < pts.max(0) + sc.support), axis=1
         )
         xj, vj = pa.x[f][near], (pa.m[f] / pa.rho[f])[near]
+        hj = particle_h(pa, sc.h)
+        hj = hj[f][near] if np.ndim(hj) else hj
         filled = np.zeros(len(s), bool)
         for k, pt in enumerate(pts):
             r = np.linalg.norm(xj - pt, axis=1)
-            w, _ = sc.W(r, sc.h)
+            w, _ = sc.W(r, hj)
             filled[k] = (w * vj).sum() >= self.THRESHOLD
         return float(s[np.flatnonzero(filled)[-1]]) if filled.any() else 0.0
 

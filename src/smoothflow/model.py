@@ -204,7 +204,7 @@ class Model:
             if any(self.domain.periodic):
                 wrap_periodic(pa.x, self._lo_wrap, self.period)
             try:
-                self.neighbours.build(pa.x)
+                self._build_neighbours(pa.x)
             except ValueError:  # the search grid would be huge: particles have flown off
                 dim = self.domain.dim
                 away = ((pa.x < self._lo_box[:dim]) | (pa.x > self._hi_box[:dim])).any(1)
@@ -215,6 +215,13 @@ class Model:
                     np.linalg.norm(pa.v, axis=1),
                     "|u| [m/s]",
                 ) from None
+
+    def _build_neighbours(self, x: np.ndarray) -> None:
+        """The neighbour build, with the particles' own smoothing lengths
+        in a variable-resolution run."""
+        pa = self.particles
+        h = pa.h if "refine" in pa.groups else None
+        self.neighbours.build(x, h, self.scheme.W.kappa)
 
     def in_box(self) -> Particles:
         """The particles with positions wrapped into the box on periodic axes
@@ -254,16 +261,25 @@ class Model:
                 term.after_kick(self, dt, v_before)
 
     def pair_lists(self) -> tuple:
-        """``(nbr_start, nbr_j, h, kernel id, kernel sigma)``: the neighbour
-        list and kernel arguments a term's pair pass takes after its particle
-        arrays (the list must be valid for the positions, and the arrays
+        """``(nbr_start, nbr_j, h, hv, kernel id, kernel sigma)``: the
+        neighbour list and kernel arguments a term's pair pass takes after its
+        particle arrays (:meth:`Scheme.pair_lists`) (the list must be valid for the positions, and the arrays
         :meth:`extended`)."""
         return self.scheme.pair_lists(self.neighbours)
 
+    @property
+    def h_min(self) -> float:
+        """The smallest smoothing length [m]: the scheme's ``h``, or the
+        finest particle's in a variable-resolution run (the step limits
+        scale with it)."""
+        pa = self.particles
+        return float(pa.h.min()) if "refine" in pa.groups and pa.n else self.scheme.h
+
     def step_limits(self, u_max: float, a_max: float) -> dict[str, float]:
         """Every time-step limit by name [s], before the safety factor: the
-        scheme's (acoustic, force) and the terms' (viscous, thermal, ...)."""
-        limits = self.scheme.step_limits(u_max, a_max)
+        scheme's (acoustic, force) and the terms' (viscous, thermal, ...),
+        at the smallest smoothing length :attr:`h_min`."""
+        limits = self.scheme.step_limits(u_max, a_max, self.h_min)
         for term in self._hooks["limits"]:
             limits.update(term.limits(self))
         return limits
@@ -359,5 +375,5 @@ class Model:
                 raise ValueError(
                     f"neighbour-list positions {x0.shape} do not match the particles {pa.x.shape}"
                 )
-            self.neighbours.build(np.array(x0))
+            self._build_neighbours(np.array(x0))
         self.steps = int(attrs["step"])

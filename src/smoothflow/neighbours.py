@@ -41,6 +41,8 @@ class CellList:
         #: the image rows across the periodic faces, within the search radius
         self.halo = PeriodicImages(domain, self.radius) if any(domain.periodic) else Halo()
         self.builds = 0
+        #: per-particle smoothing lengths with the image rows (None: uniform)
+        self.h = None
         self._x0 = None
         self.nbr_start = np.zeros(1, np.int64)
         self.nbr_j = np.zeros(0, np.int32)
@@ -86,13 +88,22 @@ class CellList:
         self.build(x)
         return True
 
-    def build(self, x: np.ndarray) -> None:
+    def build(self, x: np.ndarray, h: np.ndarray | None = None, kappa: float = 0.0) -> None:
         """Rebuild for the owned positions ``x`` (N, dim), inside the box on
         periodic axes: select the images, then the lists of the N owned rows
-        over the owned and image rows."""
+        over the owned and image rows. With per-particle smoothing lengths
+        ``h`` (N,) (variable resolution) a pair is kept within ``kappa h_ij +
+        skin`` (``h_ij = (h_i + h_j) / 2``, at most the list's radius), and
+        :attr:`h` holds them with the image rows for the pair passes."""
         n = x.shape[0]
         self.halo.select(x)
         x = self.halo.append("x", x)
+        self.h = None if h is None else self.halo.append("h", h)
+        if h is not None and kappa * h.max(initial=0.0) + self.skin > self.radius * (1 + 1e-12):
+            raise ValueError(
+                f"a particle's support kappa h = {kappa * h.max():g} m is beyond the "
+                f"neighbour search radius {self.radius - self.skin:g} m"
+            )
         n_all = x.shape[0]
         lo, cell, ncell = self._grid(x)
         cell_of = np.empty(n_all, np.int64)
@@ -103,7 +114,17 @@ class CellList:
         if self.nbr_start.shape[0] != n + 1:
             self.nbr_start = np.zeros(n + 1, np.int64)
         self.nbr_j = core.build_neighbour_list(
-            x, n, self.radius, ncell, cell_of, cell_start, order, self.nbr_start
+            x,
+            n,
+            self.radius,
+            ncell,
+            cell_of,
+            cell_start,
+            order,
+            self.nbr_start,
+            self.h,
+            kappa,
+            self.skin,
         )
         self._x0 = x[:n].copy() if self.skin > 0 else None
         self.builds += 1
@@ -115,6 +136,7 @@ class BruteForce:
     def __init__(self, domain: Domain, radius: float):
         self.domain = domain
         self.radius = float(radius)
+        self.h = None
 
     def update(self, x: np.ndarray) -> bool:
         n = x.shape[0]

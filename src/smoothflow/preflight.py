@@ -119,8 +119,9 @@ def warnings(sim) -> list[str]:
 
 
 def _overlaps(sim, dx: float) -> list[str]:
-    """Fluid particles closer than dx / 2 to a wall particle, or on the far
-    side of a collision plane."""
+    """Fluid particles closer than dx / 2 to a wall particle (half the finer
+    of their spacings ``dx / 2^level`` at variable resolution), or on the
+    far side of a collision plane."""
     pa, out = sim.particles, []
     walls = pa.kind == WALL
     if walls.any() and pa.fluid.any():
@@ -128,6 +129,10 @@ def _overlaps(sim, dx: float) -> list[str]:
         near.update(pa.x)
         i = np.repeat(np.arange(pa.n), np.diff(near.nbr_start))
         hit = pa.fluid[i] & near.halo.append("kind", walls)[near.nbr_j]
+        if "refine" in pa.groups:
+            spacing = near.halo.append("dx", dx / 2.0**pa.level)
+            r = np.linalg.norm(pa.x[i] - near.halo.append("x", pa.x)[near.nbr_j], axis=1)
+            hit &= r < 0.5 * np.minimum(spacing[i], spacing[near.nbr_j])
         if hit.any():
             ids = np.unique(pa.id[i[hit]])
             out.append(

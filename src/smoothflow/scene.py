@@ -49,6 +49,10 @@ domain, so that no fluid particle overlaps a wall particle::
     [measure]
     interval = 0.01                # probe and gauge sampling [s]
 
+    [[refine]]                     # finer particles in a zone: box | circle | sphere | polygon
+    box = { lo = [1.6, 0.0], hi = [2.0, 0.5] }
+    level = 1                      # spacing dx / 2^level (1 to 3), h and mass to match
+
 The four tables of shared keys are those of
 :data:`smoothflow.params.TABLES`; ``[numerics]`` takes any key of
 ``[method]``, ``[run]`` and ``[guard]`` (the layout of older scene files).
@@ -68,6 +72,13 @@ With ``heat = "cleary_monaghan"`` in ``[material]`` (and its
 fluid shape may set its own initial ``temperature`` and a wall shape the
 temperature it is held at.
 
+A ``[[refine]]`` zone splits each lattice cell whose centre it holds
+into the ``2^(dim L)`` cells of spacing ``dx / 2^L`` (fluid and walls
+alike, overlapping zones take the finest level): particles there carry
+their own mass ``rho0 (dx / 2^L)^dim`` and smoothing length ``h / 2^L``,
+pairs interact at ``h_ij = (h_i + h_j) / 2``, and the time step follows the
+finest level.
+
 Every problem of a scene is reported at once, each naming its key
 (``fluid[2].circle.radius``), before anything is built.
 """
@@ -84,10 +95,11 @@ import numpy as np
 
 from .cases.common import density_from_pressure, scheme_for, simulation_for
 from .domain import Domain
-from .geometry import lattice
+from .geometry import lattice, refine
 from .measure import Gauges, Probes
 from .params import TABLES, ConfigError, NumericsParams, make, table_of
 from .particles import FLUID, WALL, Particles
+from .refinement import graded_h, relax
 from .walls import Planes
 
 TOP = (
@@ -107,12 +119,15 @@ TOP = (
     "probe",
     "gauge",
     "measure",
+    "refine",
 )
 #: the keys of each table of shared parameters (``[material]``, ``[method]``,
 #: ``[run]``, ``[guard]``); ``[numerics]`` takes any of the last three
 TABLE_KEYS = {t: tuple(f.name for f in fields(cls)) for t, cls in TABLES.items()}
 FLUID_SHAPES = ("box", "circle", "sphere", "polygon")
 WALL_SHAPES = FLUID_SHAPES + ("polyline", "plane")
+#: the finest refinement level a ``[[refine]]`` zone may ask for (spacing dx / 2^3)
+MAX_LEVEL = 3
 #: keys ``--set`` changes at the top of a scene; the others go to [numerics]
 TOP_SCALARS = ("name", "dx", "u_ref")
 
@@ -259,22 +274,29 @@ class Scene:
     gauges: dict
     interval: float | None
     sensors: dict = field(default_factory=dict)
+    #: ``[[refine]]`` zones: (shape, level)
+    refine: list = field(default_factory=list)
 
 
 def _shape(
-    check: _Check, key: str, table: dict, allowed: tuple, dim: int, layers_dx: float
+    check: _Check,
+    key: str,
+    table: dict,
+    allowed: tuple,
+    dim: int,
+    layers_dx: float,
+    extra: tuple | None = None,
 ) -> Shape | None:
+    """One shape table; ``extra`` are its keys besides the shape (default:
+    those of a fluid or of a wall shape)."""
     present = [k for k in allowed if k in table]
-    check.keys(
-        key,
-        table,
-        allowed
-        + (
+    if extra is None:
+        extra = (
             ("velocity", "temperature")
             if allowed == FLUID_SHAPES
             else ("velocity", "moving", "temperature")
-        ),
-    )
+        )
+    check.keys(key, table, allowed + extra)
     moving = table.get("moving", False)
     temperature = (
         check.number(f"{key}.temperature", table["temperature"]) if "temperature" in table else None
@@ -458,6 +480,24 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
         ]
     if not data.get("fluid"):
         check.problems.append("fluid: a scene needs at least one [[fluid]] shape")
+    refine = []
+    items = data.get("refine", [])
+    if not isinstance(items, list):
+        check.bad("refine", items, "expected [[refine]] tables")
+        items = []
+    for k, t in enumerate(items):
+        key = f"refine[{k}]"
+        if not isinstance(t, dict):
+            check.bad(key, t, "expected a table")
+            continue
+        shape = _shape(check, key, t, FLUID_SHAPES, dim, layers_dx, extra=("level",))
+        level = t.get("level")
+        if not (isinstance(level, int) and not isinstance(level, bool) and 1 <= level <= MAX_LEVEL):
+            check.bad(
+                f"{key}.level", level, f"an integer from 1 to {MAX_LEVEL} (spacing dx / 2^level)"
+            )
+        elif shape is not None:
+            refine.append((shape, level))
     probes, sensors, gauges = {}, {}, {}
     for group, target in (("probe", probes), ("gauge", gauges)):
         items = data.get(group, [])
@@ -521,6 +561,7 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
         gauges,
         interval,
         sensors,
+        refine,
     )
 
 
@@ -535,6 +576,19 @@ def build(scene: Scene, out=None):
     """The :class:`~smoothflow.simulation.Simulation` a scene describes."""
     dim, dx, p = scene.params.dim, scene.dx, scene.params
     grid = lattice(scene.domain.lo, scene.domain.hi, dx)
+    # the lattice column of each point (for the hydrostatic start)
+    column = np.unique(np.rint(np.delete(grid, 1, axis=1) / dx), axis=0, return_inverse=True)[
+        1
+    ].ravel()
+    level = np.zeros(len(grid), np.int8)
+    for shape, L in scene.refine:
+        inside = shape.contains(grid)
+        level[inside] = np.maximum(level[inside], L)
+    # a refined lattice cell becomes the 2^(dim L) cells of its sub-lattice
+    grid, parent = refine(grid, dx, level)
+    column = column[parent]
+    level = level[parent]
+    dxi = dx / 2.0**level
     in_wall = np.zeros(len(grid), bool)
     moves = np.zeros(len(grid), bool)
     v = np.zeros_like(grid)
@@ -551,9 +605,6 @@ def build(scene: Scene, out=None):
     top = np.full(
         len(grid), -np.inf
     )  # the fluid surface above each point, for the hydrostatic start
-    column = np.unique(np.rint(np.delete(grid, 1, axis=1) / dx), axis=0, return_inverse=True)[
-        1
-    ].ravel()
     for shape in scene.fluid:
         inside = shape.contains(grid) & ~in_wall
         in_fluid |= inside
@@ -562,7 +613,7 @@ def build(scene: Scene, out=None):
         if shape.temperature is not None:
             T[inside] = shape.temperature
         surface = np.full(column.max() + 1, -np.inf)
-        np.maximum.at(surface, column[inside], grid[inside, 1] + 0.5 * dx)
+        np.maximum.at(surface, column[inside], grid[inside, 1] + 0.5 * dxi[inside])
         top[inside] = surface[column[inside]]
     if not in_fluid.any():
         raise ValueError(
@@ -580,17 +631,41 @@ def build(scene: Scene, out=None):
             "set u_ref, the largest speed you expect [m/s]"
         )
     scheme = scheme_for(p, dx, u_ref, g=tuple(g))
-    mass = p.rho0 * dx**dim
+    mass = p.rho0 * dxi**dim
+    if scene.refine:  # graded smoothing lengths, and the level interfaces relaxed
+        h = graded_h(grid, scheme.h / 2.0**level, scene.domain)
+        placed = in_fluid | in_wall
+        grid[placed] = relax(
+            grid[placed],
+            h[placed],
+            dxi[placed] ** dim,
+            np.where(in_fluid, FLUID, WALL)[placed],
+            scene.domain,
+            scheme,
+        )
+        xf = grid[in_fluid]
     rho = np.full(len(xf), p.rho0)
     if g[1] < 0:
         rho = density_from_pressure(scheme, p.rho0 * -g[1] * (top[in_fluid] - xf[:, 1]))
 
-    def heat(sel):
-        return dict(T=T[sel], k=k[sel]) if scheme.heat is not None else {}
+    def optional(sel):
+        """The optional fields: temperature, and the level and smoothing
+        length of a refined lattice."""
+        out = dict(T=T[sel], k=k[sel]) if scheme.heat is not None else {}
+        if scene.refine:
+            out.update(level=level[sel], h=h[sel])
+        return out
 
     pa = Particles.concat(
-        Particles(x=xf, v=v[in_fluid], m=mass, rho=rho, kind=FLUID, **heat(in_fluid)),
-        Particles(x=grid[in_wall], v=v[in_wall], m=mass, rho=p.rho0, kind=WALL, **heat(in_wall)),
+        Particles(x=xf, v=v[in_fluid], m=mass[in_fluid], rho=rho, kind=FLUID, **optional(in_fluid)),
+        Particles(
+            x=grid[in_wall],
+            v=v[in_wall],
+            m=mass[in_wall],
+            rho=p.rho0,
+            kind=WALL,
+            **optional(in_wall),
+        ),
     )
     planes = [s.spec for s in scene.walls if s.kind == "plane"]
     walls = (

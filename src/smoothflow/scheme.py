@@ -265,14 +265,16 @@ class Scheme:
             wall_av=WALL_AV[self.wall_av_used],
         )
 
-    def step_limits(self, u_max: float, a_max: float) -> dict[str, float]:
+    def step_limits(self, u_max: float, a_max: float, h: float | None = None) -> dict[str, float]:
         """The core's time-step limits [s], before the safety factor C: the
         acoustic (CFL) limit ``h / (c0 + |u|max)`` of Monaghan (1992) and the
-        force limit ``sqrt(h / |a|max)``; the terms add theirs
+        force limit ``sqrt(h / |a|max)``, at ``h`` (default the scheme's;
+        the finest level's at variable resolution); the terms add theirs
         (:mod:`smoothflow.physics`)."""
+        h = self.h if h is None else h
         return {
-            "acoustic": self.h / (self.c0 + u_max),
-            "force": np.sqrt(self.h / a_max) if a_max > 0 else np.inf,
+            "acoustic": h / (self.c0 + u_max),
+            "force": np.sqrt(h / a_max) if a_max > 0 else np.inf,
         }
 
     def hydrostatic_g(self, period: np.ndarray) -> np.ndarray:
@@ -292,10 +294,13 @@ class Scheme:
     kicked = ("v",)
 
     def pair_lists(self, nbrs) -> tuple:
-        """``(nbr_start, nbr_j, h, kernel id, kernel sigma)``: the neighbour
-        list and kernel arguments a pair pass takes after its particle arrays."""
+        """``(nbr_start, nbr_j, h, hv, kernel id, kernel sigma)``: the
+        neighbour list and kernel arguments a pair pass takes after its
+        particle arrays; ``hv`` are the per-particle smoothing lengths of a
+        variable-resolution run, image rows included (None: ``h`` everywhere;
+        :func:`~smoothflow._core.kernels.pair_h`)."""
         W = self.W
-        return nbrs.nbr_start, nbrs.nbr_j, self.h, W.id, W.sigma
+        return nbrs.nbr_start, nbrs.nbr_j, self.h, nbrs.h, W.id, W.sigma
 
     def pressure_and_walls(self, pa: Particles, nbrs, period, work, v=None, momentum=False) -> None:
         """EOS (seed eq. 14), then the wall model's pressure and ghost
@@ -374,6 +379,7 @@ class Scheme:
                 kind,
                 nbrs.nbr_start,
                 nbrs.nbr_j,
+                nbrs.h,
                 self.hydrostatic_g(period),
                 self.pair_params,
                 work.grad_v,
@@ -415,6 +421,7 @@ class Scheme:
                 kind,
                 nbrs.nbr_start,
                 nbrs.nbr_j,
+                nbrs.h,
                 mu,
                 self.g3,
                 self.pair_params,
@@ -434,6 +441,7 @@ class Scheme:
                     kind,
                     nbrs.nbr_start,
                     nbrs.nbr_j,
+                    nbrs.h,
                     n_wall,
                     self.pair_params,
                     work.dv_dt,

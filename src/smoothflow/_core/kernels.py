@@ -104,3 +104,20 @@ def kernel(r, h, kid, dim, sigma):
     else:
         f = 0.0
     return norm * w, f
+
+
+@nb.njit(cache=True, inline="always")
+def pair_h(h, hv, i, j):
+    """The smoothing length of pair ``(i, j)``: the scheme's ``h``, or with
+    per-particle smoothing lengths ``hv`` (variable resolution) their mean::
+
+        h_ij = (h_i + h_j) / 2
+
+    one kernel per pair, symmetric in (i, j), so ``grad_i W_ij = -grad_j
+    W_ji`` and the symmetric pair forces keep Newton's third law (Vacondio
+    et al., Comput. Methods Appl. Mech. Eng. 256, 2013, sec. 2). ``hv`` is
+    None at uniform resolution: numba then compiles the branch away.
+    """
+    if hv is None:
+        return h
+    return 0.5 * (hv[i] + hv[j])

@@ -118,11 +118,28 @@ def _r2(xs, k, xi0, xi1, xi2, dim):
     return r2
 
 
+@nb.njit(cache=True, inline="always")
+def _reach2(radius2, hv, kappa, skin, i, j):
+    """The squared search radius of pair (i, j): ``radius^2``, or with
+    per-particle smoothing lengths ``hv`` ``(kappa h_ij + skin)^2``."""
+    if hv is None:
+        return radius2
+    r = kappa * 0.5 * (hv[i] + hv[j]) + skin
+    return r * r
+
+
 @nb.njit(cache=True, parallel=True)
-def build_neighbour_list(x, n, radius, ncell, cell_of, cell_start, cell_particles, nbr_start):
+def build_neighbour_list(
+    x, n, radius, ncell, cell_of, cell_start, cell_particles, nbr_start, hv, kappa, skin
+):
     """Count pass and fill pass over the first ``n`` rows; returns ``nbr_j``
     and fills ``nbr_start`` (n + 1). ``ncell`` always has 3 entries (1 on
     axes beyond ``dim``).
+
+    With per-particle smoothing lengths ``hv`` (all rows; None: uniform) a
+    pair is kept within its own support plus skin, ``kappa h_ij + skin``
+    with ``h_ij = (h_i + h_j) / 2``; ``radius`` (the cell width) must then
+    be at least the largest of these.
 
     The positions are first copied in cell order, one array per axis, so
     that the candidates in a row of neighbouring cells are one contiguous
@@ -151,7 +168,8 @@ def build_neighbour_list(x, n, radius, ncell, cell_of, cell_start, cell_particle
         found = 0
         for b in range(r):
             for k in range(rows[b, 0], rows[b, 1]):
-                found += _r2(xs, k, xi0, xi1, xi2, dim) < radius2
+                reach2 = _reach2(radius2, hv, kappa, skin, i, cell_particles[k])
+                found += _r2(xs, k, xi0, xi1, xi2, dim) < reach2
         counts[i] = found - 1  # i itself
     nbr_start[0] = 0
     for i in range(n):
@@ -165,7 +183,7 @@ def build_neighbour_list(x, n, radius, ncell, cell_of, cell_start, cell_particle
         for b in range(r):
             for k in range(rows[b, 0], rows[b, 1]):
                 r2 = _r2(xs, k, xi0, xi1, xi2, dim)
-                if r2 < radius2:
+                if r2 < _reach2(radius2, hv, kappa, skin, i, cell_particles[k]):
                     j = cell_particles[k]
                     if j != i:
                         nbr_j[w] = j

@@ -20,7 +20,11 @@ normals from :func:`wall_normals` at each neighbour build).
 Array arguments: ``x, v (N, dim)``; ``m, rho, p (N,)``; ``kind (N,) int8``
 (0 fluid, 1 wall); ``v_visc (N, dim)`` is the velocity the viscous terms
 see (the particle velocity for fluid, the ghost velocity for Adami walls);
-``sigma (N, dim, dim)``.
+``sigma (N, dim, dim)``. After the neighbour list, ``h, hv``: the scheme's
+smoothing length and, at variable resolution, the per-particle ones (image
+rows included; None otherwise); every pair term then takes ``h_ij = (h_i +
+h_j) / 2`` (:func:`.kernels.pair_h`) in the kernel, in ``eta^2 = 0.01
+h_ij^2`` and in the delta-SPH and Monaghan terms.
 """
 
 from typing import NamedTuple
@@ -29,7 +33,7 @@ import numba as nb
 import numpy as np
 
 from ._fast import FAST
-from .kernels import kernel
+from .kernels import kernel, pair_h
 
 FLUID, WALL = 0, 1
 
@@ -196,7 +200,7 @@ def fluid_neighbours_first(kind, nbr_start, nbr_j, count):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def surface_pressure(x, m, kind, nbr_start, nbr_j, h, kid, sigma_k, rho0, surface, p, w_sum):
+def surface_pressure(x, m, kind, nbr_start, nbr_j, h, hv, kid, sigma_k, rho0, surface, p, w_sum):
     """No tension at the free surface: the kernel sum of each fluid particle
     over the rest volumes ``m_j / rho0`` (Shepard's sum, the particle itself
     included)::
@@ -212,16 +216,17 @@ def surface_pressure(x, m, kind, nbr_start, nbr_j, h, kid, sigma_k, rho0, surfac
     not a tension of the liquid, and would pull it back. Wall rows get 1.
     """
     n, dim = nbr_start.shape[0] - 1, x.shape[1]
-    w_self, _ = kernel(0.0, h, kid, dim, sigma_k)
     for i in nb.prange(n):
         if kind[i] != FLUID:
             w_sum[i] = 1.0
             continue
+        w_self, _ = kernel(0.0, pair_h(h, hv, i, i), kid, dim, sigma_k)
         s = w_self * m[i]
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
             _, _, _, r2 = separation(x, i, j)
-            w, _ = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
+            hij = pair_h(h, hv, i, j)
+            w, _ = kernel(np.sqrt(r2), hij, kid, dim, sigma_k)
             s += w * m[j]
         s /= rho0
         w_sum[i] = s
@@ -230,7 +235,7 @@ def surface_pressure(x, m, kind, nbr_start, nbr_j, h, kid, sigma_k, rho0, surfac
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def wall_normals(x, m, rho, kind, nbr_start, nbr_j, h, kid, sigma_k, n_wall):
+def wall_normals(x, m, rho, kind, nbr_start, nbr_j, h, hv, kid, sigma_k, n_wall):
     """Unit normal of each wall particle, into the fluid, from the gradient
     of the walls' own colour function::
 
@@ -253,7 +258,8 @@ def wall_normals(x, m, rho, kind, nbr_start, nbr_j, h, kid, sigma_k, n_wall):
                 if kind[j] == FLUID:
                     continue
                 d0, d1, d2, r2 = separation(x, i, j)
-                _, f = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
+                hij = pair_h(h, hv, i, j)
+                _, f = kernel(np.sqrt(r2), hij, kid, dim, sigma_k)
                 c = -f * m[j] / rho[j]  # -grad_w W_wk = -f x_wk, f < 0
                 s0 += c * d0
                 s1 += c * d1
@@ -287,7 +293,7 @@ def fill_wall_normals(x, kind, nbr_start, nbr_j, n_wall):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def wall_pairs_without_tension(x, m, rho, p, kind, nbr_start, nbr_j, h, kid, sigma_k, dv_dt):
+def wall_pairs_without_tension(x, m, rho, p, kind, nbr_start, nbr_j, h, hv, kid, sigma_k, dv_dt):
     """Takes the tension out of the fluid-wall pairs of the pressure term of
     :func:`.physics2d.momentum`: adds to ``dv_dt`` of each fluid particle i,
     over its wall neighbours j::
@@ -312,7 +318,8 @@ def wall_pairs_without_tension(x, m, rho, p, kind, nbr_start, nbr_j, h, kid, sig
             if kind[j] == FLUID or (ti == 0.0 and p[j] >= 0.0):
                 continue
             d0, d1, d2, r2 = separation(x, i, j)
-            _, f = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
+            hij = pair_h(h, hv, i, j)
+            _, f = kernel(np.sqrt(r2), hij, kid, dim, sigma_k)
             c = m[j] * f * (ti + min(p[j], 0.0) / (rho[j] * rho[j]))
             a0 += c * d0
             a1 += c * d1
@@ -321,7 +328,7 @@ def wall_pairs_without_tension(x, m, rho, p, kind, nbr_start, nbr_j, h, kid, sig
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def mirror_wall_viscosity(x, v, m, rho, kind, nbr_start, nbr_j, n_wall, prm, dv_dt):
+def mirror_wall_viscosity(x, v, m, rho, kind, nbr_start, nbr_j, hv, n_wall, prm, dv_dt):
     """Monaghan's artificial viscosity between each fluid particle i and its
     mirror image across the walls, added to ``dv_dt``: for each wall
     neighbour j with the normal ``n_j = n_wall[j]`` (:func:`wall_normals`),
@@ -339,7 +346,6 @@ def mirror_wall_viscosity(x, v, m, rho, kind, nbr_start, nbr_j, n_wall, prm, dv_
     """
     h, kid, sigma_k, alpha, beta, c0 = prm.h, prm.kid, prm.sigma_k, prm.alpha, prm.beta, prm.c0
     n, dim = nbr_start.shape[0] - 1, x.shape[1]
-    eta2 = 0.01 * h * h
     for i in nb.prange(n):
         if kind[i] != FLUID:
             continue
@@ -358,10 +364,11 @@ def mirror_wall_viscosity(x, v, m, rho, kind, nbr_start, nbr_j, n_wall, prm, dv_
                 un += (v[i, 1] - v[j, 1]) * n1
             if dim > 2:
                 un += (v[i, 2] - v[j, 2]) * n2
-            mu_ij = h * min(2.0 * un * dn, 0.0) / (r2 + eta2)
+            hij = pair_h(h, hv, i, j)
+            mu_ij = hij * min(2.0 * un * dn, 0.0) / (r2 + 0.01 * hij * hij)
             if mu_ij == 0.0:
                 continue
-            _, f = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
+            _, f = kernel(np.sqrt(r2), hij, kid, dim, sigma_k)
             pi_ij = (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (0.5 * (rho[i] + rho[j]))
             c = -m[j] * pi_ij * f * dn
             a0 += c * n0
@@ -380,6 +387,7 @@ def adami_wall(
     nbr_start,
     nbr_j,
     h,
+    hv,
     kid,
     sigma_k,
     g,
@@ -429,7 +437,8 @@ def adami_wall(
             j = nbr_j[k]
             d0, d1, d2, r2 = separation(x, i, j)
             gx = g[0] * d0 + g[1] * d1 + g[2] * d2
-            w, _ = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
+            hij = pair_h(h, hv, i, j)
+            w, _ = kernel(np.sqrt(r2), hij, kid, dim, sigma_k)
             sw += w
             sp += p[j] * w
             sg += rho[j] * gx * w
@@ -535,13 +544,14 @@ def generalised_stress(
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def shifting(x, m, rho, kind, nbr_start, nbr_j, h, kid, sigma_k, w_dx, coef, max_shift, dr):
+def shifting(x, m, rho, kind, nbr_start, nbr_j, h, hv, kid, sigma_k, w_dx, coef, max_shift, dr):
     """Particle shifting of Sun et al. (2017), for fluid rows::
 
         dr_i = -coef (2h)^2 sum_j [1 + R (W_ij / W(dx))^n] grad_i W_ij m_j / rho_j,   R = 0.2, n = 4
 
-    clipped to ``|dr_i| <= max_shift``; ``coef`` is CFL * Mach in the
-    reference. It moves particles from crowded to sparse places, which keeps
+    clipped to ``|dr_i| <= max_shift`` (times ``h_i / h`` at variable
+    resolution, as ``(2h)^2`` is ``(2 h_i)^2`` and ``W(dx)`` is taken at the
+    pair's spacing); ``coef`` is CFL * Mach in the reference. It moves particles from crowded to sparse places, which keeps
     the distribution regular without changing the velocities. Wall rows get 0.
 
     References
@@ -551,15 +561,17 @@ def shifting(x, m, rho, kind, nbr_start, nbr_j, h, kid, sigma_k, w_dx, coef, max
     R (W/W(dx))^n is Monaghan's anti-clumping term (JCP 159, 2000).
     """
     n, dim = nbr_start.shape[0] - 1, x.shape[1]
-    scale = coef * 4.0 * h * h
     for i in nb.prange(n):
         s0 = s1 = s2 = 0.0
+        hi = pair_h(h, hv, i, i)
+        scale = coef * 4.0 * hi * hi
         if kind[i] == FLUID:
             for k in range(nbr_start[i], nbr_start[i + 1]):
                 j = nbr_j[k]
                 d0, d1, d2, r2 = separation(x, i, j)
-                w, f = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
-                q = w / w_dx
+                hij = pair_h(h, hv, i, j)
+                w, f = kernel(np.sqrt(r2), hij, kid, dim, sigma_k)
+                q = w / w_dx * (hij / h) ** dim  # W(dx_ij, h_ij): dx / h is the same at every level
                 c = (1.0 + 0.2 * q * q * q * q) * f * m[j] / rho[j]
                 s0 += c * d0
                 s1 += c * d1
@@ -568,12 +580,13 @@ def shifting(x, m, rho, kind, nbr_start, nbr_j, h, kid, sigma_k, w_dx, coef, max
         s1 *= -scale
         s2 *= -scale
         norm = np.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
-        clip = max_shift / norm if norm > max_shift else 1.0
+        limit = max_shift * (hi / h)  # dx_i / dx: the finer, the shorter
+        clip = limit / norm if norm > limit else 1.0
         _put(dr, i, s0 * clip, s1 * clip, s2 * clip)
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def wall_temperature(x, m, rho, T, k, kind, nbr_start, nbr_j, h, kid, sigma_k, T_seen):
+def wall_temperature(x, m, rho, T, k, kind, nbr_start, nbr_j, h, hv, kid, sigma_k, T_seen):
     """The temperature the heat equation sees on each particle: its own
     for fluid and insulating walls; for a wall held at ``T_w = T_j`` (k > 0)
     the mirror of the fluid about it::
@@ -597,7 +610,8 @@ def wall_temperature(x, m, rho, T, k, kind, nbr_start, nbr_j, h, kid, sigma_k, T
             if kind[i] != FLUID:
                 continue
             _, _, _, r2 = separation(x, j, i)
-            w, _ = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
+            hij = pair_h(h, hv, i, j)
+            w, _ = kernel(np.sqrt(r2), hij, kid, dim, sigma_k)
             wv = w * m[i] / rho[i]
             num += wv * T[i]
             den += wv
@@ -606,7 +620,7 @@ def wall_temperature(x, m, rho, T, k, kind, nbr_start, nbr_j, h, kid, sigma_k, T
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def heat_conduction(x, m, rho, T, k, kind, nbr_start, nbr_j, h, kid, sigma_k, c_p, dT_dt):
+def heat_conduction(x, m, rho, T, k, kind, nbr_start, nbr_j, h, hv, kid, sigma_k, c_p, dT_dt):
     """Heat equation ``rho c_p dT/dt = div(k grad T)`` with the SPH
     Laplacian of Cleary & Monaghan (1999), for fluid rows::
 
@@ -626,7 +640,6 @@ def heat_conduction(x, m, rho, T, k, kind, nbr_start, nbr_j, h, kid, sigma_k, c_
     particle hydrodynamics", J. Comput. Phys. 148 (1999) 227.
     """
     n, dim = nbr_start.shape[0] - 1, x.shape[1]
-    eta2 = 0.01 * h * h
     for i in nb.prange(n):
         s = 0.0
         if kind[i] == FLUID and k[i] > 0.0:
@@ -635,7 +648,8 @@ def heat_conduction(x, m, rho, T, k, kind, nbr_start, nbr_j, h, kid, sigma_k, c_
                 if k[j] <= 0.0:
                     continue
                 _, _, _, r2 = separation(x, i, j)
-                _, f = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
+                hij = pair_h(h, hv, i, j)
+                _, f = kernel(np.sqrt(r2), hij, kid, dim, sigma_k)
                 s += (
                     m[j]
                     * k[i]
@@ -644,7 +658,7 @@ def heat_conduction(x, m, rho, T, k, kind, nbr_start, nbr_j, h, kid, sigma_k, c_
                     * (T[i] - T[j])
                     * f
                     * r2
-                    / (r2 + eta2)
+                    / (r2 + 0.01 * hij * hij)
                 )
             s *= 4.0 / (rho[i] * c_p)
         dT_dt[i] = s
@@ -704,6 +718,7 @@ def implicit_viscosity(
     nbr_start,
     nbr_j,
     h,
+    hv,
     kid,
     sigma_k,
     mu,
@@ -740,7 +755,6 @@ def implicit_viscosity(
     """
     n, dim = nbr_start.shape[0] - 1, x.shape[1]
     n_all = n + sources.shape[0]
-    eta2 = 0.01 * h * h
     nnz = nbr_j.shape[0]
     coef = np.zeros(nnz)
     diag = np.ones(n)
@@ -754,10 +768,11 @@ def implicit_viscosity(
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
             _, _, _, r2 = separation(x, i, j)
-            _, f = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
+            hij = pair_h(h, hv, i, j)
+            _, f = kernel(np.sqrt(r2), hij, kid, dim, sigma_k)
             fj = kind[j] == FLUID
             mu_p = 0.5 * (mu[i] + (mu[j] if fj else mu[i]))
-            kij = m[j] * 2.0 * mu_p * f * r2 / (rho[i] * rho[j] * (r2 + eta2))
+            kij = m[j] * 2.0 * mu_p * f * r2 / (rho[i] * rho[j] * (r2 + 0.01 * hij * hij))
             diag[i] -= dt * kij
             if fj:
                 coef[k] = dt * kij

@@ -16,7 +16,7 @@ import numba as nb
 import numpy as np
 
 from ._fast import FAST
-from .kernels import kernel
+from .kernels import kernel, pair_h
 from .physics import (
     DIFF_FOURTAKAS,
     DIFF_NONE,
@@ -38,7 +38,9 @@ def _separation(x, j, xi0, xi1):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, g, prm, grad_v, sigma, drho_dt):
+def velocity_gradient(
+    x, v, v_visc, m, rho, kind, nbr_start, nbr_j, hv, g, prm, grad_v, sigma, drho_dt
+):
     """Velocity gradient, Newtonian stress and continuity rate in one pass.
 
     Seed eq. (13) and (15)::
@@ -69,15 +71,17 @@ def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, g, prm, grad
     G. Fourtakas, J. M. Dominguez, R. Vacondio, B. D. Rogers, Comput. Fluids
     190 (2019) 346.
 
-    The scalars come in ``prm``, a :class:`.physics.PairParams`.
+    The scalars come in ``prm``, a :class:`.physics.PairParams`; ``hv``
+    are the per-particle smoothing lengths of a variable-resolution run (pairs
+    at h_ij, also in ``delta h_ij c0``), or None.
     """
     h, kid, sigma_k, visc, mu, lam = prm.h, prm.kid, prm.sigma_k, prm.visc, prm.mu, prm.lam
     diff, delta, c0, rho0 = prm.diff, prm.delta, prm.c0, prm.rho0
     wall_continuity = prm.wall_continuity
     n = nbr_start.shape[0] - 1  # the owned rows (images follow them)
-    eta2 = 0.01 * h * h
     hydro = rho0 / (c0 * c0) if diff == DIFF_FOURTAKAS else 0.0
     diffusion = delta * h * c0 if diff != DIFF_NONE else 0.0
+    eta2 = 0.01 * h * h  # uniform h (hoisted by hand: 0.01 h_ij^2 in the loop cost 12 %)
     stress = visc == VISC_STRESS
     for i in nb.prange(n):
         is_fluid = kind[i] == FLUID
@@ -94,7 +98,8 @@ def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, g, prm, grad
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
             d0, d1, r2 = _separation(x, j, xi0, xi1)
-            _, f = kernel(np.sqrt(r2), h, kid, 2, sigma_k)
+            hij = pair_h(h, hv, i, j)
+            _, f = kernel(np.sqrt(r2), hij, kid, 2, sigma_k)
             vj = m[j] / rho[j]
             w0 = d0 * f
             w1 = d1 * f
@@ -108,7 +113,8 @@ def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, g, prm, grad
             # density diffusion over fluid-fluid pairs; Fourtakas: minus rho0 g . x_ji / c0^2
             pair = fluid_i if kind[j] == FLUID else 0.0
             drho = rho[j] - rhoi + hydro * (g[0] * d0 + g[1] * d1)
-            dd -= pair * 2.0 * drho * f * r2 / (r2 + eta2) * vj
+            e2 = eta2 if hv is None else 0.01 * hij * hij  # eta^2 = 0.01 h_ij^2
+            dd -= (1.0 if hv is None else hij / h) * pair * 2.0 * drho * f * r2 / (r2 + e2) * vj
         drho_dt[i] = -rhoi * div + diffusion * dd
         grad_v[i, 0, 0] = g00
         grad_v[i, 0, 1] = g01
@@ -122,7 +128,7 @@ def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, g, prm, grad
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, mu, g, prm, dv_dt):
+def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, hv, mu, g, prm, dv_dt):
     """Acceleration of fluid particles, seed eq. (16) in symmetric form::
 
         du_i/dt = - sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad_i W_ij
@@ -174,12 +180,13 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, mu, g, prm,
     viscosity, the Morris term over all. The scalars come in ``prm``, a
     :class:`.physics.PairParams`; ``mu`` is the array of per-particle
     viscosities. ``1/rho``, ``p/rho^2`` and ``sigma/rho^2`` are taken once
-    per particle (:func:`.physics.momentum_factors`), not per pair.
+    per particle (:func:`.physics.momentum_factors`), not per pair. With
+    per-particle smoothing lengths ``hv`` (else None) every pair takes h_ij.
     """
     h, kid, sigma_k, visc = prm.h, prm.kid, prm.sigma_k, prm.visc
     alpha, beta, c0 = prm.alpha, prm.beta, prm.c0
     n = nbr_start.shape[0] - 1  # the owned rows (images follow them)
-    eta2 = 0.01 * h * h
+    eta2 = 0.01 * h * h  # uniform h (hoisted by hand, as above)
     on_fluid = 1.0 if visc == VISC_STRESS else 0.0  # stress term weight, fluid neighbour
     morris_fluid = 1.0 if visc == VISC_MORRIS else 0.0  # Morris term weight, fluid neighbour
     morris_wall = 1.0 if visc != VISC_NONE else 0.0  # Morris term weight, wall neighbour
@@ -200,13 +207,14 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, mu, g, prm,
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
             d0, d1, r2 = _separation(x, j, xi0, xi1)
-            _, f = kernel(np.sqrt(r2), h, kid, 2, sigma_k)
+            hij = pair_h(h, hv, i, j)
+            _, f = kernel(np.sqrt(r2), hij, kid, 2, sigma_k)
             mf = m[j] * f
             fluid_j = kind[j] == FLUID
-            ire = 1.0 / (r2 + eta2)
+            ire = 1.0 / (r2 + (eta2 if hv is None else 0.01 * hij * hij))
             # pressure and Monaghan viscosity (zero for receding pairs) along grad W = f x_ij
             vx = (vi0 - v[j, 0]) * d0 + (vi1 - v[j, 1]) * d1
-            mu_ij = h * min(vx, 0.0) * ire
+            mu_ij = hij * min(vx, 0.0) * ire
             w_av = 1.0 if fluid_j else wall_av
             s = -(pi_ + q[j, 1]) - w_av * (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (
                 0.5 * (rhoi + rho[j])

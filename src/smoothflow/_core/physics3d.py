@@ -8,7 +8,7 @@ import numba as nb
 import numpy as np
 
 from ._fast import FAST
-from .kernels import kernel
+from .kernels import kernel, pair_h
 from .physics import (
     DIFF_FOURTAKAS,
     DIFF_NONE,
@@ -31,15 +31,17 @@ def _separation(x, j, xi0, xi1, xi2):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, g, prm, grad_v, sigma, drho_dt):
+def velocity_gradient(
+    x, v, v_visc, m, rho, kind, nbr_start, nbr_j, hv, g, prm, grad_v, sigma, drho_dt
+):
     """:func:`.physics2d.velocity_gradient` for ``dim = 3``."""
     h, kid, sigma_k, visc, mu, lam = prm.h, prm.kid, prm.sigma_k, prm.visc, prm.mu, prm.lam
     diff, delta, c0, rho0 = prm.diff, prm.delta, prm.c0, prm.rho0
     wall_continuity = prm.wall_continuity
     n = nbr_start.shape[0] - 1  # the owned rows (images follow them)
-    eta2 = 0.01 * h * h
     hydro = rho0 / (c0 * c0) if diff == DIFF_FOURTAKAS else 0.0
     diffusion = delta * h * c0 if diff != DIFF_NONE else 0.0
+    eta2 = 0.01 * h * h  # uniform h (hoisted by hand: 0.01 h_ij^2 in the loop cost 12 %)
     stress = visc == VISC_STRESS
     for i in nb.prange(n):
         is_fluid = kind[i] == FLUID
@@ -56,7 +58,8 @@ def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, g, prm, grad
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
             d0, d1, d2, r2 = _separation(x, j, xi0, xi1, xi2)
-            _, f = kernel(np.sqrt(r2), h, kid, 3, sigma_k)
+            hij = pair_h(h, hv, i, j)
+            _, f = kernel(np.sqrt(r2), hij, kid, 3, sigma_k)
             vj = m[j] / rho[j]
             w0 = d0 * f
             w1 = d1 * f
@@ -76,7 +79,8 @@ def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, g, prm, grad
             g22 += u2 * w2
             pair = fluid_i if kind[j] == FLUID else 0.0
             drho = rho[j] - rhoi + hydro * (g[0] * d0 + g[1] * d1 + g[2] * d2)
-            dd -= pair * 2.0 * drho * f * r2 / (r2 + eta2) * vj
+            e2 = eta2 if hv is None else 0.01 * hij * hij  # eta^2 = 0.01 h_ij^2
+            dd -= (1.0 if hv is None else hij / h) * pair * 2.0 * drho * f * r2 / (r2 + e2) * vj
         drho_dt[i] = -rhoi * div + diffusion * dd
         grad_v[i, 0, 0] = g00
         grad_v[i, 0, 1] = g01
@@ -98,14 +102,14 @@ def velocity_gradient(x, v, v_visc, m, rho, kind, nbr_start, nbr_j, g, prm, grad
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, mu, g, prm, dv_dt):
+def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, hv, mu, g, prm, dv_dt):
     """:func:`.physics2d.momentum` for ``dim = 3`` (term choices as in
     :func:`.physics2d.momentum`).
     """
     h, kid, sigma_k, visc = prm.h, prm.kid, prm.sigma_k, prm.visc
     alpha, beta, c0 = prm.alpha, prm.beta, prm.c0
     n = nbr_start.shape[0] - 1  # the owned rows (images follow them)
-    eta2 = 0.01 * h * h
+    eta2 = 0.01 * h * h  # uniform h (hoisted by hand, as above)
     on_fluid = 1.0 if visc == VISC_STRESS else 0.0
     morris_fluid = 1.0 if visc == VISC_MORRIS else 0.0
     morris_wall = 1.0 if visc != VISC_NONE else 0.0
@@ -128,12 +132,13 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, mu, g, prm,
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
             d0, d1, d2, r2 = _separation(x, j, xi0, xi1, xi2)
-            _, f = kernel(np.sqrt(r2), h, kid, 3, sigma_k)
+            hij = pair_h(h, hv, i, j)
+            _, f = kernel(np.sqrt(r2), hij, kid, 3, sigma_k)
             mf = m[j] * f
             fluid_j = kind[j] == FLUID
-            ire = 1.0 / (r2 + eta2)
+            ire = 1.0 / (r2 + (eta2 if hv is None else 0.01 * hij * hij))
             vx = (vi0 - v[j, 0]) * d0 + (vi1 - v[j, 1]) * d1 + (vi2 - v[j, 2]) * d2
-            mu_ij = h * min(vx, 0.0) * ire
+            mu_ij = hij * min(vx, 0.0) * ire
             w_av = 1.0 if fluid_j else wall_av
             s = -(pi_ + q[j, 1]) - w_av * (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (
                 0.5 * (rhoi + rho[j])

@@ -95,7 +95,7 @@ class HeatConduction(Term):
         if self._chi is None:
             k = float(pa.k[pa.fluid].max()) if pa.fluid.any() else 0.0
             self._chi = self.heat.diffusivity(model.scheme.rho0, k)
-        return {"thermal": 0.125 * model.scheme.h**2 / self._chi if self._chi > 0 else np.inf}
+        return {"thermal": 0.125 * model.h_min**2 / self._chi if self._chi > 0 else np.inf}
 
     def rates(self, model) -> None:
         pa, work = model.particles, model.work

@@ -43,7 +43,7 @@ class ViscousLimit(Term):
         if self.variable and model.particles.fluid.any():
             mu = model.work.mu[model.particles.fluid]
             nu = max(nu, float(mu.max()) / model.scheme.rho0)
-        return {"viscous": 0.125 * model.scheme.h**2 / nu if nu > 0 else np.inf}
+        return {"viscous": 0.125 * model.h_min**2 / nu if nu > 0 else np.inf}
 
 
 class ImplicitViscosity(Term):

@@ -10,14 +10,14 @@ import numba as nb
 import numpy as np
 
 from .._core._fast import FAST
-from .._core.kernels import kernel
+from .._core.kernels import kernel, pair_h
 from .._core.physics import FLUID, separation
 from .._core.update import axpy
 from .term import Term
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def xsph_velocity(x, v, m, rho, kind, nbr_start, nbr_j, h, kid, sigma_k, eps, dv):
+def xsph_velocity(x, v, m, rho, kind, nbr_start, nbr_j, h, hv, kid, sigma_k, eps, dv):
     """The XSPH correction of the drift velocity, for fluid rows::
 
         dv_i = eps sum_j m_j / rho_ij (v_j - v_i) W_ij,   rho_ij = (rho_i + rho_j) / 2
@@ -42,7 +42,8 @@ def xsph_velocity(x, v, m, rho, kind, nbr_start, nbr_j, h, kid, sigma_k, eps, dv
                 if kind[j] != FLUID or j == i:
                     continue
                 _, _, _, r2 = separation(x, i, j)
-                w, _ = kernel(np.sqrt(r2), h, kid, dim, sigma_k)
+                hij = pair_h(h, hv, i, j)
+                w, _ = kernel(np.sqrt(r2), hij, kid, dim, sigma_k)
                 c = w * 2.0 * m[j] / (rho[i] + rho[j])
                 s0 += c * (v[j, 0] - v[i, 0])
                 if dim > 1:
