@@ -473,6 +473,187 @@ def hydrostatic(quick: bool, out: Path) -> list[Metric]:
     return rows
 
 
+# ---------------------------------------------------- refined hydrostatic
+#: the refined tank: water depth [m], the zone of level 1 (lo, hi) [m], the
+#: x of the bottom pressure readings (coarse, in the zone, coarse), the run's
+#: end and the averaging window of the bottom pressure [s]
+REFINED_H, REFINED_ZONE = 0.5, ([0.3, 0.1], [0.7, 0.35])
+REFINED_X, REFINED_END, REFINED_WINDOW = (0.15, 0.5, 0.85), 1.0, 0.5
+
+
+def _refined_tank(dx: float, refine: bool, end: float) -> dict:
+    """A 1 m wide tank of water 0.5 m deep at rest (scene of spacing
+    ``dx``), with the level-1 zone :data:`REFINED_ZONE` or without it."""
+    pad = 3 * dx
+    return {
+        "dim": 2,
+        "dx": dx,
+        "name": "refined tank" if refine else "tank",
+        "domain": {"lo": [-pad - dx, -pad - dx], "hi": [1.0 + pad + dx, 0.8]},
+        "numerics": {"end_time": end, "output_interval": 0.0},
+        "fluid": [{"box": {"lo": [0.0, 0.0], "hi": [1.0, REFINED_H]}}],
+        "wall": [
+            {
+                "polyline": {
+                    "points": [[0.0, 0.8], [0.0, 0.0], [1.0, 0.0], [1.0, 0.8]],
+                    "thickness": pad,
+                }
+            }
+        ],
+        "refine": (
+            [{"box": {"lo": REFINED_ZONE[0], "hi": REFINED_ZONE[1]}, "level": 1}] if refine else []
+        ),
+    }
+
+
+def refined_hydrostatic(quick: bool, out: Path) -> list[Metric]:
+    """Variable resolution at rest: the tank with a zone of half the
+    spacing inside the water (quick: dx = H/10, full: H/20; the zone then
+    holds spacing H/20 or H/40), to t = 1 s, against rho g H and
+    against the same tank at the zone's spacing everywhere (the
+    uniform-fine run). Targets: the bottom pressure at x = 0.15, 0.5 (under
+    the zone) and 0.85 m, each the mean over the last 0.5 s, within 2 % of
+    rho g H, and the largest fluid speed of the run below 2e-2 sqrt(g H):
+    the quick tolerances of ``hydrostatic`` (the column has not settled in
+    1 s). Reported: the uniform-fine run's speed and the ratio of the two,
+    which we aim to bring to 2 or less (the level interfaces adding at most
+    as much noise as the fine spacing has) and which is above it today
+    (4.0 at H/dx = 10; 6.3 at H/dx = 20 to t = 0.5 s and 1.2 to 1 s, when
+    the uniform-fine run's own speed has grown: measured); the largest initial fluid
+    acceleration below 0.4 m, which gravity balances (an error; the theory
+    page's table has it without grading and relaxation). The particle
+    counts."""
+    from ..diagnostics import interpolate
+    from ..particles import FLUID, WALL
+    from ..scene import build, load
+
+    dx, end = REFINED_H / (10 if quick else 20), REFINED_END
+    scale = 1000.0 * 9.81 * REFINED_H
+    pts = np.array([[x, 0.0] for x in REFINED_X])
+    runs = {}
+    for refine, spacing in ((True, dx), (False, dx / 2)):
+        sim = build(load(_refined_tank(spacing, refine, end), _scene_sets()))
+        pa = sim.particles
+        below = pa.fluid & (pa.x[:, 1] < 0.4)
+        a0 = np.linalg.norm(sim.model.rhs()["dv_dt"][below], axis=1).max()
+        speeds, bottom = [], []
+        sim.add_callback(
+            lambda s: speeds.append(
+                (s.t, np.linalg.norm(s.particles.v[s.particles.fluid], axis=1).max())
+            ),
+            0.02,
+        )
+        sim.add_callback(
+            lambda s: bottom.append(
+                interpolate(s.particles, pts, s.particles.p, s.scheme.W, s.scheme.h, (FLUID, WALL))
+            ),
+            TimeInterval(0.05, start=end - REFINED_WINDOW),
+        )
+        wall = _timed(sim)
+        runs[refine] = dict(
+            sim=sim, a0=a0, speeds=np.array(speeds), bottom=np.mean(bottom, 0), wall=wall
+        )
+    ref, fine = runs[True], runs[False]
+    e_p = np.abs(ref["bottom"] / scale - 1).max()
+    u_ref, u_fine = ref["speeds"][:, 1].max(), fine["speeds"][:, 1].max()
+    n_ref, n_fine = int(ref["sim"].particles.fluid.sum()), int(fine["sim"].particles.fluid.sum())
+    resl = f"H/dx={REFINED_H / dx:g}, level 1 zone"
+    resf = f"H/dx={REFINED_H / dx * 2:g} uniform"
+    gh = np.sqrt(9.81 * REFINED_H)
+    rows = [
+        Metric(
+            "refined_hydrostatic",
+            f"max over x of |mean p_bottom (last {REFINED_WINDOW:g} s) - rho g H| / rho g H",
+            e_p,
+            0.02,
+            e_p < 0.02,
+            resl,
+            ref["wall"],
+        ),
+        Metric(
+            "refined_hydrostatic",
+            "max|u| of the run / sqrt(g H)",
+            u_ref / gh,
+            0.02,
+            u_ref / gh < 0.02,
+            resl,
+            ref["wall"],
+        ),
+        Metric(
+            "refined_hydrostatic",
+            "max|u| of the run / that of the uniform-fine run (aim: <= 2)",
+            u_ref / u_fine,
+            np.nan,
+            None,
+            resl,
+            0,
+        ),
+        Metric(
+            "refined_hydrostatic",
+            "max|u| of the run / sqrt(g H)",
+            u_fine / gh,
+            np.nan,
+            None,
+            resf,
+            0,
+        ),
+        Metric(
+            "refined_hydrostatic",
+            "initial max|a| below 0.4 m / g",
+            ref["a0"] / 9.81,
+            np.nan,
+            None,
+            resl,
+            0,
+        ),
+        Metric(
+            "refined_hydrostatic",
+            "initial max|a| below 0.4 m / g",
+            fine["a0"] / 9.81,
+            np.nan,
+            None,
+            resf,
+            0,
+        ),
+        Metric(
+            "refined_hydrostatic",
+            f"fluid particles / uniform-fine ({n_ref} / {n_fine})",
+            n_ref / n_fine,
+            np.nan,
+            None,
+            resl,
+            0,
+        ),
+    ]
+    plt = pyplot()
+    fig, (ax, ax_u) = plt.subplots(1, 2, figsize=(11, 4.2), dpi=110)
+    pa = ref["sim"].particles
+    f = pa.fluid
+    sc = ax.scatter(
+        pa.x[f, 0],
+        pa.x[f, 1],
+        c=np.linalg.norm(pa.v[f], axis=1) / gh,
+        s=4 / 2.0 ** pa.level[f],
+        cmap="viridis",
+    )
+    fig.colorbar(sc, ax=ax, label=f"|u| / sqrt(g H) at t = {end:g} s")
+    ax.add_patch(
+        plt.Rectangle(
+            REFINED_ZONE[0], *np.subtract(REFINED_ZONE[1], REFINED_ZONE[0]), fill=False, ls="--"
+        )
+    )
+    ax.set_aspect("equal")
+    ax.set(xlabel="x [m]", ylabel="y [m]", title="refined tank (dashed: level 1 zone)")
+    for run, label in ((ref, resl), (fine, resf)):
+        ax_u.semilogy(run["speeds"][:, 0], run["speeds"][:, 1] / gh, label=label)
+    ax_u.set(xlabel="t [s]", ylabel="max fluid speed / sqrt(g H)")
+    ax_u.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "refined_hydrostatic.png")
+    plt.close(fig)
+    return rows
+
+
 # ---------------------------------------------------------- non-Newtonian
 #: the channel of the Poiseuille cases (L = 1 mm, rho0 = 1000, F = 1e-4 m/s^2):
 #: the driving pressure gradient rho0 F [Pa/m] and the half-width [m]
@@ -1704,6 +1885,7 @@ CASES = {
     "taylor_green": taylor_green,
     "hydrostatic": hydrostatic,
     "hydrostatic_long": hydrostatic_long,
+    "refined_hydrostatic": refined_hydrostatic,
     "power_law": power_law,
     "bingham": bingham,
     "carreau": carreau,
@@ -1766,6 +1948,7 @@ CHOICES = {
     "taylor_green": "alpha = 0; particle shifting sun2017; c0 = 20 U (Mach 0.05); Morris judged, stress reported; mu from Re",
     "hydrostatic": "default scheme with c0 = 20 sqrt(2 g H) (Mach 0.05)",
     "hydrostatic_long": "default scheme and c0 (Mach 0.1), blow-up guard on; end time set for the step count",
+    "refined_hydrostatic": "a scene with a [[refine]] zone of level 1 inside the water; default scheme and c0",
     "power_law": "seed stress form with mu(gamma_dot); alpha = 0; the Poiseuille channel; n = 0.5 capped at 10 mu_wall",
     "bingham": "Papanastasiou m = 50 mu_p / tau0; alpha = 0; the Poiseuille channel",
     "carreau": "seed stress form with mu(gamma_dot); alpha = 0; reference: 1D finite differences, 400 cells",
