@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import reference_sph as ref
 
-from smoothflow import scene
+from smoothflow import render, scene
 from smoothflow.checkpoint import read
 from smoothflow.domain import Domain
 from smoothflow.geometry import lattice, refine
@@ -109,8 +109,8 @@ def test_relaxation_removes_the_kernel_gradient_error_at_a_level_interface():
 def test_refined_scene_particles_and_their_outputs(tmp_path):
     """A refined zone: level-1 particles have a quarter of the mass, the
     fluid mass is the unrefined scene's to round-off (sub-cells tile their
-    parents), h and level reach the snapshots, and a checkpoint keeps
-    them."""
+    parents), h and level reach the snapshots, a checkpoint keeps them,
+    and a render by level draws the fine particles at half the size."""
     sim = scene.build(scene.load(TANK), out=tmp_path)
     pa = sim.particles
     plain = scene.build(scene.load(TANK.split("[[refine]]")[0]))
@@ -128,6 +128,9 @@ def test_refined_scene_particles_and_their_outputs(tmp_path):
     assert {"h", "level"} <= names
     saved = read(sorted((tmp_path / "checkpoints").glob("*.h5"))[-1])[0]["particles"]
     np.testing.assert_array_equal(np.sort(saved["h"]), np.sort(sim.particles.h))
+    frame = render.load_frames(render.snapshots(tmp_path), "level")[0][-1]
+    assert set(np.unique(frame.values)) == {0, 1}
+    np.testing.assert_array_equal(frame.fluid_scale, 0.5**frame.values)
 
 
 def test_refine_zone_errors_name_the_key():

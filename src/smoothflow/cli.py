@@ -414,7 +414,7 @@ def main(argv=None) -> int:
     rend.add_argument(
         "--field",
         default="speed",
-        help="speed (default), pressure, density, vorticity or temperature",
+        help="speed (default), pressure, density, vorticity, temperature or level",
     )
     rend.add_argument(
         "--format",

@@ -32,6 +32,7 @@ FIELDS = {
     "density": ("kg/m^3", "berlin", "coolwarm"),
     "vorticity": ("1/s", "berlin", "coolwarm"),
     "temperature": ("K", "inferno", "inferno"),
+    "level": ("", "viridis", "viridis"),
 }
 FORMATS = ("mp4", "gif", "png")
 WALL_COLOUR = "0.82"
@@ -162,6 +163,8 @@ def field_values(fields: dict, attrs: dict, field: str) -> np.ndarray:
         return fields["rho"][fluid]
     if field == "temperature":
         return fields["T"][fluid]
+    if field == "level":
+        return fields["level"][fluid] if "level" in fields else np.zeros(fluid.sum())
     domain = Domain(attrs["lo"], attrs["hi"], attrs["periodic"]) if "periodic" in attrs else None
     return vorticity(
         fields["x"][fluid],
@@ -181,7 +184,7 @@ def colour_limits(field: str, values: np.ndarray, rho0: float) -> tuple[float, f
     of temperature."""
     if values.size == 0:
         return 0.0, 1.0
-    if field == "temperature":
+    if field in ("temperature", "level"):
         lo, hi = values.min(), values.max()
     elif field == "vorticity":
         half = np.percentile(np.abs(values), 99)
@@ -203,12 +206,16 @@ def colour_limits(field: str, values: np.ndarray, rho0: float) -> tuple[float, f
 @dataclass
 class Frame:
     """What one frame draws: in-plane positions (N, 2) of the fluid and wall
-    particles shown, the fluid's values and the snapshot's time."""
+    particles shown, the fluid's values, the snapshot's time and, at
+    variable resolution, each shown particle's spacing over dx (fluid,
+    walls; 1 otherwise)."""
 
     fluid_xy: np.ndarray
     values: np.ndarray
     wall_xy: np.ndarray
     t: float
+    fluid_scale: np.ndarray | float = 1.0
+    wall_scale: np.ndarray | float = 1.0
 
 
 def load_frames(files: list[Path], field: str) -> tuple[list[Frame], dict, np.ndarray, str]:
@@ -238,12 +245,15 @@ def load_frames(files: list[Path], field: str) -> tuple[list[Frame], dict, np.nd
             if box is None
             else np.array([np.minimum(box[0], lo_hi[0]), np.maximum(box[1], lo_hi[1])])
         )
+        scale = 0.5 ** fields["level"] if "level" in fields else np.ones(len(x))
         frames.append(
             Frame(
                 xy[fluid & shown].astype(np.float32),
                 values.astype(np.float32),
                 xy[~fluid & shown].astype(np.float32),
                 float(attrs["t"]),
+                scale[fluid & shown],
+                scale[~fluid & shown],
             )
         )
     note = "" if z_slice is None else f" (slice z = {z_slice:.3g} m, viewed along z)"
@@ -297,6 +307,7 @@ class Painter:
         # points^2 of a disc whose area is the particle's dx^2 (diameter 1.13 dx): neighbours overlap a
         # little, so the fluid looks continuous and a disc's extent still shows its particle's
         size = (2 / np.sqrt(np.pi) * dx * aw * 72.0 / span[0]) ** 2
+        self.size = size
         unit, cmap, fallback = FIELDS[field]
         cmap = cmap if cmap in matplotlib.colormaps else fallback
         empty = np.zeros((0, 2))
@@ -312,13 +323,15 @@ class Painter:
             linewidths=0,
         )
         bar = self.fig.colorbar(self.fluid, cax=cax, extend=extend)
-        bar.set_label(f"{field} [{unit}]")
+        bar.set_label(f"{field} [{unit}]" if unit else field)
 
     def __call__(self, frame: Frame, decimals: int = 3) -> np.ndarray:
         """The frame as an RGB array (height, width, 3) of uint8, its time
         stamp with ``decimals`` digits after the point."""
         self.walls.set_offsets(frame.wall_xy)
         self.fluid.set_offsets(frame.fluid_xy)
+        self.walls.set_sizes(np.broadcast_to(self.size * frame.wall_scale**2, len(frame.wall_xy)))
+        self.fluid.set_sizes(np.broadcast_to(self.size * frame.fluid_scale**2, len(frame.fluid_xy)))
         self.fluid.set_array(frame.values)
         self.stamp.set_text(f"t = {frame.t:.{decimals}f} s")
         self.canvas.draw()
