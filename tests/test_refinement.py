@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import reference_sph as ref
 
-from smoothflow import render, scene
+from smoothflow import preflight, render, scene
 from smoothflow.checkpoint import read
 from smoothflow.domain import Domain
 from smoothflow.geometry import lattice, refine
@@ -131,6 +131,27 @@ def test_refined_scene_particles_and_their_outputs(tmp_path):
     frame = render.load_frames(render.snapshots(tmp_path), "level")[0][-1]
     assert set(np.unique(frame.values)) == {0, 1}
     np.testing.assert_array_equal(frame.fluid_scale, 0.5**frame.values)
+
+
+def test_a_zone_narrower_than_its_graded_transition_is_warned_about():
+    """The test tank's zone (8 x 4 coarse spacings) is narrower than twice
+    the transition (10 dx): no level-1 particle reaches h / 2, and the
+    pre-run checks say so; a zone 43 spacings wide in a 3 m tank does
+    not warn."""
+    narrow = preflight.warnings(scene.build(scene.load(TANK)))
+    assert any("refinement level 1" in w and "make the zone larger" in w for w in narrow)
+    wide = TANK.replace("hi = [1.15, 0.8]", "hi = [3.15, 0.8]").replace(
+        "box = { lo = [0.0, 0.0], hi = [1.0, 0.5] }", "box = { lo = [0.0, 0.0], hi = [3.0, 0.5] }"
+    )
+    wide = wide.replace("[1.0, 0.8], [1.0, 0.0]", "[3.0, 0.8], [3.0, 0.0]").replace(
+        "box = { lo = [0.3, 0.1], hi = [0.7, 0.3] }",
+        "box = { lo = [-0.15, -0.15], hi = [2.0, 0.8] }",
+    )
+    sim = scene.build(scene.load(wide))
+    pa = sim.particles
+    assert np.any(pa.level[pa.fluid] == 0)
+    assert np.isclose(pa.h[pa.fluid].min(), sim.scheme.h / 2)
+    assert not any("refinement level" in w for w in preflight.warnings(sim))
 
 
 def test_refine_zone_errors_name_the_key():

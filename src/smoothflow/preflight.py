@@ -79,7 +79,8 @@ def output_problems(sim) -> list[str]:
 def warnings(sim) -> list[str]:
     """Doubts about the set-up, each with its numbers: Mach number above
     0.1, h/dx outside the kernel's usual range, too few particles across the
-    fluid, a fixed dt above the acoustic limit, fluid overlapping walls."""
+    fluid, a fixed dt above the acoustic limit, fluid overlapping walls, a
+    refinement zone too narrow for its level."""
     sc, pa, out = sim.scheme, sim.particles, []
     if sc.u_ref > 0 and sc.u_ref / sc.c0 > 0.1:
         out.append(
@@ -115,6 +116,29 @@ def warnings(sim) -> list[str]:
             )
     if dx > 0:
         out += _overlaps(sim, dx)
+    if "refine" in pa.groups:
+        out += _graded(pa, sc.h)
+    return out
+
+
+def _graded(pa, h: float) -> list[str]:
+    """Refinement levels none of whose fluid particles reaches the level's
+    own smoothing length ``h / 2^L``: the zone is narrower than twice the
+    graded transition (:func:`smoothflow.refinement.graded_h`), so its
+    particles have the finer spacing but hardly a finer kernel."""
+    from .refinement import H_SLOPE
+
+    out = []
+    for L in np.unique(pa.level[pa.fluid]):
+        own = h / 2.0**L
+        hs = pa.h[pa.fluid & (pa.level == L)]
+        if L > 0 and hs.min() > own * (1 + 1e-9):
+            out.append(
+                f"no fluid particle of refinement level {L} reaches its smoothing length h / 2^{L} = "
+                f"{own:.3g} m (theirs: {hs.min():.3g}..{hs.max():.3g} m): its zone is narrower "
+                f"than twice the graded transition of {(h - own) / H_SLOPE:.3g} m, so it gives the "
+                f"finer spacing but hardly a finer kernel; make the zone larger"
+            )
     return out
 
 
