@@ -25,7 +25,7 @@ from smoothflow.timestep import CFL
 
 #: a dam break small enough to run in a few seconds and long enough to interrupt
 SMALL = ["--set", "resolution=20", "--set", "end_time=0.6", "--set", "checkpoint_steps=50"]
-#: fixed dt 22x the acoustic limit 0.25 h / c0 of the resolution-8 dam break
+#: fixed dt 18x the acoustic limit 0.3 h / c0 of the resolution-8 dam break
 UNSTABLE = [
     "--set",
     "resolution=8",

@@ -79,7 +79,7 @@ def relax(
     rule's error changes with the spacing), and in the symmetric pressure
     term a field of uniform p then pushes with ``2 p E_i / rho``: a tank at
     rest accelerates at up to several g there. Relaxing the particles the
-    way SPH codes pack complex geometries (Zhu, Zhang & Adams 2021 in
+    way SPH codes pack complex geometries (Zhu et al. 2021 in
     SPHinXsys; Colagrossi et al. 2012) removes it before the run. Only
     fluid particles within two supports of a particle of another h move,
     and none within a coarse support of a free surface (a fluid particle

@@ -12,8 +12,10 @@ from dataclasses import dataclass
 #: 10^5 steps at every C up to 0.8; but at C = 0.4 the Buchner impact at
 #: H/dx = 40 compresses the fluid past the guard's 10 % (T = 2.54), which at
 #: C = 0.25 it does not (8.6 %), and at C = 0.35 the quick suite's Buchner
-#: plateau (H/dx = 20) misses its tolerance (0.112 against 0.1)
-CFL = 0.25
+#: plateau (H/dx = 20) misses its tolerance (0.112 against 0.1). At C = 0.3
+#: the full suite keeps every verdict of 0.25 and the Buchner plateau passes
+#: (1.2 % against 5.5 %): the default, 1.2x fewer steps than 0.25
+CFL = 0.3
 
 
 @dataclass(frozen=True)
