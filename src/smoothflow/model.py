@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._core.update import fluid_extremes, wrap_periodic
+from .diagnostics import particle_h
 from .domain import Domain
 from .fields import of_role
 from .integrators import INTEGRATORS
@@ -219,9 +220,7 @@ class Model:
     def _build_neighbours(self, x: np.ndarray) -> None:
         """The neighbour build, with the particles' own smoothing lengths
         in a variable-resolution run."""
-        pa = self.particles
-        h = pa.h if "refine" in pa.groups else None
-        self.neighbours.build(x, h, self.scheme.W.kappa)
+        self.neighbours.build(x, particle_h(self.particles, None), self.scheme.W.kappa)
 
     def in_box(self) -> Particles:
         """The particles with positions wrapped into the box on periodic axes
@@ -263,7 +262,7 @@ class Model:
     def pair_lists(self) -> tuple:
         """``(nbr_start, nbr_j, h, hv, kernel id, kernel sigma)``: the
         neighbour list and kernel arguments a term's pair pass takes after its
-        particle arrays (:meth:`Scheme.pair_lists`) (the list must be valid for the positions, and the arrays
+        particle arrays (:meth:`Scheme.pair_lists`; the list must be valid for the positions, and the arrays
         :meth:`extended`)."""
         return self.scheme.pair_lists(self.neighbours)
 
