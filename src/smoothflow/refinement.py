@@ -43,10 +43,10 @@ def graded_h(x: np.ndarray, h: np.ndarray, domain: Domain, slope: float = H_SLOP
         return h.copy()
     nbrs = CellList(domain, reach)  # beyond reach, h_j - slope r <= min(h): no say
     nbrs.build(x)
-    rows = np.repeat(np.arange(len(x)), np.diff(nbrs.nbr_start))
+    rows, j = pairs(nbrs, len(x))
     r = np.linalg.norm(x[rows] - nbrs.halo.append("x", x)[nbrs.nbr_j], axis=1)
     out = h.copy()
-    np.maximum.at(out, rows, h[owner_of(nbrs, len(x))[nbrs.nbr_j]] - slope * r)
+    np.maximum.at(out, rows, h[j] - slope * r)
     return out
 
 
@@ -98,28 +98,34 @@ def relax(
     nbrs = CellList(domain, scheme.support)
     kappa = scheme.W.kappa
     fluid = kind == FLUID
-    nbrs.build(x, level_h, kappa)
-    halo = nbrs.halo
     n = len(x)
-    rows = np.repeat(np.arange(n), np.diff(nbrs.nbr_start))
-    j = owner_of(nbrs, n)[nbrs.nbr_j]
+
+    def extended():
+        halo = nbrs.halo
+        return halo.append("x", x), halo.append("V", volume), halo.append("kind", kind)
+
+    def with_neighbours(mask):
+        """``mask`` or a neighbour in the current list marked."""
+        rows, j = pairs(nbrs, n)
+        out = mask.copy()
+        np.logical_or.at(out, rows, mask[j])
+        return out
+
     # the transition band: a neighbour of another h, or a neighbour of such a particle
+    nbrs.build(x, level_h, kappa)
+    rows, j = pairs(nbrs, n)
     mixed = np.zeros(n, bool)
     np.logical_or.at(mixed, rows, level_h[j] != level_h[rows])
-    band = mixed.copy()
-    np.logical_or.at(band, rows, mixed[j])
+    band = with_neighbours(mixed)
     # free-surface particles (kernel sum at the coarse h below SURFACE_SUM) and
     # their neighbours at the coarse h stay: their supports are cut by the surface
     nbrs.build(x, None)
-    xe, Ve, ke = halo.append("x", x), halo.append("V", volume), halo.append("kind", kind)
+    xe, Ve, ke = extended()
     w_sum = np.empty(n)
     core.surface_pressure(  # w_sum = sum_j V_j W_ij (rho0 = 1; p untouched)
         xe, Ve, ke, *scheme.pair_lists(nbrs), 1.0, -1.0, np.zeros(len(xe)), w_sum
     )
-    rows = np.repeat(np.arange(n), np.diff(nbrs.nbr_start))
-    near_surface = fluid & (w_sum < SURFACE_SUM)
-    np.logical_or.at(near_surface, rows, near_surface[owner_of(nbrs, n)[nbrs.nbr_j]])
-    movable = fluid & band & ~near_surface
+    movable = fluid & band & ~with_neighbours(fluid & (w_sum < SURFACE_SUM))
     if not movable.any():
         return x
     dr = np.zeros_like(x)
@@ -127,8 +133,7 @@ def relax(
     wrap = period > 0
     for _ in range(iterations):
         nbrs.build(x, level_h, kappa)
-        halo = nbrs.halo
-        xe, Ve, ke = halo.append("x", x), halo.append("V", volume), halo.append("kind", kind)
+        xe, Ve, ke = extended()
         core.shifting(  # w_dx = inf: no anti-clumping term
             xe,
             Ve,
@@ -145,7 +150,8 @@ def relax(
     return x
 
 
-def owner_of(nbrs: CellList, n: int) -> np.ndarray:
-    """The owned particle of each row of a list over ``n`` particles and its
-    periodic images."""
-    return np.concatenate([np.arange(n), nbrs.halo.sources]).astype(np.int64)
+def pairs(nbrs: CellList, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(i, j)`` of every pair in a list over ``n`` particles, ``j`` the
+    owned particle of each neighbour row (an image's source)."""
+    owner = np.concatenate([np.arange(n), nbrs.halo.sources]).astype(np.int64)
+    return np.repeat(np.arange(n), np.diff(nbrs.nbr_start)), owner[nbrs.nbr_j]

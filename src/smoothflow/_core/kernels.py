@@ -121,3 +121,13 @@ def pair_h(h, hv, i, j):
     if hv is None:
         return h
     return 0.5 * (hv[i] + hv[j])
+
+
+@nb.njit(cache=True, inline="always")
+def pair_eta2(eta2, hv, hij):
+    """``eta^2 = 0.01 h_ij^2`` of the pair terms' ``1 / (r^2 + eta^2)``:
+    ``eta2``, taken once per pass, at uniform resolution (computing it per
+    pair there cost 12 % of the momentum pass: LLVM kept it in the loop)."""
+    if hv is None:
+        return eta2
+    return 0.01 * hij * hij

@@ -16,7 +16,7 @@ import numba as nb
 import numpy as np
 
 from ._fast import FAST
-from .kernels import kernel, pair_h
+from .kernels import kernel, pair_eta2, pair_h
 from .physics import (
     DIFF_FOURTAKAS,
     DIFF_NONE,
@@ -81,7 +81,7 @@ def velocity_gradient(
     n = nbr_start.shape[0] - 1  # the owned rows (images follow them)
     hydro = rho0 / (c0 * c0) if diff == DIFF_FOURTAKAS else 0.0
     diffusion = delta * h * c0 if diff != DIFF_NONE else 0.0
-    eta2 = 0.01 * h * h  # uniform h (hoisted by hand: 0.01 h_ij^2 in the loop cost 12 %)
+    eta2 = 0.01 * h * h  # at uniform h (kernels.pair_eta2)
     stress = visc == VISC_STRESS
     for i in nb.prange(n):
         is_fluid = kind[i] == FLUID
@@ -113,7 +113,7 @@ def velocity_gradient(
             # density diffusion over fluid-fluid pairs; Fourtakas: minus rho0 g . x_ji / c0^2
             pair = fluid_i if kind[j] == FLUID else 0.0
             drho = rho[j] - rhoi + hydro * (g[0] * d0 + g[1] * d1)
-            e2 = eta2 if hv is None else 0.01 * hij * hij  # eta^2 = 0.01 h_ij^2
+            e2 = pair_eta2(eta2, hv, hij)
             dd -= (1.0 if hv is None else hij / h) * pair * 2.0 * drho * f * r2 / (r2 + e2) * vj
         drho_dt[i] = -rhoi * div + diffusion * dd
         grad_v[i, 0, 0] = g00
@@ -186,7 +186,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, hv, mu, g, 
     h, kid, sigma_k, visc = prm.h, prm.kid, prm.sigma_k, prm.visc
     alpha, beta, c0 = prm.alpha, prm.beta, prm.c0
     n = nbr_start.shape[0] - 1  # the owned rows (images follow them)
-    eta2 = 0.01 * h * h  # uniform h (hoisted by hand, as above)
+    eta2 = 0.01 * h * h  # at uniform h (kernels.pair_eta2)
     on_fluid = 1.0 if visc == VISC_STRESS else 0.0  # stress term weight, fluid neighbour
     morris_fluid = 1.0 if visc == VISC_MORRIS else 0.0  # Morris term weight, fluid neighbour
     morris_wall = 1.0 if visc != VISC_NONE else 0.0  # Morris term weight, wall neighbour
@@ -211,7 +211,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, hv, mu, g, 
             _, f = kernel(np.sqrt(r2), hij, kid, 2, sigma_k)
             mf = m[j] * f
             fluid_j = kind[j] == FLUID
-            ire = 1.0 / (r2 + (eta2 if hv is None else 0.01 * hij * hij))
+            ire = 1.0 / (r2 + pair_eta2(eta2, hv, hij))
             # pressure and Monaghan viscosity (zero for receding pairs) along grad W = f x_ij
             vx = (vi0 - v[j, 0]) * d0 + (vi1 - v[j, 1]) * d1
             mu_ij = hij * min(vx, 0.0) * ire

@@ -8,7 +8,7 @@ import numba as nb
 import numpy as np
 
 from ._fast import FAST
-from .kernels import kernel, pair_h
+from .kernels import kernel, pair_eta2, pair_h
 from .physics import (
     DIFF_FOURTAKAS,
     DIFF_NONE,
@@ -41,7 +41,7 @@ def velocity_gradient(
     n = nbr_start.shape[0] - 1  # the owned rows (images follow them)
     hydro = rho0 / (c0 * c0) if diff == DIFF_FOURTAKAS else 0.0
     diffusion = delta * h * c0 if diff != DIFF_NONE else 0.0
-    eta2 = 0.01 * h * h  # uniform h (hoisted by hand: 0.01 h_ij^2 in the loop cost 12 %)
+    eta2 = 0.01 * h * h  # at uniform h (kernels.pair_eta2)
     stress = visc == VISC_STRESS
     for i in nb.prange(n):
         is_fluid = kind[i] == FLUID
@@ -79,7 +79,7 @@ def velocity_gradient(
             g22 += u2 * w2
             pair = fluid_i if kind[j] == FLUID else 0.0
             drho = rho[j] - rhoi + hydro * (g[0] * d0 + g[1] * d1 + g[2] * d2)
-            e2 = eta2 if hv is None else 0.01 * hij * hij  # eta^2 = 0.01 h_ij^2
+            e2 = pair_eta2(eta2, hv, hij)
             dd -= (1.0 if hv is None else hij / h) * pair * 2.0 * drho * f * r2 / (r2 + e2) * vj
         drho_dt[i] = -rhoi * div + diffusion * dd
         grad_v[i, 0, 0] = g00
@@ -109,7 +109,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, hv, mu, g, 
     h, kid, sigma_k, visc = prm.h, prm.kid, prm.sigma_k, prm.visc
     alpha, beta, c0 = prm.alpha, prm.beta, prm.c0
     n = nbr_start.shape[0] - 1  # the owned rows (images follow them)
-    eta2 = 0.01 * h * h  # uniform h (hoisted by hand, as above)
+    eta2 = 0.01 * h * h  # at uniform h (kernels.pair_eta2)
     on_fluid = 1.0 if visc == VISC_STRESS else 0.0
     morris_fluid = 1.0 if visc == VISC_MORRIS else 0.0
     morris_wall = 1.0 if visc != VISC_NONE else 0.0
@@ -136,7 +136,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, hv, mu, g, 
             _, f = kernel(np.sqrt(r2), hij, kid, 3, sigma_k)
             mf = m[j] * f
             fluid_j = kind[j] == FLUID
-            ire = 1.0 / (r2 + (eta2 if hv is None else 0.01 * hij * hij))
+            ire = 1.0 / (r2 + pair_eta2(eta2, hv, hij))
             vx = (vi0 - v[j, 0]) * d0 + (vi1 - v[j, 1]) * d1 + (vi2 - v[j, 2]) * d2
             mu_ij = hij * min(vx, 0.0) * ire
             w_av = 1.0 if fluid_j else wall_av
