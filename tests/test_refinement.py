@@ -1,6 +1,8 @@
 """Variable resolution: refined lattices, graded smoothing lengths, the
 relaxation of level interfaces and refined scenes (tier 1)."""
 
+import math
+
 import numpy as np
 import pytest
 import reference_sph as ref
@@ -10,8 +12,8 @@ from smoothflow.checkpoint import read
 from smoothflow.domain import Domain
 from smoothflow.geometry import lattice, refine
 from smoothflow.kernels import Kernel
-from smoothflow.particles import FLUID
-from smoothflow.refinement import graded_h, relax
+from smoothflow.particles import FLUID, Particles
+from smoothflow.refinement import graded_h, merge, merge_pairs, relax, split
 from smoothflow.scheme import Scheme
 
 TANK = """
@@ -160,3 +162,172 @@ def test_refine_zone_errors_name_the_key():
         scene.load(bad)
     text = str(exc.value)
     assert "refine[0].level" in text and "1 to 3" in text and "speed" in text
+
+
+def _disordered(dim, dx=0.1, seed=0):
+    """Fluid particles on a jittered lattice with random velocities, densities,
+    temperatures and levels 0 and 1."""
+    rng = np.random.default_rng(seed)
+    x = lattice([0.0] * dim, [0.6] * dim, dx)
+    level = rng.integers(0, 2, len(x))
+    x, parent = refine(x, dx, level)
+    level = level[parent].astype(float)
+    x += rng.uniform(-0.1, 0.1, x.shape) * (dx / 2**level)[:, None]
+    return Particles(
+        x=x,
+        v=rng.normal(size=x.shape),
+        m=1000 * (dx / 2**level) ** dim,
+        rho=rng.uniform(990, 1010, len(x)),
+        kind=FLUID,
+        T=rng.uniform(280, 320, len(x)),
+        k=0.6,
+        h=1.3 * dx / 2**level,
+        level=level,
+    )
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_a_split_conserves_mass_and_momentum_exactly_and_tiles_its_parent(dim):
+    """Each split particle becomes 2^dim daughters at the centres of its
+    sub-cells (mean: the parent; offsets +-s/4), with a 2^dim-th of its mass
+    and its velocity: the exactly rounded sums of mass and momentum are
+    bit-identical before and after; ids stay unique."""
+    pa = _disordered(dim)
+    rows = np.arange(0, pa.n, 3)
+    out = split(pa, rows, 0.1)
+    k = 2**dim
+    assert out.n == pa.n + (k - 1) * len(rows)
+    kids = out.n - k * len(rows)  # the daughters follow the kept particles
+    for r, parent in enumerate(rows):
+        d = slice(kids + k * r, kids + k * (r + 1))
+        np.testing.assert_allclose(out.x[d].mean(0), pa.x[parent], atol=1e-15)
+        s = 0.1 / 2 ** pa.level[parent]
+        np.testing.assert_allclose(np.abs(out.x[d] - pa.x[parent]), s / 4, rtol=1e-12)
+        assert math.fsum(out.m[d]) == pa.m[parent]
+        assert np.all(out.level[d] == pa.level[parent] + 1)
+        assert np.all(out.rho[d] == pa.rho[parent]) and np.all(out.T[d] == pa.T[parent])
+    assert math.fsum(out.m) == math.fsum(pa.m)
+    for a in range(dim):
+        assert math.fsum(out.m * out.v[:, a]) == math.fsum(pa.m * pa.v[:, a])
+    assert len(np.unique(out.id)) == out.n and set(pa.id[rows]) <= set(out.id)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_a_merge_conserves_mass_exactly_momentum_to_round_off_and_volume(dim):
+    """Mutually nearest pairs of equal mass merge at their centre of mass
+    with their mass (exact), momentum (round-off), volume and heat; the
+    level falls by 1/dim and the smaller id stays."""
+    pa = _disordered(dim, seed=1)
+    domain = Domain([0.0] * dim, [0.6] * dim, [False] * dim)
+    i, j, d = merge_pairs(pa, pa.level == 1, domain)
+    assert len(i) > 3 and len(np.unique(np.r_[i, j])) == 2 * len(i)
+    assert np.all(pa.m[i] == pa.m[j])
+    out = merge(pa, i, j, d)
+    assert out.n == pa.n - len(i)
+    new = slice(out.n - len(i), out.n)
+    m = pa.m[i] + pa.m[j]
+    assert np.all(out.m[new] == m)
+    np.testing.assert_allclose(out.x[new], (pa.x[i] + pa.x[j]) / 2, atol=1e-15)
+    np.testing.assert_allclose(
+        out.m[new, None] * out.v[new],
+        (pa.m * pa.v.T).T[i] + (pa.m * pa.v.T).T[j],
+        rtol=1e-14,
+        atol=1e-16,
+    )
+    np.testing.assert_allclose(
+        out.m[new] / out.rho[new], pa.m[i] / pa.rho[i] + pa.m[j] / pa.rho[j], rtol=1e-14
+    )
+    np.testing.assert_allclose(out.T[new], (pa.T[i] + pa.T[j]) / 2, rtol=1e-14)
+    np.testing.assert_allclose(out.level[new], 1 - 1 / dim)
+    np.testing.assert_array_equal(out.id[new], np.minimum(pa.id[i], pa.id[j]))
+    assert math.fsum(out.m) == math.fsum(pa.m)
+    p0 = [math.fsum(pa.m * pa.v[:, a]) for a in range(dim)]
+    p1 = [math.fsum(out.m * out.v[:, a]) for a in range(dim)]
+    np.testing.assert_allclose(p1, p0, rtol=0, atol=1e-13 * math.fsum(pa.m * np.abs(pa.v).sum(1)))
+
+
+def test_merge_pairs_are_mutually_nearest_and_meet_across_a_periodic_face():
+    """a-b are each other's nearest (a pair); c's nearest is b, taken: c
+    stays single; d and e sit at opposite faces of a periodic axis and
+    pair through it, merging on the face."""
+    x = np.array([[0.50, 0.5], [0.56, 0.5], [0.625, 0.5], [0.01, 0.2], [0.97, 0.2]])
+    pa = Particles(x=x, m=2.5, rho=1000.0, kind=FLUID, h=0.04, level=1.0)  # spacing 0.05
+    domain = Domain([0.0, 0.0], [1.0, 1.0], [True, False])
+    i, j, d = merge_pairs(pa, np.ones(5, bool), domain)
+    assert sorted(map(sorted, zip(i.tolist(), j.tolist()))) == [[0, 1], [3, 4]]
+    out = merge(pa, i, j, d)
+    at = out.x[-2:] if i[0] == 0 else out.x[-2:][::-1]
+    np.testing.assert_allclose(at[0], [0.53, 0.5])
+    np.testing.assert_allclose(np.mod(at[1, 0] + 0.5, 1.0) - 0.5, -0.01, atol=1e-12)
+
+
+def test_graded_h_across_a_periodic_face():
+    """The envelope reaches across a periodic face: a coarse particle at
+    x = 0.02 raises the fine one at x = 0.98 (0.04 away through the face)."""
+    x = np.array([[0.02, 0.5], [0.98, 0.5], [0.5, 0.5]])
+    h = np.array([0.1, 0.05, 0.05])
+    out = graded_h(x, h, Domain([0, 0], [1, 1], [True, False]), 0.5)
+    np.testing.assert_allclose(out, [0.1, 0.1 - 0.5 * 0.04, 0.05])
+
+
+MOVING = (
+    TANK.replace("end_time = 0.05", "end_time = 0.15")
+    .replace(
+        "box = { lo = [0.3, 0.1], hi = [0.7, 0.3] }",
+        "circle = { centre = [0.3, 0.25], radius = 0.15 }",
+    )
+    .replace("level = 1", "level = 1\nvelocity = [2.0, 0.0]")
+)
+
+
+def test_a_moving_zone_splits_ahead_merges_behind_and_keeps_mass_exact():
+    """A zone crossing a tank at rest: particles split as it arrives and
+    merge behind it; the exactly rounded fluid mass is the same after every
+    event, momentum changes by the wall forces only (here: the fluid is at
+    rest, the change stays far below the hydrostatic weight's impulse), the
+    fluid a coarse spacing inside the zone is fine after each event, and the fine particles
+    do not pile up behind it."""
+    assert MOVING != TANK
+    sim = scene.build(scene.load(MOVING))
+    pa = sim.particles
+    mass = math.fsum(pa.m[pa.fluid])
+    fine0 = (pa.fluid & (pa.level > 0)).sum()
+    while sim.t < sim.t_end:
+        n_events = sim.stats.splits + sim.stats.merges
+        sim.step()
+        pa = sim.particles
+        if sim.stats.splits + sim.stats.merges > n_events:
+            assert math.fsum(pa.m[pa.fluid]) == mass
+            # (relaxation moves particles by up to one coarse dx: a coarse particle
+            # beside the zone may move in)
+            centre = np.array([0.3, 0.25]) + [2.0 * sim.model.terms[-1].t, 0.0]
+            inside = pa.fluid & (np.linalg.norm(pa.x - centre, axis=1) < 0.15 - 0.05)
+            assert np.all(pa.level[inside] >= 1)
+    assert sim.stats.splits > 20 and sim.stats.merges > 20
+    assert (pa.fluid & (pa.level > 0)).sum() < 1.5 * fine0
+    assert len(np.unique(pa.id)) == pa.n
+    weight = mass * 9.81 * sim.t
+    momentum = np.abs((pa.m[pa.fluid, None] * pa.v[pa.fluid]).sum(0))
+    assert momentum.max() < 0.05 * weight
+
+
+def test_restart_after_refinement_events_is_bit_identical():
+    """Stopped after split and merge events and continued from its state,
+    a run with a moving zone ends exactly where an uninterrupted one does."""
+    text = MOVING.replace("end_time = 0.15", "end_time = 0.06")
+    ref = scene.build(scene.load(text))
+    ref.run()
+    sim = scene.build(scene.load(text))
+    while sim.stats.merges == 0:
+        sim.step()
+        sim._run_due()
+    for _ in range(5):
+        sim.step()
+        sim._run_due()
+    groups, attrs = sim.state()
+    again = scene.build(scene.load(text))
+    again.restore(groups, attrs)
+    again.run()
+    assert again.step_count == ref.step_count and ref.stats.splits and ref.stats.merges
+    for k, a in ref.particles.arrays().items():
+        assert np.array_equal(a, again.particles.arrays()[k]), k

@@ -160,9 +160,8 @@ declare(
     ),
     Field(
         "level",
-        "refinement level L: spacing dx / 2^L, mass m0 / 2^(dim L), h = h0 / 2^L",
-        dtype=np.int8,
-        default=0,
+        "refinement level L: mass m0 / 2^(dim L), spacing dx / 2^L (a pair merge lowers L by 1 / dim)",
+        default=0.0,
         group="refine",
     ),
     # the workspace: rates and scratch of the physics stages

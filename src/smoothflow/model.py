@@ -59,6 +59,9 @@ class Stats:
     rhs_evaluations: int = 0
     #: conjugate-gradient iterations of the implicit viscous solves (viscosity = implicit)
     cg_iterations: int = 0
+    #: refinement events: particles split, pairs merged (``[[refine]]`` zones)
+    splits: int = 0
+    merges: int = 0
     dt_min: float = np.inf
     dt_max: float = 0.0
     limit_counts: dict = field(default_factory=dict)
@@ -320,9 +323,23 @@ class Model:
             with self.clock("reorder"):
                 self.reorder()
 
+    def replace(self, particles: Particles) -> None:
+        """Go on with another particle set (a restore, or refinement events
+        that changed the count): new workspace, the terms reset, the rates
+        and the neighbour list to be made anew."""
+        self.particles = particles
+        self._allocate()
+        for term in self.terms:
+            term.reset()
+        self.integrator.invalidate()
+        self.neighbours.invalidate()
+
     def reorder(self) -> None:
-        """Put particles in cell order (from the last neighbour build)."""
+        """Put particles in cell order (from the last neighbour build; none
+        when the particles changed since)."""
         order = self.neighbours.order
+        if len(order) != self.particles.n:
+            return
         self.particles.permute(order)
         self.work.permute(order)
         for term in self.terms:
@@ -355,12 +372,9 @@ class Model:
         pa = Particles(**{k: np.array(a) for k, a in groups["particles"].items()})
         if pa.dim != self.domain.dim:
             raise ValueError(f"the saved state is {pa.dim}D and this model {self.domain.dim}D")
-        self.particles = pa
-        self._allocate()
+        self.replace(pa)
         for term in self.terms:
-            term.reset()
             term.restore(groups.get(f"term_{term.name}", {}))
-        self.integrator.invalidate()
         if "rates" in groups:
             for name, a in groups["rates"].items():
                 getattr(self.work, name)[:] = a

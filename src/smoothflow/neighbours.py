@@ -67,8 +67,10 @@ class CellList:
         return {"x0": self._x0.copy()} if self._x0 is not None else {}
 
     def invalidate(self) -> None:
-        """Force a rebuild at the next :meth:`update` (after a reordering)."""
+        """Force a rebuild at the next :meth:`update` (after a reordering);
+        :attr:`order` is void until then."""
         self._x0 = None
+        self.order = np.zeros(0, np.int64)
 
     def valid(self, x: np.ndarray) -> bool:
         """Whether the list still holds every pair closer than ``radius``

@@ -52,6 +52,7 @@ domain, so that no fluid particle overlaps a wall particle::
     [[refine]]                     # finer particles in a zone: box | circle | sphere | polygon
     box = { lo = [1.6, 0.0], hi = [2.0, 0.5] }
     level = 1                      # spacing dx / 2^level (1 to 3), h and mass to match
+    velocity = [0.0, 0.0]          # optional: the zone travels at this velocity (with a body)
 
 The four tables of shared keys are those of
 :data:`smoothflow.params.TABLES`; ``[numerics]`` takes any key of
@@ -77,7 +78,10 @@ into the ``2^(dim L)`` cells of spacing ``dx / 2^L`` (fluid and walls
 alike, overlapping zones take the finest level): particles there carry
 their own mass ``rho0 (dx / 2^L)^dim`` and smoothing length ``h / 2^L``,
 pairs interact at ``h_ij = (h_i + h_j) / 2``, and the time step follows the
-finest level.
+finest level. During the run, fluid particles split into ``2^dim`` where
+they enter a finer zone and merge in mutually nearest pairs once they are
+two coarse spacings beyond it (:func:`smoothflow.refinement.adapt`); a zone
+with a ``velocity`` travels with it.
 
 Every problem of a scene is reported at once, each naming its key
 (``fluid[2].circle.radius``), before anything is built.
@@ -99,7 +103,7 @@ from .geometry import lattice, refine
 from .measure import Gauges, Probes
 from .params import TABLES, ConfigError, NumericsParams, make, table_of
 from .particles import FLUID, WALL, Particles
-from .refinement import graded_h, relax
+from .refinement import Zone, graded_h, relax
 from .walls import Planes
 
 TOP = (
@@ -490,7 +494,7 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
         if not isinstance(t, dict):
             check.bad(key, t, "expected a table")
             continue
-        shape = _shape(check, key, t, FLUID_SHAPES, dim, layers_dx, extra=("level",))
+        shape = _shape(check, key, t, FLUID_SHAPES, dim, layers_dx, extra=("level", "velocity"))
         level = t.get("level")
         if not (isinstance(level, int) and not isinstance(level, bool) and 1 <= level <= MAX_LEVEL):
             check.bad(
@@ -674,7 +678,10 @@ def build(scene: Scene, out=None):
         else None
     )
     moving = pa.id[xf.shape[0] :][moves[in_wall]]  # walls follow the fluid in the particle set
-    sim = simulation_for(p, pa, scene.domain, scheme, out, scene.name, walls=walls, moving=moving)
+    zones = [Zone(shape, L) for shape, L in scene.refine]
+    sim = simulation_for(
+        p, pa, scene.domain, scheme, out, scene.name, walls=walls, moving=moving, zones=zones
+    )
     interval = scene.interval or (
         p.output_interval / 10 if p.output_interval > 0 else p.end_time / 200
     )

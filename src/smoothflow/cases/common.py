@@ -12,7 +12,7 @@ from ..guard import Guard
 from ..model import Model
 from ..params import NumericsParams, default, param
 from ..particles import FLUID, WALL, Particles
-from ..physics import MovingWalls, from_params
+from ..physics import MovingWalls, Refine, from_params
 from ..schedules import AnyOf, IterationInterval, WallTimeInterval
 from ..scheme import SHIFT_MACH, Scheme
 from ..simulation import Simulation
@@ -141,10 +141,12 @@ def simulation_for(
     name: str,
     walls: Planes | None = None,
     moving=(),
+    zones=(),
 ) -> Simulation:
     """The run the numerical parameters describe: time-step policy, physics
     terms (those the parameters call for, and moving walls: the wall
-    particle ids ``moving``), integrator, outputs and neighbour-list
+    particle ids ``moving``; refinement events for the ``zones``, a
+    scene's ``[[refine]]`` tables), integrator, outputs and neighbour-list
     settings. With heat conduction, particles without a
     temperature get ``T0`` (fluid with the fluid's conductivity, walls
     insulating)."""
@@ -166,7 +168,9 @@ def simulation_for(
         walls=walls,
         skin=params.skin,
         reorder_every=params.reorder_every,
-        terms=from_params(params) + ([MovingWalls(moving)] if len(moving) else []),
+        terms=from_params(params)
+        + ([MovingWalls(moving)] if len(moving) else [])
+        + ([Refine(zones)] if zones else []),
     )
     checkpoints = [IterationInterval(params.checkpoint_steps)] if params.checkpoint_steps else []
     if params.checkpoint_seconds > 0:

@@ -4,6 +4,9 @@ u = -U e^{bt} cos 2 pi x sin 2 pi y, v = U e^{bt} sin 2 pi x cos 2 pi y,
 p = -(rho U^2 / 4) e^{2bt} (cos 4 pi x + cos 4 pi y), b = -8 pi^2 / Re.
 The particles start on a lattice with the exact velocity and with the
 density of the exact pressure through the EOS. No walls, no body force.
+With ``band_level = L``, the band :data:`BAND` across the box has particles
+of spacing dx / 2^L (graded h, relaxed interfaces; they split and merge as
+the flow crosses its edges: :mod:`smoothflow.refinement`).
 """
 
 from __future__ import annotations
@@ -13,19 +16,25 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..domain import Domain
-from ..geometry import lattice
+from ..geometry import lattice, refine
 from ..params import default, param
 from ..particles import FLUID, Particles
 from .common import ViscousFlowParams, density_from_pressure, scheme_for, simulation_for
 
 SUMMARY = "2D Taylor-Green vortex, periodic unit box, decay against the exact solution"
 EXPECTED_RUNTIME = {"taylor_green": "about 1 min on 2 cores (100 x 100 to t = 1)"}
+#: the refined band ``lo < y < hi`` of ``band_level``: its edges lie where the
+#: flow crosses them (the vortex cells meet at y = 1/4 and 3/4, where v = 0)
+BAND = (0.2, 0.7)
 
 
 @dataclass(frozen=True)
 class Params(ViscousFlowParams):
     U: float = param(1.0, "velocity amplitude", "m/s", lo=0.0, lo_open=True)
     resolution: int = param(100, "particles along each side of the unit box", lo=8, hi=4000)
+    band_level: int = param(
+        0, "refinement level of the band 0.2 < y < 0.7 (0: uniform resolution)", lo=0, hi=3
+    )
     end_time: float = default(ViscousFlowParams, "end_time", 1.0)
     output_interval: float = default(ViscousFlowParams, "output_interval", 0.25)
 
@@ -46,8 +55,21 @@ def build(p: Params, out=None):
     p = replace(p, mu=mu)
     x = lattice([0.0, 0.0], [1.0, 1.0], dx)
     scheme = scheme_for(p, dx, p.U, g=(0.0, 0.0))
+    domain = Domain([0.0, 0.0], [1.0, 1.0], [True, True])
+    zones, refined = [], {}
+    if p.band_level:
+        from ..refinement import Zone, graded_h, relax
+        from ..scene import Shape
+
+        band = Shape("box", {"lo": np.array([-1.0, BAND[0]]), "hi": np.array([2.0, BAND[1]])}, 0.0)
+        level = np.where(band.contains(x), p.band_level, 0)
+        x, parent = refine(x, dx, level)
+        level = level[parent].astype(float)
+        h = graded_h(x, scheme.h * 2.0**-level, domain)
+        x = relax(x, h, (dx * 2.0**-level) ** 2, np.full(len(x), FLUID), domain, scheme)
+        zones, refined = [Zone(band, p.band_level)], dict(h=h, level=level)
+    m = p.rho0 * (dx * 2.0 ** -refined.get("level", 0.0)) ** 2
     pressure = -p.rho0 * p.U**2 / 4 * (np.cos(4 * np.pi * x[:, 0]) + np.cos(4 * np.pi * x[:, 1]))
     rho = density_from_pressure(scheme, pressure)
-    pa = Particles(x=x, v=exact_velocity(x, 0.0, p.U, p.Re), m=p.rho0 * dx**2, rho=rho, kind=FLUID)
-    domain = Domain([0.0, 0.0], [1.0, 1.0], [True, True])
-    return simulation_for(p, pa, domain, scheme, out, "Taylor-Green vortex")
+    pa = Particles(x=x, v=exact_velocity(x, 0.0, p.U, p.Re), m=m, rho=rho, kind=FLUID, **refined)
+    return simulation_for(p, pa, domain, scheme, out, "Taylor-Green vortex", zones=zones)

@@ -8,6 +8,7 @@ for (:func:`from_params`) and any it is given.
 
 from .heat import Heat, HeatConduction
 from .moving_walls import MovingWalls
+from .refine import Refine
 from .shifting import Shifting
 from .term import Term
 from .viscosity import ImplicitViscosity, ViscousLimit
@@ -21,6 +22,7 @@ TERMS: tuple[type[Term], ...] = (
     MovingWalls,
     XSPH,
     Shifting,
+    Refine,
 )
 
 
@@ -50,6 +52,7 @@ __all__ = [
     "HeatConduction",
     "ImplicitViscosity",
     "MovingWalls",
+    "Refine",
     "Shifting",
     "ViscousLimit",
     "XSPH",

@@ -366,6 +366,159 @@ def taylor_green(quick: bool, out: Path) -> list[Metric]:
     return rows
 
 
+#: refined Taylor-Green runs by ``quick``: the coarse resolution (the band
+#: of level 1 has twice it) and the end time
+REFINED_TG = {True: (40, 0.25), False: (100, 1.0)}
+#: tolerance on the kinetic-energy decay rate (the issue's 2 %)
+REFINED_TG_TOL = 0.02
+
+
+def _decay_run(res: int, band: int, end: float):
+    """A Morris Taylor-Green run at Re = 100 (c0 = 20 U), as a dict:
+    ``rate`` (the slope of ln E_k against t, sampled every 0.02), ``sim``,
+    ``wall`` seconds, ``mass`` (the initial fluid mass, an exactly rounded
+    sum), ``momentum`` (the largest ``|total momentum| / (M U)``) and
+    ``hist`` (t, E_k, momentum rows)."""
+    import math
+
+    sim, params = _build(
+        "taylor_green",
+        resolution=res,
+        band_level=band,
+        viscosity="morris",
+        c0=TAYLOR_GREEN_C0,
+        end_time=end,
+    )
+    mass = math.fsum(sim.particles.m)
+    hist = []
+
+    def sample(s):
+        pa = s.particles
+        mv = pa.m[:, None] * pa.v
+        hist.append((s.t, 0.5 * (mv * pa.v).sum(), np.abs(mv.sum(0)).max() / mass))
+
+    sim.add_callback(sample, 0.02)
+    wall = _timed(sim)
+    h = np.array(hist)
+    rate = np.polyfit(h[:, 0], np.log(h[:, 1]), 1)[0]
+    return dict(rate=rate, sim=sim, wall=wall, mass=mass, momentum=h[:, 2].max(), hist=h)
+
+
+def refined_taylor_green(quick: bool, out: Path) -> list[Metric]:
+    """Taylor-Green vortex, Re = 100, with the band 0.2 < y < 0.7 at
+    refinement level 1 (:data:`~smoothflow.cases.taylor_green.BAND`: the
+    flow crosses its edges, and particles split and merge there), coarse N
+    x N with the band at 2N (quick: N = 40 to t = 0.25; full: N = 100 to t =
+    1), against the analytic decay rate of the kinetic energy, 2b = -16
+    pi^2 / Re, and a uniform run at the fine spacing 2N. The rate is the
+    slope of ln E_k over the run. Targets (issue 16): the rate within 2 %
+    of the analytic one and of the uniform-fine run's; the fluid mass
+    exact (its exactly rounded sum unchanged by every split and merge).
+    Reported: the mass-weighted L2 velocity error of both runs, the error
+    near the band's edges (within two coarse spacings) over the error
+    elsewhere (banding: 1 is none), the largest ``|total momentum| / (M U)``
+    of both (the uniform run's is round-off), the particle counts and the
+    split and merge counts."""
+    import math
+
+    from ..cases.taylor_green import BAND, exact_velocity
+
+    res, end = REFINED_TG[quick]
+    band, fine = _decay_run(res, 1, end), _decay_run(2 * res, 0, end)
+    exact = -16 * np.pi**2 / 100.0
+    rows, resl, resf = [], f"{res}x{res}, band at level 1", f"{2 * res}x{2 * res} uniform"
+    name = "refined_taylor_green"
+    for label, value, ref in (
+        ("analytic", band["rate"], exact),
+        ("uniform-fine run", band["rate"], fine["rate"]),
+    ):
+        err = abs(value / ref - 1)
+        rows.append(
+            Metric(
+                name,
+                f"|kinetic-energy decay rate / that of the {label} - 1|, t in [0, {end:g}]",
+                err,
+                REFINED_TG_TOL,
+                err < REFINED_TG_TOL,
+                resl,
+                band["wall"],
+            )
+        )
+    dm = abs(math.fsum(band["sim"].particles.m) - band["mass"]) / band["mass"]
+    rows.append(Metric(name, "|fluid mass change| / mass", dm, 0.0, dm == 0.0, resl, 0))
+    errs = {}
+    for run, label in ((band, resl), (fine, resf)):
+        pa, t = run["sim"].particles, run["sim"].t
+        ue = exact_velocity(pa.x, t, 1.0, 100.0)
+        e2 = pa.m * ((pa.v - ue) ** 2).sum(1)
+        errs[label] = (pa, ue, e2)
+        l2 = float(np.sqrt(e2.sum() / (pa.m * (ue**2).sum(1)).sum()))
+        rows += [
+            Metric(name, f"mass-weighted L2 velocity error at t={t:g}", l2, np.nan, None, label, 0),
+            Metric(name, "max |total momentum| / (M U)", run["momentum"], np.nan, None, label, 0),
+            Metric(
+                name,
+                f"kinetic-energy decay rate (analytic {exact:.4f})",
+                run["rate"],
+                np.nan,
+                None,
+                label,
+                run["wall"],
+            ),
+            Metric(name, "fluid particles at the end", pa.n, np.nan, None, label, 0),
+        ]
+    pa, ue, e2 = errs[resl]
+    y = np.mod(pa.x[:, 1], 1.0)
+    edge = np.minimum(np.abs(y - BAND[0]), np.abs(y - BAND[1])) < 2.0 / res
+    banding = np.sqrt(e2[edge].sum() / pa.m[edge].sum() / (e2[~edge].sum() / pa.m[~edge].sum()))
+    st = band["sim"].stats
+    rows += [
+        Metric(
+            name,
+            "rms velocity error near the band edges / elsewhere",
+            banding,
+            np.nan,
+            None,
+            resl,
+            0,
+        ),
+        Metric(
+            name,
+            f"splits and merges ({st.splits} and {st.merges})",
+            st.splits + st.merges,
+            np.nan,
+            None,
+            resl,
+            0,
+        ),
+    ]
+    plt = pyplot()
+    fig, (ax, ax_e) = plt.subplots(1, 2, figsize=(11, 4.4), dpi=110)
+    for run, label in ((band, resl), (fine, resf)):
+        h = run["hist"]
+        ax.semilogy(h[:, 0], h[:, 1] / h[0, 1], label=f"{label}: rate {run['rate']:.4f}")
+    tt = np.linspace(0, end, 50)
+    ax.semilogy(tt, np.exp(exact * tt), "k--", label=f"exp(-16 pi^2 t / Re): {exact:.4f}")
+    ax.set(xlabel="t", ylabel="E_k / E_k(0)", title="Taylor-Green, Re = 100: kinetic energy")
+    ax.legend(fontsize=8)
+    sc = ax_e.scatter(
+        np.mod(pa.x[:, 0], 1.0),
+        y,
+        c=np.linalg.norm(pa.v - ue, axis=1),
+        s=3 / 2.0**pa.level,
+        cmap="magma",
+    )
+    for yb in BAND:
+        ax_e.axhline(yb, color="c", ls="--", lw=1)
+    fig.colorbar(sc, ax=ax_e, label=f"|u - u_exact| / U at t = {end:g}")
+    ax_e.set_aspect("equal")
+    ax_e.set(xlabel="x", ylabel="y", title=f"{resl} (dashed: band edges)")
+    fig.tight_layout()
+    fig.savefig(out / "refined_taylor_green.png")
+    plt.close(fig)
+    return rows
+
+
 # ------------------------------------------------------------- hydrostatic
 #: sound speed of the hydrostatic runs / sqrt(2 g H) (Mach 0.05 on the
 #: free-fall speed; the defaults' Mach 0.1 leaves a density variation
@@ -662,25 +815,33 @@ RHEO_G, RHEO_B = 0.1, 5e-4
 RHEO_U = 1.25e-5
 #: run time [s] and the earlier sample that measures how steady the end is
 RHEO_END, RHEO_EARLIER = 1.5, 1.0
+#: the same for the ``--quick`` Bingham and Carreau runs: the Newtonian
+#: channel of the same width and viscosity is steady to e^-9.9 at 1 s
+#: (:data:`CHANNEL_TIMES`)
+RHEO_QUICK_TIMES = (1.0, 0.5)
 
 
-def _rheology_run(quick: bool, resolution: int | None = None, **model):
-    """A channel run with a non-Newtonian model: (final profile (y, u), the
-    earlier profile's u at the same y, simulation, params, wall seconds)."""
+def _rheology_run(
+    quick: bool, resolution: int | None = None, times=(RHEO_END, RHEO_EARLIER), **model
+):
+    """A channel run with a non-Newtonian model to ``times = (end,
+    earlier)``: (final profile (y, u), the earlier profile's u at the same
+    y, simulation, params, wall seconds)."""
     res = resolution or (20 if quick else 40)
+    end, earlier = times
     sim, p, wall = _run(
         "channel",
         flow="poiseuille",
         viscosity="stress",
         resolution=res,
-        end_time=RHEO_END,
-        sample_times=f"{RHEO_EARLIER},{RHEO_END}",
+        end_time=end,
+        sample_times=f"{earlier},{end}",
         **model,
     )
     prof = sim.recorder.profiles
-    y1, u1 = prof[RHEO_EARLIER]  # particles may have been reordered in between: match by height
+    y1, u1 = prof[earlier]  # particles may have been reordered in between: match by height
     order = np.argsort(y1)
-    y, u = prof[RHEO_END]
+    y, u = prof[end]
     return (y, u), (y, np.interp(y, y1[order], u1[order])), sim, p, wall
 
 
@@ -699,6 +860,7 @@ def power_law(quick: bool, out: Path) -> list[Metric]:
     from .analytic import power_law_poiseuille
 
     rows, tol = [], 0.04 if quick else 0.02
+    end, earlier = RHEO_END, RHEO_EARLIER
     fig, ax = pyplot().subplots(figsize=(5, 4), dpi=110)
     for n in (0.5, 1.5):
         K = RHEO_G / ((RHEO_U * (n + 1) / n) / RHEO_B ** ((n + 1) / n)) ** n
@@ -713,7 +875,7 @@ def power_law(quick: bool, out: Path) -> list[Metric]:
         rows += [
             Metric(
                 "power_law",
-                f"max|u-u_exact|/u_max, n={n:g}, t={RHEO_END:g}s",
+                f"max|u-u_exact|/u_max, n={n:g}, t={end:g}s",
                 err,
                 tol,
                 err < tol,
@@ -722,7 +884,7 @@ def power_law(quick: bool, out: Path) -> list[Metric]:
             ),
             Metric(
                 "power_law",
-                f"max|u(t={RHEO_END:g}) - u(t={RHEO_EARLIER:g})|/u_max, n={n:g}",
+                f"max|u(t={end:g}) - u(t={earlier:g})|/u_max, n={n:g}",
                 drift,
                 np.nan,
                 True,
@@ -754,13 +916,21 @@ def bingham(quick: bool, out: Path) -> list[Metric]:
     < 3 % of u_max and the plug edges (particles with mu gamma_dot < tau0)
     within 2 dx of y0, at t = 1.5 s, L/dx = 20: the viscous step limit of
     the plug (dt ~ 0.125 h^2 / (51 nu), about 250,000 steps at L/dx = 20)
-    makes finer runs hours long. Quick: L/dx = 10, 6 % and 2 dx."""
+    makes finer runs hours long. Quick: L/dx = 10, 6 % and 2 dx at t = 1 s
+    (the profile's drift from t = 0.5 s is reported: 0.7 % of u_max here)."""
     from .analytic import bingham_poiseuille
 
     mu_p, tau0 = 1e-3, 0.3 * RHEO_G * RHEO_B
     res = 10 if quick else 20
+    end, earlier = RHEO_QUICK_TIMES if quick else (RHEO_END, RHEO_EARLIER)
     (y, u), (_, u1), sim, p, wall = _rheology_run(
-        quick, resolution=res, rheology="bingham", K=mu_p, tau0=tau0, m_reg=50 * mu_p / tau0
+        quick,
+        resolution=res,
+        times=(end, earlier),
+        rheology="bingham",
+        K=mu_p,
+        tau0=tau0,
+        m_reg=50 * mu_p / tau0,
     )
     exact = bingham_poiseuille(y, RHEO_G, mu_p, tau0, p.L)
     err = np.abs(u - exact).max() / exact.max()
@@ -778,13 +948,11 @@ def bingham(quick: bool, out: Path) -> list[Metric]:
     tol = 0.06 if quick else 0.03
     resl = f"L/dx={res}"
     rows = [
-        Metric(
-            "bingham", f"max|u-u_exact|/u_max, t={RHEO_END:g}s", err, tol, err < tol, resl, wall
-        ),
+        Metric("bingham", f"max|u-u_exact|/u_max, t={end:g}s", err, tol, err < tol, resl, wall),
         Metric("bingham", "plug edge |y_edge - y0| / dx", off, 2.0, off <= 2.0, resl, wall),
         Metric(
             "bingham",
-            f"max|u(t={RHEO_END:g}) - u(t={RHEO_EARLIER:g})|/u_max",
+            f"max|u(t={end:g}) - u(t={earlier:g})|/u_max",
             drift,
             np.nan,
             True,
@@ -816,17 +984,21 @@ def carreau(quick: bool, out: Path) -> list[Metric]:
     finite-difference solution of the same problem
     (:func:`~smoothflow.validation.analytic.channel_fd`, 400 cells; tested
     on the Newtonian limit) at t = 1 and 1.5 s. Target 2 % of u_max at
-    L/dx = 40 (quick: 4 % at L/dx = 20), as for the power law."""
+    L/dx = 40, as for the power law (quick: 4 % at L/dx = 10, t = 0.5 and
+    1 s; the start-up is compared at any time)."""
     from ..rheology import Rheology
     from .analytic import channel_fd
 
     model = dict(rheology="carreau", mu0=2e-3, mu_inf=2e-4, lambda_t=60.0, n_index=0.5)
-    (y, u), (_, u1), sim, p, wall = _rheology_run(quick, **model)
+    end, earlier = RHEO_QUICK_TIMES if quick else (RHEO_END, RHEO_EARLIER)
+    (y, u), (_, u1), sim, p, wall = _rheology_run(
+        quick, resolution=10 if quick else 40, times=(end, earlier), **model
+    )
     r = Rheology("carreau", mu0=2e-3, mu_inf=2e-4, lambda_t=60.0, n=0.5)
     rows, tol = [], 0.04 if quick else 0.02
     fig, ax = pyplot().subplots(figsize=(5, 4), dpi=110)
-    yf, refs = channel_fd(r, RHEO_G, p.rho0, p.L, [RHEO_EARLIER, RHEO_END], cells=400)
-    for t, uu, uf in ((RHEO_EARLIER, u1, refs[0]), (RHEO_END, u, refs[1])):
+    yf, refs = channel_fd(r, RHEO_G, p.rho0, p.L, [earlier, end], cells=400)
+    for t, uu, uf in ((earlier, u1, refs[0]), (end, u, refs[1])):
         ref = np.interp(y, yf, uf)
         err = np.abs(uu - ref).max() / uf.max()
         rows.append(
@@ -1883,6 +2055,7 @@ CASES = {
     "convergence_poiseuille": convergence_poiseuille,
     "convergence_taylor_green": convergence_taylor_green,
     "taylor_green": taylor_green,
+    "refined_taylor_green": refined_taylor_green,
     "hydrostatic": hydrostatic,
     "hydrostatic_long": hydrostatic_long,
     "refined_hydrostatic": refined_hydrostatic,
@@ -1949,6 +2122,7 @@ CHOICES = {
     "hydrostatic": "default scheme with c0 = 20 sqrt(2 g H) (Mach 0.05)",
     "hydrostatic_long": "default scheme and c0 (Mach 0.1), blow-up guard on; end time set for the step count",
     "refined_hydrostatic": "a scene with a [[refine]] zone of level 1 inside the water; default scheme and c0",
+    "refined_taylor_green": "as taylor_green (Morris); a band 0.2 < y < 0.7 of level 1, particles split and merge at its edges",
     "power_law": "seed stress form with mu(gamma_dot); alpha = 0; the Poiseuille channel; n = 0.5 capped at 10 mu_wall",
     "bingham": "Papanastasiou m = 50 mu_p / tau0; alpha = 0; the Poiseuille channel",
     "carreau": "seed stress form with mu(gamma_dot); alpha = 0; reference: 1D finite differences, 400 cells",
