@@ -13,7 +13,7 @@ from smoothflow.domain import Domain
 from smoothflow.geometry import lattice, refine
 from smoothflow.kernels import Kernel
 from smoothflow.particles import FLUID, Particles
-from smoothflow.refinement import graded_h, merge, merge_pairs, relax, split
+from smoothflow.refinement import graded_h, merge, merge_pairs, relax, split, vorticity
 from smoothflow.scheme import Scheme
 
 TANK = """
@@ -331,3 +331,77 @@ def test_restart_after_refinement_events_is_bit_identical():
     assert again.step_count == ref.step_count and ref.stats.splits and ref.stats.merges
     for k, a in ref.particles.arrays().items():
         assert np.array_equal(a, again.particles.arrays()[k]), k
+
+
+def test_vorticity_of_solid_body_rotation_and_of_shear():
+    """|curl u| of u = Omega x r is 2 |Omega| (2D and 3D); of u = (s y, 0), s."""
+    Om = 3.0
+    g2 = np.array([[[0.0, -Om], [Om, 0.0]]])  # du_a/dx_b of (-Om y, Om x)
+    np.testing.assert_allclose(vorticity(g2), [2 * Om])
+    W = np.array([0.0, 0.0, Om])  # Omega x r: grad = [W]_x
+    g3 = np.array([[[0.0, -W[2], W[1]], [W[2], 0.0, -W[0]], [-W[1], W[0], 0.0]]])
+    np.testing.assert_allclose(vorticity(g3), [2 * Om])
+    np.testing.assert_allclose(vorticity(np.array([[[0.0, 1.5], [0.0, 0.0]]])), [1.5])
+
+
+CAVITY = """
+name = "cavity refined where it shears"
+dim = 2
+dx = 0.05
+u_ref = 1.0
+gravity = [0.0, 0.0]
+[domain]
+lo = [-0.15, -0.15]
+hi = [1.15, 1.15]
+[material]
+mu = 10.0
+[numerics]
+alpha = 0.0
+shifting = "sun2017"
+end_time = 0.15
+[[fluid]]
+box = { lo = [0.0, 0.0], hi = [1.0, 1.0] }
+[[wall]]
+polyline = { points = [[0.0, 1.15], [0.0, 0.0], [1.0, 0.0], [1.0, 1.15]], thickness = 0.15 }
+[[wall]]
+box = { lo = [-0.15, 1.0], hi = [1.15, 1.15] }
+velocity = [1.0, 0.0]
+[[refine]]
+vorticity = 4.0
+level = 1
+"""
+
+
+def test_a_vorticity_criterion_refines_under_the_lid_and_the_cap_holds():
+    """In a lid-driven cavity the criterion |curl u| > 4/s refines the
+    sheared layer under the lid and nothing near the floor (the fluid
+    there barely moves by t = 0.15 s); with ``max_particles`` the count
+    never exceeds the cap, and fewer particles split."""
+    runs = {}
+    n0 = scene.build(scene.load(CAVITY)).particles.n
+    for cap in (0, n0 + 45):  # room for 15 splits
+        text = CAVITY if not cap else f"max_particles = {cap}\n" + CAVITY
+        sim = scene.build(scene.load(text))
+        most = sim.particles.n
+        while sim.t < sim.t_end:
+            sim.step()
+            most = max(most, sim.particles.n)
+        runs[cap] = (sim, most)
+    sim, _ = runs[0]
+    pa = sim.particles
+    fine = pa.fluid & (pa.level > 0)
+    assert sim.stats.splits > 20
+    assert pa.x[fine, 1].min() > 0.5 and pa.x[fine, 1].mean() > 0.8
+    capped, most = runs[n0 + 45]
+    assert most <= n0 + 45 < runs[0][1]
+    assert 0 < capped.stats.splits < sim.stats.splits
+
+
+def test_refinement_criteria_errors_name_the_key():
+    bad = CAVITY.replace("vorticity = 4.0", "vorticity = -4.0").replace(
+        'name = "cavity', 'max_particles = -3\nname = "cavity'
+    )
+    with pytest.raises(Exception) as exc:
+        scene.load(bad)
+    text = str(exc.value)
+    assert "refine[0].vorticity" in text and "max_particles" in text and ">= 0" in text

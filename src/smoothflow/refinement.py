@@ -181,9 +181,9 @@ class Zone:
     shape: object
     level: int
 
-    def holds(self, x: np.ndarray, t: float, grow: float = 0.0) -> np.ndarray:
+    def holds(self, x: np.ndarray, t: float, grow: float = 0.0, omega=None) -> np.ndarray:
         """Which points the zone holds at time ``t``; with ``grow``, the
-        points within ``grow`` of it."""
+        points within ``grow`` of it (``omega`` is for :class:`Vorticity`)."""
         y = x - t * np.asarray(self.shape.velocity, float)
         inside = self.shape.contains(y)
         if grow > 0:
@@ -205,11 +205,41 @@ class Zone:
         return np.linalg.norm(y[:, None] - (a + t[..., None] * e), axis=2).min(1)
 
 
-def target_level(zones, x: np.ndarray, t: float, grow: float = 0.0) -> np.ndarray:
-    """The finest level of the zones holding each point (0 outside all)."""
+@dataclass(frozen=True)
+class Vorticity:
+    """Wants particles of refinement level ``level`` where the vorticity
+    magnitude ``|curl u|`` exceeds ``threshold`` [1/s] (a scene's
+    ``[[refine]]`` table with ``vorticity``): a criterion that follows the
+    flow. Particles there merge again once it has fallen below half of it."""
+
+    threshold: float
+    level: int
+
+    def holds(self, x: np.ndarray, t: float, grow: float = 0.0, omega=None) -> np.ndarray:
+        """Which particles (vorticity ``omega``) it wants refined; with
+        ``grow``, those it does not yet let merge."""
+        if omega is None:
+            return np.zeros(len(x), bool)
+        return omega > (0.5 if grow else 1.0) * self.threshold
+
+
+def vorticity(grad_v: np.ndarray) -> np.ndarray:
+    """``|curl u|`` from ``grad_v[i, a, b] = du_a/dx_b`` (1D: zero)."""
+    g = grad_v
+    if g.shape[1] == 2:
+        return np.abs(g[:, 1, 0] - g[:, 0, 1])
+    if g.shape[1] == 3:
+        w = np.stack([g[:, 2, 1] - g[:, 1, 2], g[:, 0, 2] - g[:, 2, 0], g[:, 1, 0] - g[:, 0, 1]])
+        return np.sqrt((w * w).sum(0))
+    return np.zeros(len(g))
+
+
+def target_level(zones, x: np.ndarray, t: float, grow: float = 0.0, omega=None) -> np.ndarray:
+    """The finest level of the zones holding each point (0 outside all);
+    ``omega``, the points' vorticity, for :class:`Vorticity` criteria."""
     level = np.zeros(len(x))
     for z in zones:
-        inside = z.holds(x, t, grow)
+        inside = z.holds(x, t, grow, omega)
         level[inside] = np.maximum(level[inside], z.level)
     return level
 
@@ -322,22 +352,48 @@ def merge_pairs(
     return rows[a[mutual]], rows[b[mutual]], d[mutual]
 
 
-def adapt(pa: Particles, zones, t: float, scheme, domain: Domain) -> tuple[Particles, int, int]:
+def adapt(
+    pa: Particles,
+    zones,
+    t: float,
+    scheme,
+    domain: Domain,
+    omega: np.ndarray | None = None,
+    cap: int = 0,
+) -> tuple[Particles, int, int]:
     """Split the fluid particles coarser than the zones want where they
     are (:func:`split`), merge pairs of those finer than wanted within
     :data:`MERGE_MARGIN` coarse spacings of where they are
     (:func:`merge`, :func:`merge_pairs`), and grade the smoothing lengths
-    anew (:func:`graded_h`). Returns the particles (``pa`` itself when
-    nothing changed), the number of splits and of merges."""
+    anew (:func:`graded_h`). ``omega`` is the particles' vorticity (for
+    :class:`Vorticity` criteria); with ``cap``, splits stop at ``cap``
+    particles, those the shaped zones want first, then by vorticity.
+    Returns the particles (``pa`` itself when nothing changed), the number
+    of splits and of merges."""
     fluid = pa.fluid
-    coarse = fluid & (pa.level < target_level(zones, pa.x, t) - 1e-9)
+    coarse = fluid & (pa.level < target_level(zones, pa.x, t, omega=omega) - 1e-9)
+    if cap and coarse.any():
+        room = max(0, (cap - pa.n) // (2**pa.dim - 1))
+        if coarse.sum() > room:
+            shaped = [z for z in zones if not isinstance(z, Vorticity)]
+            first = pa.level < target_level(shaped, pa.x, t) - 1e-9
+            rank = np.where(first, np.inf, omega if omega is not None else 0.0)
+            rows = np.nonzero(coarse)[0]
+            coarse[:] = False
+            coarse[rows[np.argsort(-rank[rows], kind="stable")[:room]]] = True
     if coarse.any():
+        kept = np.nonzero(~coarse)[0]
         pa = split(pa, np.nonzero(coarse)[0], scheme.dx)
+        if omega is not None:  # the daughters take their parent's
+            omega = np.concatenate([omega[kept], np.repeat(omega[coarse], 2**pa.dim)])
         fluid = pa.fluid
     fine = fluid & (pa.level > 0)
     fine[fine] = (
         pa.level[fine] - 1.0 / pa.dim
-        >= target_level(zones, pa.x[fine], t, MERGE_MARGIN * scheme.dx) - 1e-9
+        >= target_level(
+            zones, pa.x[fine], t, MERGE_MARGIN * scheme.dx, None if omega is None else omega[fine]
+        )
+        - 1e-9
     )
     i, j, d = merge_pairs(pa, fine, domain)
     if len(i):

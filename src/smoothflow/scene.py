@@ -53,6 +53,10 @@ domain, so that no fluid particle overlaps a wall particle::
     box = { lo = [1.6, 0.0], hi = [2.0, 0.5] }
     level = 1                      # spacing dx / 2^level (1 to 3), h and mass to match
     velocity = [0.0, 0.0]          # optional: the zone travels at this velocity (with a body)
+    [[refine]]                     # or where the flow wants it: |curl u| above a threshold
+    vorticity = 5.0                # [1/s]; particles merge again below half of it
+    level = 1
+    # max_particles = 50000        # top level, optional: no split beyond this particle count
 
 The four tables of shared keys are those of
 :data:`smoothflow.params.TABLES`; ``[numerics]`` takes any key of
@@ -81,7 +85,11 @@ pairs interact at ``h_ij = (h_i + h_j) / 2``, and the time step follows the
 finest level. During the run, fluid particles split into ``2^dim`` where
 they enter a finer zone and merge in mutually nearest pairs once they are
 two coarse spacings beyond it (:func:`smoothflow.refinement.adapt`); a zone
-with a ``velocity`` travels with it.
+with a ``velocity`` travels with it. A ``[[refine]]`` table with
+``vorticity`` instead of a shape refines the fluid wherever ``|curl u|``
+exceeds it (from the last evaluation; merging once it falls below half),
+and ``max_particles`` caps the count: the splits that shaped zones want
+come first, then those of the largest vorticity.
 
 Every problem of a scene is reported at once, each naming its key
 (``fluid[2].circle.radius``), before anything is built.
@@ -103,7 +111,7 @@ from .geometry import lattice, refine
 from .measure import Gauges, Probes
 from .params import TABLES, ConfigError, NumericsParams, make, table_of
 from .particles import FLUID, WALL, Particles
-from .refinement import Zone, graded_h, relax
+from .refinement import Vorticity, Zone, graded_h, relax
 from .walls import Planes
 
 TOP = (
@@ -124,6 +132,7 @@ TOP = (
     "gauge",
     "measure",
     "refine",
+    "max_particles",
 )
 #: the keys of each table of shared parameters (``[material]``, ``[method]``,
 #: ``[run]``, ``[guard]``); ``[numerics]`` takes any of the last three
@@ -280,6 +289,10 @@ class Scene:
     sensors: dict = field(default_factory=dict)
     #: ``[[refine]]`` zones: (shape, level)
     refine: list = field(default_factory=list)
+    #: ``[[refine]]`` criteria that follow the flow (:class:`~.refinement.Vorticity`)
+    criteria: list = field(default_factory=list)
+    #: the cap on the particle count of refinement events (0: none)
+    max_particles: int = 0
 
 
 def _shape(
@@ -484,7 +497,7 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
         ]
     if not data.get("fluid"):
         check.problems.append("fluid: a scene needs at least one [[fluid]] shape")
-    refine = []
+    refine, criteria = [], []
     items = data.get("refine", [])
     if not isinstance(items, list):
         check.bad("refine", items, "expected [[refine]] tables")
@@ -494,14 +507,25 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
         if not isinstance(t, dict):
             check.bad(key, t, "expected a table")
             continue
-        shape = _shape(check, key, t, FLUID_SHAPES, dim, layers_dx, extra=("level", "velocity"))
         level = t.get("level")
+        if "vorticity" in t:
+            check.keys(key, t, ("vorticity", "level"))
+            threshold = check.number(f"{key}.vorticity", t["vorticity"], positive=True)
+            shape = Vorticity(threshold, level) if threshold is not None else None
+        else:
+            shape = _shape(check, key, t, FLUID_SHAPES, dim, layers_dx, ("level", "velocity"))
         if not (isinstance(level, int) and not isinstance(level, bool) and 1 <= level <= MAX_LEVEL):
             check.bad(
                 f"{key}.level", level, f"an integer from 1 to {MAX_LEVEL} (spacing dx / 2^level)"
             )
+        elif isinstance(shape, Vorticity):
+            criteria.append(shape)
         elif shape is not None:
             refine.append((shape, level))
+    cap = data.get("max_particles", 0)
+    if not (isinstance(cap, int) and not isinstance(cap, bool) and cap >= 0):
+        check.bad("max_particles", cap, "a whole number >= 0 (0: no cap)")
+        cap = 0
     probes, sensors, gauges = {}, {}, {}
     for group, target in (("probe", probes), ("gauge", gauges)):
         items = data.get(group, [])
@@ -566,6 +590,8 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
         interval,
         sensors,
         refine,
+        criteria,
+        cap,
     )
 
 
@@ -636,6 +662,7 @@ def build(scene: Scene, out=None):
         )
     scheme = scheme_for(p, dx, u_ref, g=tuple(g))
     mass = p.rho0 * dxi**dim
+    h = np.full(len(grid), scheme.h)
     if scene.refine:  # graded smoothing lengths, and the level interfaces relaxed
         h = graded_h(grid, scheme.h / 2.0**level, scene.domain)
         placed = in_fluid | in_wall
@@ -656,7 +683,7 @@ def build(scene: Scene, out=None):
         """The optional fields: temperature, and the level and smoothing
         length of a refined lattice."""
         out = dict(T=T[sel], k=k[sel]) if scheme.heat is not None else {}
-        if scene.refine:
+        if scene.refine or scene.criteria:
             out.update(level=level[sel], h=h[sel])
         return out
 
@@ -678,9 +705,18 @@ def build(scene: Scene, out=None):
         else None
     )
     moving = pa.id[xf.shape[0] :][moves[in_wall]]  # walls follow the fluid in the particle set
-    zones = [Zone(shape, L) for shape, L in scene.refine]
+    zones = [Zone(shape, L) for shape, L in scene.refine] + scene.criteria
     sim = simulation_for(
-        p, pa, scene.domain, scheme, out, scene.name, walls=walls, moving=moving, zones=zones
+        p,
+        pa,
+        scene.domain,
+        scheme,
+        out,
+        scene.name,
+        walls=walls,
+        moving=moving,
+        zones=zones,
+        max_particles=scene.max_particles,
     )
     interval = scene.interval or (
         p.output_interval / 10 if p.output_interval > 0 else p.end_time / 200

@@ -142,11 +142,12 @@ def simulation_for(
     walls: Planes | None = None,
     moving=(),
     zones=(),
+    max_particles: int = 0,
 ) -> Simulation:
     """The run the numerical parameters describe: time-step policy, physics
     terms (those the parameters call for, and moving walls: the wall
     particle ids ``moving``; refinement events for the ``zones``, a
-    scene's ``[[refine]]`` tables), integrator, outputs and neighbour-list
+    scene's ``[[refine]]`` tables, up to ``max_particles``), integrator, outputs and neighbour-list
     settings. With heat conduction, particles without a
     temperature get ``T0`` (fluid with the fluid's conductivity, walls
     insulating)."""
@@ -170,7 +171,7 @@ def simulation_for(
         reorder_every=params.reorder_every,
         terms=from_params(params)
         + ([MovingWalls(moving)] if len(moving) else [])
-        + ([Refine(zones)] if zones else []),
+        + ([Refine(zones, cap=max_particles)] if zones else []),
     )
     checkpoints = [IterationInterval(params.checkpoint_steps)] if params.checkpoint_steps else []
     if params.checkpoint_seconds > 0:

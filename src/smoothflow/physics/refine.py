@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..refinement import adapt
+from ..refinement import Vorticity, adapt, vorticity
 from .term import Term
 
 #: steps between two looks for particles to split or merge (a particle moves
@@ -17,16 +17,20 @@ class Refine(Term):
     """Every :data:`EVERY` steps, split the fluid particles that have
     entered a finer zone and merge those that have left one
     (:func:`~smoothflow.refinement.adapt`); zones move with their
-    velocity. A split or merge starts the integrator afresh (the rates are
+    velocity, and a :class:`~smoothflow.refinement.Vorticity` criterion
+    reads the vorticity of the last evaluation; ``cap`` limits the particle
+    count. A split or merge starts the integrator afresh (the rates are
     evaluated for the new particles) and is counted in ``stats.splits`` and
     ``stats.merges``."""
 
     name = "refine"
     groups = ("refine",)
 
-    def __init__(self, zones, every: int = EVERY):
+    def __init__(self, zones, every: int = EVERY, cap: int = 0):
         self.zones = list(zones)
         self.every = int(every)
+        #: the most particles splits may make (0: no cap)
+        self.cap = int(cap)
         #: the zones' clock [s] (they travel ``velocity t``)
         self.t = 0.0
 
@@ -35,8 +39,10 @@ class Refine(Term):
         if (model.steps + 1) % self.every:
             return
         with model.clock("refine"):
+            follows = any(isinstance(z, Vorticity) for z in self.zones)
+            omega = vorticity(model.work.grad_v) if follows else None
             pa, splits, merges = adapt(
-                model.particles, self.zones, self.t, model.scheme, model.domain
+                model.particles, self.zones, self.t, model.scheme, model.domain, omega, self.cap
             )
             if pa is not model.particles:
                 model.replace(pa)
