@@ -815,7 +815,8 @@ RHEO_G, RHEO_B = 0.1, 5e-4
 RHEO_U = 1.25e-5
 #: run time [s] and the earlier sample that measures how steady the end is
 RHEO_END, RHEO_EARLIER = 1.5, 1.0
-#: the same for the ``--quick`` Bingham and Carreau runs: the Newtonian
+#: the same for the ``--quick`` Bingham run (its plug's viscosity makes it
+#: the slowest of the quick suite): the Newtonian
 #: channel of the same width and viscosity is steady to e^-9.9 at 1 s
 #: (:data:`CHANNEL_TIMES`)
 RHEO_QUICK_TIMES = (1.0, 0.5)
@@ -982,22 +983,21 @@ def carreau(quick: bool, out: Path) -> list[Metric]:
     """Start-up Carreau channel flow (mu0 = 2e-3, mu_inf = 2e-4 Pa s,
     lambda = 60 s, n = 0.5: shear-thinning by 40 % at the wall) against the
     finite-difference solution of the same problem
-    (:func:`~smoothflow.validation.analytic.channel_fd`, 400 cells; tested
-    on the Newtonian limit) at t = 1 and 1.5 s. Target 2 % of u_max at
-    L/dx = 40, as for the power law (quick: 4 % at L/dx = 10, t = 0.5 and
-    1 s; the start-up is compared at any time)."""
+    (:func:`~smoothflow.validation.analytic.channel_fd`, 400 cells, 6000
+    backward-Euler steps: within 4e-5 of u_max of the explicit march at t =
+    0.5 s, 3e-7 at 1 s, in 0.7 s instead of 143 s; tested on the Newtonian
+    limit) at t = 1 and 1.5 s. Target 2 % of u_max at
+    L/dx = 40 (quick: 4 % at L/dx = 20), as for the power law."""
     from ..rheology import Rheology
     from .analytic import channel_fd
 
     model = dict(rheology="carreau", mu0=2e-3, mu_inf=2e-4, lambda_t=60.0, n_index=0.5)
-    end, earlier = RHEO_QUICK_TIMES if quick else (RHEO_END, RHEO_EARLIER)
-    (y, u), (_, u1), sim, p, wall = _rheology_run(
-        quick, resolution=10 if quick else 40, times=(end, earlier), **model
-    )
+    end, earlier = RHEO_END, RHEO_EARLIER
+    (y, u), (_, u1), sim, p, wall = _rheology_run(quick, **model)
     r = Rheology("carreau", mu0=2e-3, mu_inf=2e-4, lambda_t=60.0, n=0.5)
     rows, tol = [], 0.04 if quick else 0.02
     fig, ax = pyplot().subplots(figsize=(5, 4), dpi=110)
-    yf, refs = channel_fd(r, RHEO_G, p.rho0, p.L, [earlier, end], cells=400)
+    yf, refs = channel_fd(r, RHEO_G, p.rho0, p.L, [earlier, end], cells=400, steps=6000)
     for t, uu, uf in ((earlier, u1, refs[0]), (end, u, refs[1])):
         ref = np.interp(y, yf, uf)
         err = np.abs(uu - ref).max() / uf.max()
