@@ -174,8 +174,8 @@ def pairs(nbrs: CellList, n: int) -> tuple[np.ndarray, np.ndarray]:
 @dataclass(frozen=True)
 class Zone:
     """A region that wants particles of refinement level ``level`` (a
-    scene's ``[[refine]]`` table): ``shape`` (anything with
-    ``contains(points)`` and a ``velocity``) travels with its velocity
+    scene's ``[[refine]]`` table): ``shape`` (a box, circle, sphere or
+    polygon :class:`~smoothflow.scene.Shape`) travels with its velocity
     from where it is at t = 0."""
 
     shape: object
