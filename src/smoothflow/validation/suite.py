@@ -226,11 +226,11 @@ def _orders(
 def convergence_poiseuille(quick: bool, out: Path) -> list[Metric]:
     """Observed order of the steady Poiseuille error, both viscous forms.
 
-    L/dx = 10, 20, 40 (quick: 8, 16, 32), error max|u - u_exact|/u_max at
+    L/dx = 10, 20, 40 (quick: 6, 12, 24), error max|u - u_exact|/u_max at
     t = 1 s (steady). The issue asks for the order to be reported; the only
     check is that the error decreases (order > 0) between the two finest
     resolutions."""
-    resolutions = (8, 16, 32) if quick else (10, 20, 40)
+    resolutions = (6, 12, 24) if quick else (10, 20, 40)
     errors, walls = {}, {}
     for viscosity in ("stress", "morris"):
         errors[viscosity], walls[viscosity] = [], 0.0
@@ -260,10 +260,10 @@ def convergence_poiseuille(quick: bool, out: Path) -> list[Metric]:
 
 def convergence_taylor_green(quick: bool, out: Path) -> list[Metric]:
     """Observed order of the Taylor-Green L2 velocity error at t = 1,
-    25 x 25, 50 x 50, 100 x 100 (quick: 16, 32, 64), both viscous forms,
+    25 x 25, 50 x 50, 100 x 100 (quick: 12, 24, 48), both viscous forms,
     with the same scheme as :func:`taylor_green`. Check: the error
     decreases between the two finest resolutions."""
-    resolutions = (16, 32, 64) if quick else (25, 50, 100)
+    resolutions = (12, 24, 48) if quick else (25, 50, 100)
     errors, walls = {}, {}
     for viscosity in ("morris", "stress"):
         errors[viscosity], walls[viscosity] = [], 0.0
@@ -857,13 +857,16 @@ def power_law(quick: bool, out: Path) -> list[Metric]:
     for a centre-line speed of 1.25e-5 m/s; n = 0.5 capped at 10 x its wall
     viscosity (the cap changes the exact profile by < 0.1 % of u_max: it acts
     where ``|y - b| < 0.1 b``). Target: max error < 2 % of u_max at t = 1.5 s,
-    L/dx = 40; quick (L/dx = 20): 4 %, doubled as for the Newtonian channel."""
+    L/dx = 40; quick (L/dx = 20): 4 %, doubled as for the Newtonian channel,
+    n = 1.5 only (the cap of n = 0.5 sets a step ten times smaller: 90 s of
+    the test suite's time; the Carreau case keeps a shear-thinning fluid in
+    the quick tier)."""
     from .analytic import power_law_poiseuille
 
     rows, tol = [], 0.04 if quick else 0.02
     end, earlier = RHEO_END, RHEO_EARLIER
     fig, ax = pyplot().subplots(figsize=(5, 4), dpi=110)
-    for n in (0.5, 1.5):
+    for n in (1.5,) if quick else (0.5, 1.5):
         K = RHEO_G / ((RHEO_U * (n + 1) / n) / RHEO_B ** ((n + 1) / n)) ** n
         mu_wall = K * (RHEO_G * RHEO_B / K) ** ((n - 1) / n)
         (y, u), (_, u1), sim, p, wall = _rheology_run(
@@ -1446,7 +1449,7 @@ def column_collapse(quick: bool, out: Path) -> list[Metric]:
     100 s) slumps along a floor against a wall, for tau0 = 20, 50, 100 Pa,
     with ``viscosity = implicit`` (its plug, about 2,000 to 10,000 Pa s,
     would need explicit steps some 1e5 times smaller). To t = 2 s at a/dx =
-    20 (quick: 10). Targets: the motion dies out (max speed at the end below
+    20 (quick: 10, tau0 = 20 and 100 Pa). Targets: the motion dies out (max speed at the end below
     2 % of its peak) and the run-out decreases with tau0. Reported: for tau0
     = 20 Pa (deposit about 10 times longer than high), the mean distance of
     the free surface from the perfectly plastic profile h(x) = sqrt(2 tau0
@@ -1461,7 +1464,7 @@ def column_collapse(quick: bool, out: Path) -> list[Metric]:
     a, rows, runouts = 0.1, [], []
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 3.5), dpi=110)
-    for tau0 in COLLAPSE_TAU0:
+    for tau0 in COLLAPSE_TAU0[::2] if quick else COLLAPSE_TAU0:
         sim, p = _build(
             "dam_break",
             a=a,
