@@ -14,6 +14,7 @@ those of the validation issue.
 from __future__ import annotations
 
 import json
+import math
 import time
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
@@ -379,8 +380,6 @@ def _decay_run(res: int, band: int, end: float):
     ``wall`` seconds, ``mass`` (the initial fluid mass, an exactly rounded
     sum), ``momentum`` (the largest ``|total momentum| / (M U)``) and
     ``hist`` (t, E_k, momentum rows)."""
-    import math
-
     sim, params = _build(
         "taylor_green",
         resolution=res,
@@ -419,8 +418,6 @@ def refined_taylor_green(quick: bool, out: Path) -> list[Metric]:
     elsewhere (banding: 1 is none), the largest ``|total momentum| / (M U)``
     of both (the uniform run's is round-off), the particle counts and the
     split and merge counts."""
-    import math
-
     from ..cases.taylor_green import BAND, exact_velocity
 
     res, end = REFINED_TG[quick]
