@@ -12,6 +12,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ._core import physics as core
+from ._core.update import wrap_periodic
 from .domain import Domain
 from .geometry import lattice
 from .neighbours import CellList
@@ -142,7 +143,6 @@ def relax(
         return x
     dr = np.zeros_like(x)
     lo, period = np.asarray(domain.lo, float), np.asarray(domain.period, float)[: x.shape[1]]
-    wrap = period > 0
     verlet = CellList(domain, scheme.support, RELAX_SKIN * scheme.dx)  # moves <= 0.05 dx each
     for _ in range(iterations):
         if not verlet.valid(x):
@@ -160,7 +160,7 @@ def relax(
             dr,
         )
         x[movable] += dr[movable]
-        x[:, wrap] = lo[wrap] + np.mod(x[:, wrap] - lo[wrap], period[wrap])
+        wrap_periodic(x, lo, period)
     return x
 
 

@@ -33,14 +33,15 @@ class Refine(Term):
         self.cap = int(cap)
         #: the zones' clock [s] (they travel ``velocity t``)
         self.t = 0.0
+        #: a criterion reads the vorticity
+        self._follows = any(isinstance(z, Vorticity) for z in self.zones)
 
     def after_step(self, model, dt: float) -> None:
         self.t += dt
         if (model.steps + 1) % self.every:
             return
         with model.clock("refine"):
-            follows = any(isinstance(z, Vorticity) for z in self.zones)
-            omega = vorticity(model.work.grad_v) if follows else None
+            omega = vorticity(model.work.grad_v) if self._follows else None
             pa, splits, merges = adapt(
                 model.particles, self.zones, self.t, model.scheme, model.domain, omega, self.cap
             )
