@@ -166,6 +166,14 @@ declare(
     ),
     # the workspace: rates and scratch of the physics stages
     Field("dv_dt", "acceleration", "m/s^2", ("dim",), role="work", snapshot=False),
+    Field(
+        "dv_level",
+        "acceleration the pairs with a coarser time level add to a kick (time levels)",
+        "m/s^2",
+        ("dim",),
+        role="work",
+        snapshot=False,
+    ),
     Field("drho_dt", "density rate", "kg/m^3/s", role="work", checkpoint=False, snapshot=False),
     Field("dT_dt", "temperature rate", "K/s", role="work", checkpoint=False, snapshot=False),
     Field(

@@ -20,7 +20,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._core.update import axpy
+from ._core.update import axpy, axpy_levels
+
+#: kicked rate -> what the pairs with a coarser time level add to it
+#: (:meth:`KickDriftKick.step_levels`)
+LEVEL_EXTRA = {"dv_dt": "dv_level"}
 
 
 class _Integrator:
@@ -90,6 +94,56 @@ class KickDriftKick(_Integrator):
             axpy(getattr(state, f), dt, rates[r], everyone)
         self.rates = rhs(tuple(self.kicked.values()))
         self._kick(state, 0.5 * dt, everyone)
+
+    def step_levels(self, state, rhs, constrain, dt: float, tau: np.ndarray, drift=None) -> None:
+        """One step of ``dt`` on power-of-two time levels: particle i is
+        kicked every ``tau[i]`` finest steps ``dt_f = dt / max(tau)``
+        (block time steps; ``tau`` powers of two dividing ``max(tau)``, 1 for
+        wall rows), every particle drifts every finest step::
+
+            at each finest time t_s = s dt_f, for the particles with s % tau_i == 0:
+                drho_i = rho'_i(x(t_s), v)             (their neighbours where they are)
+                rho_i  = rho_i + tau_i dt_f drho_i     (s > 0)
+                a_i    = a_i(x(t_s), rho(t_s))         over the neighbours kicked now
+                v_i    = v_i + tau_i dt_f / 2 (a_i + a_level_i)  (twice between s = 0 and the end)
+            x = x + dt_f v                             (every fluid particle)
+
+        Each particle on its own is the kick-drift-kick of :meth:`step` with
+        its own step. A pair acts only when both are kicked, at the coarser
+        one's level: the rhs adds ``a_level`` (``dv_level``), so that both
+        get the impulse ``max(tau_i, tau_j) dt_f / 2 F_ij`` and the pair
+        forces obey Newton's third law across levels (momentum conserved to
+        round-off). ``rhs(names, tau)`` evaluates the rates of the rows with
+        ``tau > 0``; the kept :attr:`rates` must belong to ``tau`` (all
+        particles kicked). ``drift(dt_f)`` is called after each drift (moving
+        walls); the state at the end is synchronised, as after :meth:`step`.
+        """
+        _, density = self._split(state)
+        everyone = self._everyone(state)
+        n_sub = int(tau.max())
+        dt_f = dt / n_sub
+        rates = self.rates
+        for s in range(n_sub + 1):
+            if s > 0:
+                active = np.where(s % tau == 0, tau, 0.0)
+                rates = rhs(tuple(density.values()), active)
+                for f, r in density.items():
+                    axpy_levels(getattr(state, f), dt_f, active, rates[r], everyone)
+                rates = rhs(tuple(self.kicked.values()), active)
+            else:
+                active = tau
+            for half in (s > 0, s < n_sub):
+                if half:
+                    for f, r in self.kicked.items():
+                        axpy_levels(getattr(state, f), 0.5 * dt_f, active, rates[r], everyone)
+                        extra = rates[LEVEL_EXTRA[r]]
+                        axpy_levels(getattr(state, f), 0.5 * dt_f, active, extra, everyone)
+            if s < n_sub:
+                axpy(state.x, dt_f, state.v, state.fluid)
+                if drift is not None:
+                    drift(dt_f)
+                constrain()
+        self.rates = rates
 
 
 class PredictorCorrector(_Integrator):

@@ -20,7 +20,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._core.update import fluid_extremes, wrap_periodic
+from ._core.neighbours import level_lists
+from ._core.update import fluid_extremes, limit_levels, wrap_periodic
 from .diagnostics import particle_h
 from .domain import Domain
 from .fields import of_role
@@ -28,7 +29,8 @@ from .integrators import INTEGRATORS
 from .neighbours import CellList
 from .particles import Particles
 from .physics import terms_for
-from .scheme import Scheme, Workspace
+from .scheme import NO_TAU, Scheme, Workspace
+from .timestep import time_levels
 from .timing import Stopwatch
 from .walls import Planes
 
@@ -62,6 +64,8 @@ class Stats:
     #: refinement events: particles split, pairs merged (``[[refine]]`` zones)
     splits: int = 0
     merges: int = 0
+    #: finest steps taken within steps on time levels
+    substeps: int = 0
     dt_min: float = np.inf
     dt_max: float = 0.0
     limit_counts: dict = field(default_factory=dict)
@@ -137,6 +141,11 @@ class Model:
         self.clock = Stopwatch()
         self.stats = Stats()
         self.steps = 0
+        self._tau_rates = None
+        self._gradients_everywhere = False
+        #: the last levels made: (neighbour build, levels before the limiter, after)
+        self._levels = None
+        self._level_buffers = None
         self.terms = terms_for(scheme, extra=terms)
         for term in self.terms:
             for group in term.groups:
@@ -173,12 +182,15 @@ class Model:
         self.extremes_rows = np.zeros((n, 4))
 
     # ------------------------------------------------------------------ stages
-    def rhs(self, names=("drho_dt", "dv_dt")) -> dict[str, np.ndarray]:
+    def rhs(self, names=("drho_dt", "dv_dt"), tau: np.ndarray = NO_TAU) -> dict[str, np.ndarray]:
         """The named rates at the current state.
 
         ``drho_dt`` rebuilds the neighbour list, runs the velocity gradient
         pass and the terms' rates; ``dv_dt`` alone reuses them (the
         integrators ask for it at the positions of the last ``drho_dt``).
+        With time levels ``tau`` (per row, 0: not kicked now) only the rows
+        kicked now, and ``dv_level`` besides
+        (:meth:`~smoothflow.integrators.KickDriftKick.step_levels`).
         Raises :class:`Unstable` for non-finite positions or particles that
         have flown off.
         """
@@ -187,14 +199,40 @@ class Model:
             if not np.isfinite(pa.x).all():
                 raise Unstable("non-finite", "non-finite positions", ~np.isfinite(pa.x).all(1))
             self.update_neighbours()
-            self.scheme.density_rate(pa, self.neighbours, self.period, self.work, self.clock)
+            self.scheme.density_rate(pa, self.neighbours, self.period, self.work, self.clock, tau)
             for term in self._hooks["rates"]:
                 with self.clock(term.name):
                     term.rates(self)
+            self._gradients_everywhere = tau.size == 0 or bool((tau > 0).all())
         if "dv_dt" in names:
-            self.scheme.acceleration(pa, self.neighbours, self.period, self.work, self.clock)
+            levels = self._level_lists(tau) if tau.size else None
+            self.scheme.acceleration(
+                pa, self.neighbours, self.period, self.work, self.clock, levels
+            )
             self.stats.rhs_evaluations += 1
         return self.work.rates()
+
+    def _level_lists(self, tau: np.ndarray) -> tuple:
+        """The pair lists of the rows kicked now on time levels ``tau``
+        (:func:`~smoothflow._core.neighbours.level_lists`), kept for each
+        pattern of levels kicked until the neighbour list is built anew;
+        with every row kicked, the full list serves as the first."""
+        nb = self.neighbours
+        key = tau.tobytes()
+        if self._level_buffers is None or self._level_buffers[0] != nb.builds:
+            self._level_buffers = (nb.builds, {})
+        kept = self._level_buffers[1]
+        if key not in kept:
+            n = nb.nbr_start.shape[0]
+            start_now, start_coarser = np.empty(n, np.int64), np.empty(n, np.int64)
+            j_now = np.empty_like(nb.nbr_j)
+            used, j_coarser = level_lists(
+                nb.halo.append("tau", tau), nb.nbr_start, nb.nbr_j, start_now, j_now, start_coarser
+            )
+            if used == nb.nbr_j.shape[0]:  # every pair: the list itself
+                start_now, j_now = nb.nbr_start, nb.nbr_j
+            kept[key] = (start_now, j_now[:used], start_coarser, j_coarser)
+        return kept[key]
 
     def update_neighbours(self) -> None:
         """Make the neighbour list valid for the current positions. A
@@ -286,6 +324,51 @@ class Model:
             limits.update(term.limits(self))
         return limits
 
+    def check_levels(self, levels: int) -> None:
+        """Raise ValueError, naming what stands in the way, unless this
+        model can step on ``levels`` time levels: the kick-drift-kick
+        integrator, particles with their own h (variable resolution), and
+        no term with rates of its own or acting after each kick."""
+        why = []
+        if self.integrator.name != "kdk":
+            why.append(f"integrator = {self.integrator.name!r} (allowed: 'kdk')")
+        if "refine" not in self.particles.groups:
+            why.append(
+                "uniform resolution (time levels follow the particles' h: add [[refine]] zones)"
+            )
+        for hook in ("rates", "after_kick"):
+            why += [f"the physics term {t.name!r} ({hook})" for t in self._hooks[hook]]
+        if why:
+            raise ValueError(f"time_levels = {levels}: not with " + "; ".join(why))
+
+    def time_levels(self, limits: dict[str, float], levels: int) -> np.ndarray | None:
+        """Each row's step as a multiple ``tau`` of the finest, for a step
+        with the ``limits`` (:meth:`step_limits`) on up to ``levels`` time
+        levels: from the particle's own h (:func:`smoothflow.timestep.time_levels`),
+        then limited so that no fluid neighbours' steps differ by more than a
+        factor 2 (:func:`~smoothflow._core.update.limit_levels`, repeated
+        until it holds); 1 on wall rows. None when every particle takes the
+        finest step (no time levels asked for, or uniform resolution)."""
+        pa = self.particles
+        if levels == 0 or "refine" not in pa.groups or not pa.fluid.any():
+            return None
+        tau = np.where(pa.fluid, time_levels(limits, pa.h, self.h_min, levels), 1.0)
+        if tau.max() == 1.0:
+            return None
+        self.update_neighbours()
+        key = self.neighbours.builds
+        if self._levels is not None and self._levels[0] == key and (self._levels[1] == tau).all():
+            return self._levels[2]  # the same levels on the same neighbour list
+        halo = self.neighbours.halo
+        fluid = halo.append("fluid", pa.fluid)
+        lists = self.neighbours.nbr_start, self.neighbours.nbr_j
+        out = np.empty_like(tau)
+        first = tau
+        while limit_levels(halo.append("tau", tau), fluid, *lists, out):
+            tau, out = out, (tau if tau is not first else np.empty_like(tau))
+        self._levels = (key, first, None if out.max() == 1.0 else out)
+        return self._levels[2]
+
     def extremes(self) -> tuple:
         """Over fluid particles: ``|u|max``, ``|a|max``, ``max |rho/rho0 - 1|``
         (expansions only in the bulk with ``tension = bulk``), the kinetic
@@ -309,13 +392,34 @@ class Model:
             self.extremes_rows,
         )
 
-    def step(self, dt: float) -> None:
+    def step(self, dt: float, tau: np.ndarray | None = None) -> None:
         """Advance by ``dt``: the integrator's step, the terms' after-step
         actions, and every :attr:`reorder_every` steps (and after the first,
         since a lattice's own order is far from cell order in 3D) the cell
-        sort."""
-        self.integrator.step(self.particles, self.rhs, self.constrain, dt)
-        for term in self._hooks["after_step"]:
+        sort. With time levels ``tau`` (:meth:`time_levels`), ``dt`` is the
+        step of the coarsest and the integrator's
+        :meth:`~smoothflow.integrators.KickDriftKick.step_levels` takes it
+        in ``max(tau)`` finest steps; the terms that move walls
+        (:attr:`~smoothflow.physics.term.Term.drifts`) act after each."""
+        after = self._hooks["after_step"]
+        if tau is None:
+            self.integrator.step(self.particles, self.rhs, self.constrain, dt)
+        else:
+            if self.integrator.rates is None or not np.array_equal(tau, self._tau_rates):
+                # the first kick's rates, with the pair weights of these levels
+                names = ("dv_dt",) if self._gradients_everywhere else ("drho_dt", "dv_dt")
+                self.integrator.rates = self.rhs(names, tau)
+            drifts = [t for t in after if t.drifts]
+
+            def drift(dt_f):
+                for term in drifts:
+                    term.after_step(self, dt_f)
+
+            self.integrator.step_levels(self.particles, self.rhs, self.constrain, dt, tau, drift)
+            self._tau_rates = tau
+            self.stats.substeps += int(tau.max())
+            after = [t for t in after if not t.drifts]
+        for term in after:
             term.after_step(self, dt)
         self.steps += 1
         every = self.reorder_every
@@ -333,6 +437,10 @@ class Model:
             term.reset()
         self.integrator.invalidate()
         self.neighbours.invalidate()
+        #: the time levels the kept rates were evaluated with (their ``dv_level``)
+        self._tau_rates = None
+        #: the last gradient pass covered every row (its stresses can serve a momentum pass)
+        self._gradients_everywhere = False
 
     def reorder(self) -> None:
         """Put particles in cell order (from the last neighbour build; none
@@ -342,6 +450,8 @@ class Model:
             return
         self.particles.permute(order)
         self.work.permute(order)
+        if self._tau_rates is not None:
+            self._tau_rates = self._tau_rates[order]
         for term in self.terms:
             term.reset()
         self.neighbours.invalidate()
@@ -361,6 +471,8 @@ class Model:
         if self.integrator.rates is not None:
             # the viscosities too: the implicit viscous solve after the next kick uses them
             groups["rates"] = {k: a.copy() for k, a in self.work.arrays("checkpoint").items()}
+            if self._tau_rates is not None:
+                groups["rates"]["tau"] = self._tau_rates.copy()
         for term in self.terms:
             if term.state():
                 groups[f"term_{term.name}"] = term.state()
@@ -376,7 +488,10 @@ class Model:
         for term in self.terms:
             term.restore(groups.get(f"term_{term.name}", {}))
         if "rates" in groups:
-            for name, a in groups["rates"].items():
+            rates = dict(groups["rates"])
+            tau = rates.pop("tau", None)
+            self._tau_rates = None if tau is None else np.array(tau)
+            for name, a in rates.items():
                 getattr(self.work, name)[:] = a
             self.integrator.rates = self.work.rates()
         # rebuild the list the saved run was using (the build is deterministic), or

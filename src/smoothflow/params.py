@@ -15,7 +15,17 @@ from .kernels import KERNELS
 from .physics import TERMS
 from .physics.heat import Heat
 from .rheology import MODELS, REGULARISATIONS, Rheology
-from .scheme import DIFFUSION, EOS, SHIFTING, TENSION, VISCOSITY, WALL_AV, WALLS, Scheme
+from .scheme import (
+    DIFFUSION,
+    EOS,
+    H_SLOPE,
+    SHIFTING,
+    TENSION,
+    VISCOSITY,
+    WALL_AV,
+    WALLS,
+    Scheme,
+)
 from .timestep import CFL
 
 #: heat conduction models (``heat`` key)
@@ -231,6 +241,21 @@ class MethodParams:
     )
     cfl: float = param(CFL, "time-step safety factor C", lo=0.0, hi=1.0, lo_open=True)
     dt: float = param(0.0, "fixed time step; 0 means adaptive", "s", lo=0.0)
+    h_slope: float = param(
+        H_SLOPE,
+        "largest gradient of the smoothing length at refinement level interfaces (steeper:"
+        " finer kernels in small zones, a larger interface error)",
+        lo=0.0,
+        hi=0.5,
+        lo_open=True,
+    )
+    time_levels: int = param(
+        0,
+        "time levels of a variable-resolution run: coarse particles step up to 2^N times"
+        " the finest step (0: one step for all)",
+        lo=0,
+        hi=4,
+    )
     skin: float = param(
         0.05,
         "Verlet skin of the neighbour list / support radius (0: rebuild every step)",

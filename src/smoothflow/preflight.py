@@ -117,17 +117,15 @@ def warnings(sim) -> list[str]:
     if dx > 0:
         out += _overlaps(sim, dx)
     if "refine" in pa.groups:
-        out += _graded(pa, sc.h)
+        out += _graded(pa, sc.h, sc.h_slope)
     return out
 
 
-def _graded(pa, h: float) -> list[str]:
+def _graded(pa, h: float, slope: float) -> list[str]:
     """Refinement levels none of whose fluid particles reaches the level's
     own smoothing length ``h / 2^L``: the zone is narrower than twice the
     graded transition (:func:`smoothflow.refinement.graded_h`), so its
     particles have the finer spacing but hardly a finer kernel."""
-    from .refinement import H_SLOPE
-
     out = []
     for L in np.unique(pa.level[pa.fluid]):
         own = h / 2.0**L
@@ -136,8 +134,8 @@ def _graded(pa, h: float) -> list[str]:
             out.append(
                 f"no fluid particle of refinement level {L} reaches its smoothing length h / 2^{L} = "
                 f"{own:.3g} m (theirs: {hs.min():.3g}..{hs.max():.3g} m): its zone is narrower "
-                f"than twice the graded transition of {(h - own) / H_SLOPE:.3g} m, so it gives the "
-                f"finer spacing but hardly a finer kernel; make the zone larger"
+                f"than twice the graded transition of {(h - own) / slope:.3g} m, so it gives the "
+                f"finer spacing but hardly a finer kernel; make the zone larger or h_slope steeper"
             )
     return out
 

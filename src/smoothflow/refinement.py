@@ -18,12 +18,8 @@ from .geometry import lattice
 from .neighbours import CellList
 from .particles import FLUID, Particles
 
-#: the largest |grad h| of :func:`graded_h` (h changes by at most this much
-#: per unit distance)
-H_SLOPE = 0.05
 
-
-def graded_h(x: np.ndarray, h: np.ndarray, domain: Domain, slope: float = H_SLOPE) -> np.ndarray:
+def graded_h(x: np.ndarray, h: np.ndarray, domain: Domain, slope: float) -> np.ndarray:
     """The smallest smoothing lengths ``>= h`` whose gradient is at most
     ``slope``: the upper envelope ``h*_i = max_j (h_j - slope |x_ij|)``
     (j over all particles, i itself included), by one nearest-neighbour
@@ -400,7 +396,7 @@ def adapt(
         pa = merge(pa, i, j, d)
     splits, merges = int(coarse.sum()), len(i)
     if splits or merges:
-        pa.h = graded_h(pa.x, scheme.h * 2.0**-pa.level, domain)
+        pa.h = graded_h(pa.x, scheme.h * 2.0**-pa.level, domain, scheme.h_slope)
         new = np.zeros(pa.n, bool)
         new[pa.n - splits * 2**pa.dim - merges :] = True  # split and merge append their rows
         # relax within two supports of the new particles, with the neighbours' neighbours

@@ -664,7 +664,7 @@ def build(scene: Scene, out=None):
     mass = p.rho0 * dxi**dim
     h = np.full(len(grid), scheme.h)
     if scene.refine:  # graded smoothing lengths, and the level interfaces relaxed
-        h = graded_h(grid, scheme.h / 2.0**level, scene.domain)
+        h = graded_h(grid, scheme.h / 2.0**level, scene.domain, scheme.h_slope)
         placed = in_fluid | in_wall
         grid[placed] = relax(
             grid[placed],

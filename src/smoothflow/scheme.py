@@ -30,6 +30,10 @@ PASSES = {2: physics2d, 3: physics3d}
 NO_CLOCK = Stopwatch()
 #: the temperatures passed to the core when there are none
 NO_T = np.zeros(0)
+#: the time levels passed to the core when every particle takes every step
+NO_TAU = np.zeros(0)
+#: no body force (the time levels' extra pair terms)
+ZERO3 = np.zeros(3)
 
 EOS = {"tait": core.TAIT, "linear": core.LINEAR}
 #: viscous term -> what the explicit passes compute (``implicit``: none; the
@@ -51,6 +55,15 @@ SHIFTING = ("none", "sun2017")
 SHIFT_MACH = 0.1
 #: where the fluid may be in tension (negative pressure): everywhere, or in the bulk only
 TENSION = ("full", "bulk")
+#: the default largest gradient of h at refinement level interfaces
+#: (:func:`~smoothflow.refinement.graded_h`). Measured on a 1 m x 0.5 m tank at
+#: rest, dx = 0.025, a static level-1 circle of radius 0.15 m, to t = 0.3 s
+#: (largest fluid speed): 0.021 m/s at 0.05, 0.027 at 0.1, 0.17 at 0.2, 0.25 at
+#: 0.3; the refined Taylor-Green band (40^2, t = 0.25) has an L2 velocity error of
+#: 1.9 % at 0.05 and 1.3 % at 0.1, and an error near the band edges 1.28 and
+#: 1.68 times that elsewhere. At 0.05 h reaches the fine level's own value only
+#: 20 fine h inside a zone
+H_SLOPE = 0.05
 #: the kernel sum below which a fluid particle counts as at the free surface
 #: (``tension = bulk``): 1 with a full support, about 0.5 at a flat surface
 SURFACE_W_SUM = 0.85
@@ -125,6 +138,11 @@ class Scheme:
     u_ref : float
         The largest speed expected [m/s], that ``c0`` was chosen for (0:
         not known); the pre-run checks estimate the Mach number from it.
+    h_slope : float
+        The largest gradient of the smoothing length at refinement level
+        interfaces (:func:`~smoothflow.refinement.graded_h`): steeper gives
+        small zones their finer kernel (and lets their surroundings take
+        longer time steps) at the cost of a larger error at the interface.
     rheology : Rheology
         The viscosity model; Newtonian (``mu``) by default, otherwise
         ``mu(gamma_dot)`` per particle with lambda = -2 mu / dim.
@@ -156,6 +174,7 @@ class Scheme:
     shift_coef: float = CFL * SHIFT_MACH
     dx: float = 0.0
     u_ref: float = 0.0
+    h_slope: float = H_SLOPE
     rheology: Rheology = Rheology()
     heat: Heat | None = None
 
@@ -173,6 +192,8 @@ class Scheme:
                 raise ValueError(f"{key}: unknown {value!r}; allowed: {', '.join(allowed)}")
         if self.dim not in PASSES:
             raise ValueError(f"dim = {self.dim!r}: allowed 2 or 3")
+        if not 0.0 < self.h_slope <= 0.5:
+            raise ValueError(f"h_slope = {self.h_slope!r}: allowed 0 < h_slope <= 0.5")
         if len(self.g) != self.dim:
             raise ValueError(f"g: needs {self.dim} components, got {self.g}")
         Kernel(self.kernel, self.dim)  # validates the name
@@ -358,13 +379,21 @@ class Scheme:
         work.wall_geometry_build = (id(nbrs), nbrs.builds)
 
     def density_rate(
-        self, pa: Particles, nbrs, period: np.ndarray, work: Workspace, clock=NO_CLOCK
+        self,
+        pa: Particles,
+        nbrs,
+        period: np.ndarray,
+        work: Workspace,
+        clock=NO_CLOCK,
+        tau: np.ndarray = NO_TAU,
     ) -> None:
         """Stages EOS, wall model, velocity gradient: writes ``drho_dt``,
         ``grad_v``, ``sigma`` (seed eqs. 12, 13, 15) and ``mu``. ``clock`` (a
         :class:`~smoothflow.timing.Stopwatch`) times each stage; the
         neighbours' rows come from ``nbrs.halo`` (:mod:`smoothflow.halo`) and
-        ``period`` gives the periodic axes (for :meth:`hydrostatic_g`)."""
+        ``period`` gives the periodic axes (for :meth:`hydrostatic_g`). With
+        time levels ``tau`` (per row; 0: between its kicks) only the rows
+        being kicked are computed."""
         with clock("eos_walls"):
             self.pressure_and_walls(pa, nbrs, period, work)
         with clock("velocity_gradient"):
@@ -382,6 +411,7 @@ class Scheme:
                 nbrs.h,
                 self.hydrostatic_g(period),
                 self.pair_params,
+                nbrs.halo.append("tau", tau) if tau.size else tau,
                 work.grad_v,
                 work.sigma,
                 work.drho_dt,
@@ -401,32 +431,31 @@ class Scheme:
                 work.mu_value = self.mu
 
     def acceleration(
-        self, pa: Particles, nbrs, period: np.ndarray, work: Workspace, clock=NO_CLOCK
+        self,
+        pa: Particles,
+        nbrs,
+        period: np.ndarray,
+        work: Workspace,
+        clock=NO_CLOCK,
+        levels: tuple | None = None,
     ) -> None:
         """Stages EOS, wall model, momentum: writes ``dv_dt`` (seed eq. 16),
-        using the ``sigma`` of the last :meth:`density_rate`."""
+        using the ``sigma`` of the last :meth:`density_rate`. On time levels,
+        ``levels`` are the lists of the pairs kicked now and of their coarser
+        pairs (:func:`~smoothflow._core.neighbours.level_lists`): the
+        momentum pass runs over the first, and over the second into
+        ``dv_level`` (without the body force)."""
         with clock("eos_walls"):
             self.pressure_and_walls(pa, nbrs, period, work, momentum=True)
         with clock("momentum"):
             x, v, m, rho, p, kind = nbrs.halo.extended(pa, "x", "v", "m", "rho", "p", "kind")
             v_visc, sigma, mu = nbrs.halo.extended(work, "v_visc", "sigma", "mu")
-            PASSES[self.dim].momentum(
-                x,
-                v,
-                v_visc,
-                m,
-                rho,
-                p,
-                sigma,
-                kind,
-                nbrs.nbr_start,
-                nbrs.nbr_j,
-                nbrs.h,
-                mu,
-                self.g3,
-                self.pair_params,
-                work.dv_dt,
-            )
+            fields = (x, v, v_visc, m, rho, p, sigma, kind)
+            now = (nbrs.nbr_start, nbrs.nbr_j) if levels is None else levels[:2]
+            momentum = PASSES[self.dim].momentum
+            momentum(*fields, *now, nbrs.h, mu, self.g3, self.pair_params, work.dv_dt)
+            if levels is not None:
+                momentum(*fields, *levels[2:], nbrs.h, mu, ZERO3, self.pair_params, work.dv_level)
             if self.tension == "bulk":
                 core.wall_pairs_without_tension(
                     x, m, rho, p, kind, *self.pair_lists(nbrs), work.dv_dt
@@ -466,8 +495,11 @@ class Workspace:
         self.mu_value = None
 
     def rates(self) -> dict[str, np.ndarray]:
-        """The rate arrays by the names the state fields declare."""
-        return {r: getattr(self, r) for r in evolved(("heat",)).values() if hasattr(self, r)}
+        """The rate arrays by the names the state fields declare, and the
+        time levels' ``dv_level``."""
+        out = {r: getattr(self, r) for r in evolved(("heat",)).values() if hasattr(self, r)}
+        out["dv_level"] = self.dv_level
+        return out
 
     def arrays(self, flag: str) -> dict[str, np.ndarray]:
         """The work fields declared ``flag`` (``checkpoint``, ``permute``)."""

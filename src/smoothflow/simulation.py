@@ -116,6 +116,8 @@ class Simulation:
         self.model = model
         self.t_end = float(t_end)
         self.policy = policy or TimeStepPolicy()
+        if self.policy.levels:
+            model.check_levels(self.policy.levels)
         self.out = Path(out) if out is not None else None
         self.output_interval = output_interval
         self.name = name
@@ -476,18 +478,21 @@ class Simulation:
         with clock("step"):
             with clock("diagnose"):
                 u, a = self.diagnose()
-                dt, limit = self.policy(self.step_limits(u, a))
+                limits = self.step_limits(u, a)
+                dt, limit = self.policy(limits)
                 if limit != "fixed":
                     self._dt_first = self._dt_first or dt
                     if self.guard is not None:
                         self.guard.check_dt(self, dt, self._dt_first)
                 if self.out is not None and self.step_count % BACKUP_EVERY == 0:
                     self._backup = self.state()
+                # time levels: dt is the finest step, the step taken the coarsest
+                tau = self.model.time_levels(limits, self.policy.levels)
             t_next = self._next_event()
-            self.dt = clip_to(self.t, dt, t_next)
+            self.dt = clip_to(self.t, dt if tau is None else dt * tau.max(), t_next)
             self.dt_limit = limit
             with self._unstable_is_blow_up():
-                self.model.step(self.dt)
+                self.model.step(self.dt, tau)
             # land exactly on scheduled times
             self.t = t_next if self.dt == t_next - self.t else self.t + self.dt
             self.step_count += 1

@@ -204,3 +204,44 @@ def max_displacement2(x, x0):
             s += dx * dx
         out[i] = s
     return out.max() if n > 0 else 0.0
+
+
+@nb.njit(cache=True, parallel=True)
+def level_lists(tau, nbr_start, nbr_j, start_now, j_now, start_coarser):
+    """The pairs of a step on time levels (``tau``, image rows included;
+    0: between its kicks), from the full list: for each row kicked now,
+    its neighbours kicked now (``start_now``, ``j_now``; ``j_now`` must
+    hold ``len(nbr_j)``) and those of them on a coarser level, ``tau_j >
+    tau_i``, each ``tau_j / tau_i - 1`` times (``start_coarser`` and the
+    list returned): summed over it, a pair term gets the extra weight a
+    kick at the coarser level gives it. Rows not kicked now get empty lists.
+    Returns the length of ``j_now`` used and the coarser list."""
+    n = nbr_start.shape[0] - 1
+    for i in nb.prange(n):
+        a = c = 0
+        if tau[i] > 0.0:
+            for k in range(nbr_start[i], nbr_start[i + 1]):
+                t = tau[nbr_j[k]]
+                a += t > 0.0
+                if t > tau[i]:
+                    c += int(t / tau[i]) - 1
+        start_now[i + 1] = a
+        start_coarser[i + 1] = c
+    start_now[0] = start_coarser[0] = 0
+    for i in range(n):
+        start_now[i + 1] += start_now[i]
+        start_coarser[i + 1] += start_coarser[i]
+    j_coarser = np.empty(start_coarser[n], nbr_j.dtype)
+    for i in nb.prange(n):
+        if tau[i] > 0.0:
+            a, c = start_now[i], start_coarser[i]
+            for k in range(nbr_start[i], nbr_start[i + 1]):
+                j = nbr_j[k]
+                if tau[j] > 0.0:
+                    j_now[a] = j
+                    a += 1
+                if tau[j] > tau[i]:
+                    for _ in range(int(tau[j] / tau[i]) - 1):
+                        j_coarser[c] = j
+                        c += 1
+    return start_now[n], j_coarser

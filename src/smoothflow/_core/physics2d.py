@@ -39,7 +39,7 @@ def _separation(x, j, xi0, xi1):
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
 def velocity_gradient(
-    x, v, v_visc, m, rho, kind, nbr_start, nbr_j, hv, g, prm, grad_v, sigma, drho_dt
+    x, v, v_visc, m, rho, kind, nbr_start, nbr_j, hv, g, prm, tau, grad_v, sigma, drho_dt
 ):
     """Velocity gradient, Newtonian stress and continuity rate in one pass.
 
@@ -83,7 +83,10 @@ def velocity_gradient(
     diffusion = delta * h * c0 if diff != DIFF_NONE else 0.0
     eta2 = 0.01 * h * h  # at uniform h (kernels.pair_eta2)
     stress = visc == VISC_STRESS
+    levelled = tau.shape[0] > 0
     for i in nb.prange(n):
+        if levelled and tau[i] == 0.0:
+            continue  # a particle between its kicks (time levels): nothing is written
         is_fluid = kind[i] == FLUID
         if not (is_fluid or wall_continuity):
             drho_dt[i] = 0.0

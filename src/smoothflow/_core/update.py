@@ -18,6 +18,40 @@ def axpy(y, a, x, mask):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
+def axpy_levels(y, a, tau, x, mask):
+    """``y[i] += a * tau[i] * x[i]`` for rows with ``mask[i]`` true and
+    ``tau[i] > 0``: an update of the particles of each time level by their
+    own step, ``tau[i]`` finest steps (0: between its kicks)."""
+    yf = y.reshape(y.shape[0], -1)
+    xf = x.reshape(x.shape[0], -1)
+    for i in nb.prange(yf.shape[0]):
+        if mask[i] and tau[i] > 0.0:
+            s = a * tau[i]
+            for d in range(yf.shape[1]):
+                yf[i, d] += s * xf[i, d]
+
+
+@nb.njit(cache=True, parallel=True)
+def limit_levels(tau, fluid, nbr_start, nbr_j, out):
+    """One pass of the time-level limiter: ``out[i]`` = ``min(tau[i], 2
+    tau[j])`` over the fluid neighbours j of fluid particle i (``tau``
+    with image rows; ``out`` owned rows). Returns how many rows changed;
+    repeated until none does, neighbours' steps differ by a factor 2 at most."""
+    n = nbr_start.shape[0] - 1
+    changed = np.zeros(n, np.int64)
+    for i in nb.prange(n):
+        t = tau[i]
+        if fluid[i]:
+            for k in range(nbr_start[i], nbr_start[i + 1]):
+                j = nbr_j[k]
+                if fluid[j] and 2.0 * tau[j] < t:
+                    t = 2.0 * tau[j]
+        out[i] = t
+        changed[i] = t != tau[i]
+    return changed.sum()
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FAST)
 def wrap_periodic(x, lo, period):
     """Map coordinates on periodic axes (``period[d] > 0``) into ``[lo, lo + L)``."""
     n, dim = x.shape

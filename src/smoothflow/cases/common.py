@@ -70,6 +70,7 @@ def scheme_for(params, dx: float, u_ref: float, g: tuple | None = None) -> Schem
         shift_coef=params.cfl * SHIFT_MACH,
         dx=dx,
         u_ref=u_ref,
+        h_slope=params.h_slope,
         rheology=params.rheology_model(),
         heat=params.heat_model(),
     )
@@ -155,7 +156,7 @@ def simulation_for(
         particles.add_group(
             "heat", T=params.T0, k=np.where(particles.kind == FLUID, params.conductivity, 0.0)
         )
-    policy = TimeStepPolicy(cfl=params.cfl, dt_fixed=params.dt)
+    policy = TimeStepPolicy(cfl=params.cfl, dt_fixed=params.dt, levels=params.time_levels)
     guard = Guard(
         density=params.guard_density,
         energy_jump=params.guard_energy_jump,

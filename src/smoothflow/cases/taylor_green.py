@@ -65,7 +65,7 @@ def build(p: Params, out=None):
         level = np.where(band.contains(x), p.band_level, 0)
         x, parent = refine(x, dx, level)
         level = level[parent].astype(float)
-        h = graded_h(x, scheme.h * 2.0**-level, domain)
+        h = graded_h(x, scheme.h * 2.0**-level, domain, scheme.h_slope)
         x = relax(x, h, (dx * 2.0**-level) ** 2, np.full(len(x), FLUID), domain, scheme)
         zones, refined = [Zone(band, p.band_level)], dict(h=h, level=level)
     m = p.rho0 * (dx * 2.0 ** -refined.get("level", 0.0)) ** 2

@@ -14,6 +14,7 @@ class MovingWalls(Term):
     place (a lid)."""
 
     name = "moving_walls"
+    drifts = True
 
     def __init__(self, ids):
         self.ids = np.asarray(ids, np.int64)

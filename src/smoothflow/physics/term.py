@@ -35,11 +35,17 @@ class Term:
         Flat configuration keys it adds to every case (``--set KEY=VALUE``),
         name -> ``dict(default=..., help=..., unit=..., lo=..., hi=...)``;
         :meth:`from_params` reads them.
+    drifts : bool
+        Its :meth:`after_step` moves particles with their velocity (moving
+        walls): with time levels it runs after every finest step.
     """
 
     name = ""
     groups: tuple = ()
     params: dict = {}
+    #: its :meth:`after_step` is a motion (moving walls): on time levels it
+    #: runs after every finest step, the others' after the coarsest
+    drifts: bool = False
 
     @classmethod
     def from_scheme(cls, scheme) -> Term | None:

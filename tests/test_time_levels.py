@@ -1,0 +1,184 @@
+"""Time levels of a variable-resolution run: particles of larger h take
+longer steps (power-of-two multiples of the finest), pair forces across
+levels act at the coarser level's kicks (tier 1)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from smoothflow import scene
+from smoothflow._core.neighbours import level_lists
+from smoothflow._core.update import limit_levels
+from smoothflow.cases import CASES
+from smoothflow.params import make
+from smoothflow.timestep import time_levels
+
+#: a tank at rest with a static refined zone (level 1) in its middle, wide
+#: enough for its particles to reach the fine level's h
+TANK = """
+name = "tank with a refined zone"
+dim = 2
+dx = 0.05
+[domain]
+lo = [-0.15, -0.15]
+hi = [2.15, 1.3]
+[numerics]
+end_time = 0.05
+time_levels = 1
+h_slope = 0.1
+[[fluid]]
+box = { lo = [0.0, 0.0], hi = [2.0, 1.0] }
+[[wall]]
+box = { lo = [-0.15, -0.15], hi = [2.15, 0.0] }
+[[wall]]
+box = { lo = [-0.15, 0.0], hi = [0.0, 1.3] }
+[[wall]]
+box = { lo = [2.0, 0.0], hi = [2.15, 1.3] }
+[[refine]]
+circle = { centre = [1.0, 0.5], radius = 0.45 }
+level = 1
+"""
+
+
+def _taylor_green(**kw):
+    """The Taylor-Green vortices with a refined band (periodic, no walls)."""
+    module, cls = CASES["taylor_green"]
+    base = dict(resolution=40, band_level=1, viscosity="morris", c0=20.0, end_time=0.05)
+    return module.build(make(cls, {**base, **kw}))
+
+
+def test_levels_from_each_particles_h_powers_of_two_up_to_the_cap():
+    """The acoustic limit grows like h, the viscous like h^2: a particle of
+    twice the finest h may take twice the finest step when the acoustic
+    limit is the smallest and four times when the viscous one is (up to
+    2^levels), one of 1.9 times only the finest."""
+    h = np.array([1.0, 1.9, 2.0, 4.0, 8.0])
+    acoustic = time_levels({"acoustic": 1.0, "viscous": 50.0}, h, 1.0, 2)
+    assert acoustic.tolist() == [1, 1, 2, 4, 4]
+    viscous = time_levels({"acoustic": 50.0, "viscous": 1.0}, h, 1.0, 3)
+    assert viscous.tolist() == [1, 2, 4, 8, 8]
+
+
+def test_the_limiter_keeps_neighbours_within_a_factor_two():
+    """A chain 0-1-2-3-4 with levels 4 4 1 4 4: after the limiter the
+    neighbours of the fine particle take 2, the next ones 4 again."""
+    tau = np.array([4.0, 4.0, 1.0, 4.0, 4.0])
+    fluid = np.ones(5, np.bool_)
+    start = np.array([0, 1, 3, 5, 7, 8])
+    nbr = np.array([1, 0, 2, 1, 3, 2, 4, 3])
+    out = np.empty(5)
+    while limit_levels(tau, fluid, start, nbr, out):
+        tau = out.copy()
+    assert out.tolist() == [4.0, 2.0, 1.0, 2.0, 4.0]
+
+
+def test_level_lists_pairs_kicked_now_and_the_coarser_weights():
+    """Rows 0 and 1 kicked (tau 1 and 2), row 2 between its kicks: the
+    pairs kicked now leave out row 2; row 0's coarser neighbour 1 appears
+    tau_1 / tau_0 - 1 = 1 time, row 3 (tau 1) sees row 1 once."""
+    tau = np.array([1.0, 2.0, 0.0, 1.0])
+    start = np.array([0, 2, 4, 5, 6])
+    nbr = np.array([1, 2, 0, 3, 0, 1])
+    start_now, j_now, start_coarser = (
+        np.empty(5, np.int64),
+        np.empty(6, np.int64),
+        np.empty(5, np.int64),
+    )
+    used, coarser = level_lists(tau, start, nbr, start_now, j_now, start_coarser)
+    rows = [j_now[start_now[i] : start_now[i + 1]].tolist() for i in range(4)]
+    assert rows == [[1], [0, 3], [], [1]]
+    assert used == 4
+    assert [coarser[start_coarser[i] : start_coarser[i + 1]].tolist() for i in range(4)] == [
+        [1],
+        [],
+        [],
+        [1],
+    ]
+
+
+def test_momentum_is_conserved_to_round_off_across_levels():
+    """Taylor-Green vortices (periodic, zero total momentum) with a refined
+    band on two time levels: pair forces across the levels act at the
+    coarse kicks on both particles, so the total momentum stays at round-off
+    (1e-14 of M U; it is 1e-16 here) while the coarse particles take half
+    as many kicks."""
+    sim = _taylor_green(time_levels=1)
+    assert sim.model.time_levels(sim.step_limits(1.0, 0.0), 1) is not None
+    m, U = sim.particles.m.sum(), 1.0
+    while sim.t < sim.t_end:
+        sim.step()
+        pa = sim.particles
+        assert np.abs((pa.m[:, None] * pa.v).sum(0)).max() < 1e-14 * m * U
+    assert sim.stats.substeps == 2 * sim.step_count
+
+
+def test_levels_decay_the_vortices_as_one_global_step_does():
+    """The kinetic energy at t = 0.05 on time levels agrees with one global
+    step to 0.1 % (its analytic decay over this time is 8 %; the two runs
+    differ by the coarse particles' longer steps, second order in dt)."""
+    ke = []
+    for levels in (0, 1):
+        sim = _taylor_green(time_levels=levels)
+        sim.run()
+        pa = sim.particles
+        ke.append(0.5 * (pa.m * (pa.v**2).sum(1)).sum())
+    assert abs(ke[1] / ke[0] - 1.0) < 1e-3
+
+
+def test_a_tank_at_rest_on_levels_keeps_mass_and_stays_at_rest():
+    """The tank with a refined zone on two time levels stays at rest about
+    as on one step, with the mass exact; its coarse particles take half the
+    steps. The largest speed at t = 0.1 s within 30 % of one step's and below
+    1 % of c0 (measured: 0.028 against 0.024 m/s; both grow alike to 0.1 m/s
+    at 0.5 s, the currents of the steep h_slope = 0.1 interface; the levels
+    add a start-up transient: a fine particle beside coarse ones gets their
+    pair forces only at the coarse kicks, 0.026 against 0.014 m/s at 0.05 s)."""
+    umax = []
+    for levels in (0, 1):
+        text = TANK.replace("time_levels = 1", f"time_levels = {levels}")
+        sim = scene.build(scene.load(text.replace("end_time = 0.05", "end_time = 0.1")))
+        pa = sim.particles
+        mass = math.fsum(pa.m[pa.fluid])
+        sim.run()
+        pa = sim.particles
+        assert math.fsum(pa.m[pa.fluid]) == mass
+        umax.append(np.linalg.norm(pa.v[pa.fluid], axis=1).max())
+        if levels:
+            assert sim.stats.substeps == 2 * sim.step_count
+    assert umax[1] < 1.3 * umax[0] and umax[1] < 0.01 * sim.scheme.c0
+
+
+def test_restart_on_levels_is_bit_identical():
+    """Stopped and continued from its state, a run on time levels ends
+    exactly where an uninterrupted one does."""
+    ref = scene.build(scene.load(TANK))
+    ref.run()
+    sim = scene.build(scene.load(TANK))
+    for _ in range(7):
+        sim.step()
+        sim._run_due()
+    groups, attrs = sim.state()
+    again = scene.build(scene.load(TANK))
+    again.restore(groups, attrs)
+    again.run()
+    assert again.step_count == ref.step_count and ref.stats.substeps
+    for k, a in ref.particles.arrays().items():
+        assert np.array_equal(a, again.particles.arrays()[k]), k
+
+
+@pytest.mark.parametrize(
+    "change, why",
+    [
+        (
+            "[[refine]]\ncircle = { centre = [1.0, 0.5], radius = 0.45 }\nlevel = 1\n",
+            "uniform resolution",
+        ),
+        ("time_levels = 1", "integrator = 'pc'"),
+    ],
+)
+def test_time_levels_errors_name_the_key_and_the_cause(change, why):
+    text = TANK.replace(change, "" if "refine" in change else change + '\nintegrator = "pc"')
+    with pytest.raises(ValueError, match="time_levels = 1") as err:
+        scene.build(scene.load(text))
+    assert why in str(err.value)
