@@ -287,3 +287,55 @@ def test_a_moving_wall_moves_and_pushes_the_fluid():
     assert np.all(moved[walls & ~piston] == 0.0)
     assert pa.v[pa.fluid, 0].mean() > 0.01  # pushed along
     assert pa.x[pa.fluid, 0].min() > pa.x[piston, 0].max()  # none got through
+
+
+FORCE_TANK = """
+name = "forces on a tank's walls"
+dim = 2
+dx = 0.025
+[domain]
+lo = [-0.075, -0.075]
+hi = [1.075, 0.7]
+[numerics]
+end_time = 0.01
+[[fluid]]
+box = { lo = [0.0, 0.0], hi = [1.0, 0.5] }
+[[wall]]
+box = { lo = [-0.075, -0.075], hi = [1.075, 0.0] }
+name = "bottom"
+[[wall]]
+box = { lo = [-0.075, 0.0], hi = [0.0, 0.7] }
+name = "left"
+[[wall]]
+box = { lo = [1.0, 0.0], hi = [1.075, 0.7] }
+name = "right"
+"""
+
+
+def test_named_walls_feel_the_hydrostatic_forces():
+    """Water at rest, 1 m x 0.5 m. The forces on all walls sum to the
+    weight less the fluid's momentum rate, M g - sum_i m_i a_i, to round-off
+    (Newton's third law pair by pair); the bottom carries the weight rho g H W
+    = 4905 N/m within 2 % (the SPH error of the initial balance: measured
+    0.9 %) and each side the thrust rho g H^2 / 2 = 1226 N/m within 5 % (the
+    wall pressure is extrapolated from particles dx / 2 and more inside:
+    measured 2.8 %); forces.csv has them."""
+    sim = scene.build(scene.load(FORCE_TANK))
+    forces = sim.measures["forces"]
+    bottom, left, right = forces.forces(sim)
+    pa, rho, g, H = sim.particles, 1000.0, 9.81, 0.5
+    f = pa.fluid
+    budget = (pa.m[f, None] * (np.array([0.0, -g]) - sim.model.work.dv_dt[f])).sum(0)
+    assert np.allclose(bottom + left + right, budget, rtol=0, atol=1e-9 * rho * g * H)
+    assert abs(bottom[1] / (-rho * g * H * 1.0) - 1) < 0.02
+    assert abs(left[0] / (-0.5 * rho * g * H**2) - 1) < 0.05
+    assert abs(right[0] / (0.5 * rho * g * H**2) - 1) < 0.05
+    assert forces.header[:3] == ["t_s", "bottom_Fx_N_m", "bottom_Fy_N_m"]
+
+
+def test_wall_names_must_be_unique_identifiers():
+    text = FORCE_TANK.replace('name = "left"', 'name = "bottom"')
+    with pytest.raises(ConfigError, match=r"wall\[1\].name = 'bottom'"):
+        scene.load(text)
+    with pytest.raises(ConfigError, match=r"wall\[0\].name = 'the floor'"):
+        scene.load(FORCE_TANK.replace('name = "bottom"', 'name = "the floor"'))

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._core.neighbours import pairs_with
 from .checkpoint import CheckpointError
 from .diagnostics import interpolate, particle_h, sensor_face
 from .output import atomic, pyplot, save_figure
@@ -218,6 +219,71 @@ class Probes(Table):
             ax.grid(alpha=0.3)
             ax.legend(fontsize=8)
         fig.suptitle(f"{sim.name}: probes (Shepard-normalised kernel interpolation)")
+        return fig
+
+
+class Forces(Table):
+    """The force of the fluid on named wall bodies: the momentum the fluid
+    particles exchange with the body's wall particles, the pair terms of
+    the momentum equation (:meth:`~smoothflow.scheme.Scheme.pair_accelerations`
+    over the pairs of fluid particles with the body's, the pressures and
+    stresses of the last evaluation)::
+
+        F_B = - sum_{i fluid} m_i sum_{j in B} a_ij
+
+    Newton's third law makes this the force the body exerts on the fluid
+    with its sign reversed (with the symmetric pair terms, the pressure,
+    viscous and artificial-viscosity forces alike). 2D: per unit depth.
+    ``forces.csv`` (``<name>_Fx_N`` ...) and ``forces.png``.
+
+    Parameters
+    ----------
+    bodies : dict
+        name -> permanent ids of the body's wall particles.
+    interval : float
+        Sampling interval [s].
+    """
+
+    def __init__(self, sim, bodies: dict[str, np.ndarray], interval: float):
+        self.names = list(bodies)
+        self.ids = [np.asarray(bodies[k], np.int64) for k in self.names]
+        unit = "N" if sim.domain.dim == 3 else "N_m"
+        header = ["t_s"] + [
+            f"{k}_F{'xyz'[d]}_{unit}" for k in self.names for d in range(sim.domain.dim)
+        ]
+        super().__init__(sim, "forces", header, interval)
+
+    def sample(self, sim) -> None:
+        self.add([sim.t, *np.concatenate(self.forces(sim))])
+
+    def forces(self, sim) -> list[np.ndarray]:
+        """The force on each body at the current state [N, or N/m in 2D]."""
+        model = sim.model
+        model.rates()
+        model.update_neighbours()
+        pa, nbrs = model.particles, model.neighbours
+        n = nbrs.nbr_start.shape[0]
+        start, j, a = np.empty(n, np.int64), np.empty_like(nbrs.nbr_j), np.zeros_like(pa.v)
+        out = []
+        for ids in self.ids:
+            members = nbrs.halo.append("member", np.isin(pa.id, ids))
+            used = pairs_with(pa.fluid, members, nbrs.nbr_start, nbrs.nbr_j, start, j)
+            sim.scheme.pair_accelerations(pa, nbrs, model.work, (start, j[:used]), a)
+            out.append(-(pa.m[pa.fluid, None] * a[pa.fluid]).sum(0))
+        return out
+
+    def figure(self, sim, a: np.ndarray):
+        dim = sim.domain.dim
+        fig, axes = pyplot().subplots(dim, 1, figsize=(9, 2.5 * dim), dpi=110, sharex=True)
+        for k, name in enumerate(self.names):
+            for d, ax in enumerate(axes):
+                ax.plot(a[:, 0], a[:, 1 + k * dim + d], label=name)
+        for d, ax in enumerate(axes):
+            ax.set_ylabel(f"F{'xyz'[d]} [{'N' if dim == 3 else 'N/m'}]")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
+        axes[-1].set_xlabel("t [s]")
+        fig.suptitle(f"{sim.name}: forces of the fluid on the walls")
         return fig
 
 

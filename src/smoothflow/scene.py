@@ -34,6 +34,7 @@ domain, so that no fluid particle overlaps a wall particle::
                                    # this temperature [K]; walls without one insulate
     velocity = [0.0, 0.0]          # a wall velocity: its particles carry it and stay in place (a lid),
     moving = false                 # or, with moving = true, move with it (a piston)
+    name = "piston"                # optional: the fluid's force on this wall goes to forces.csv
 
     [[probe]]                      # pressure and velocity at a point
     name = "bottom"
@@ -108,7 +109,7 @@ import numpy as np
 from .cases.common import density_from_pressure, scheme_for, simulation_for
 from .domain import Domain
 from .geometry import lattice, refine
-from .measure import Gauges, Probes
+from .measure import Forces, Gauges, Probes
 from .params import TABLES, ConfigError, NumericsParams, make, table_of
 from .particles import FLUID, WALL, Particles
 from .refinement import Vorticity, Zone, graded_h, relax
@@ -226,6 +227,8 @@ class Shape:
     velocity: np.ndarray
     moving: bool = False
     temperature: float | None = None
+    #: a wall's name: the force of the fluid on it is measured (``forces.csv``)
+    name: str = ""
 
     def contains(self, x: np.ndarray) -> np.ndarray:
         s = self.spec
@@ -311,7 +314,7 @@ def _shape(
         extra = (
             ("velocity", "temperature")
             if allowed == FLUID_SHAPES
-            else ("velocity", "moving", "temperature")
+            else ("velocity", "moving", "temperature", "name")
         )
     check.keys(key, table, allowed + extra)
     moving = table.get("moving", False)
@@ -382,7 +385,11 @@ def _shape(
                 spec["normal"] = spec["normal"] / norm
     if velocity is None or any(v is None for v in spec.values()):
         return None
-    return Shape(kind, spec, velocity, moving is True, temperature)
+    name = table.get("name", "")
+    if not isinstance(name, str) or not (name == "" or name.isidentifier()):
+        check.bad(f"{key}.name", name, "expected a name of letters, digits and _")
+        name = ""
+    return Shape(kind, spec, velocity, moving is True, temperature, name)
 
 
 def load(source, sets: list[str] | tuple = ()) -> Scene:
@@ -495,6 +502,10 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
             else check.bad(f"{group}[{k}]", t, "expected a table")
             for k, t in enumerate(items)
         ]
+    named = [(k, sh.name) for k, sh in enumerate(shapes["wall"]) if sh is not None and sh.name]
+    for k, name in named:
+        if [n for _, n in named].count(name) > 1:
+            check.bad(f"wall[{k}].name", name, "expected a name no other wall has")
     if not data.get("fluid"):
         check.problems.append("fluid: a scene needs at least one [[fluid]] shape")
     refine, criteria = [], []
@@ -725,4 +736,8 @@ def build(scene: Scene, out=None):
         sim.record(Probes(sim, scene.probes, interval, scene.sensors))
     if scene.gauges:
         sim.record(Gauges(sim, scene.gauges, interval))
+    wall_ids = pa.id[xf.shape[0] :]
+    bodies = {s.name: wall_ids[s.contains(grid[in_wall])] for s in scene.walls if s.name}
+    if bodies:
+        sim.record(Forces(sim, bodies, interval))
     return sim

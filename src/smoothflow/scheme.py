@@ -448,33 +448,35 @@ class Scheme:
         with clock("eos_walls"):
             self.pressure_and_walls(pa, nbrs, period, work, momentum=True)
         with clock("momentum"):
-            x, v, m, rho, p, kind = nbrs.halo.extended(pa, "x", "v", "m", "rho", "p", "kind")
-            v_visc, sigma, mu = nbrs.halo.extended(work, "v_visc", "sigma", "mu")
-            fields = (x, v, v_visc, m, rho, p, sigma, kind)
             now = (nbrs.nbr_start, nbrs.nbr_j) if levels is None else levels[:2]
-            momentum = PASSES[self.dim].momentum
-            momentum(*fields, *now, nbrs.h, mu, self.g3, self.pair_params, work.dv_dt)
+            self.pair_accelerations(pa, nbrs, work, now, work.dv_dt, self.g3)
             if levels is not None:
-                momentum(*fields, *levels[2:], nbrs.h, mu, ZERO3, self.pair_params, work.dv_level)
-            if self.tension == "bulk":
-                core.wall_pairs_without_tension(
-                    x, m, rho, p, kind, *self.pair_lists(nbrs), work.dv_dt
-                )
-            if self.wall_av_used == "mirror":
-                (n_wall,) = nbrs.halo.extended(work, "n_wall")
-                core.mirror_wall_viscosity(
-                    x,
-                    v,
-                    m,
-                    rho,
-                    kind,
-                    nbrs.nbr_start,
-                    nbrs.nbr_j,
-                    nbrs.h,
-                    n_wall,
-                    self.pair_params,
-                    work.dv_dt,
-                )
+                self.pair_accelerations(pa, nbrs, work, levels[2:], work.dv_level)
+
+    def pair_accelerations(self, pa, nbrs, work, lists, out, g=ZERO3) -> None:
+        """The momentum stage's pair terms over the pairs of ``lists``
+        (``nbr_start, nbr_j``: the neighbour list or a part of it), plus
+        ``g``, into ``out``: the momentum pass, then with ``tension =
+        bulk`` the fluid-wall pairs' tension taken out and with ``wall_av =
+        mirror`` the mirror viscosity. It uses the pressures, ghost
+        velocities and stresses of the last evaluation; over the pairs of
+        fluid particles with a wall body it gives the force on the body
+        (:class:`~smoothflow.measure.Forces`)."""
+        x, v, m, rho, p, kind = nbrs.halo.extended(pa, "x", "v", "m", "rho", "p", "kind")
+        v_visc, sigma, mu = nbrs.halo.extended(work, "v_visc", "sigma", "mu")
+        PASSES[self.dim].momentum(
+            x, v, v_visc, m, rho, p, sigma, kind, *lists, nbrs.h, mu, g, self.pair_params, out
+        )
+        if self.tension == "bulk":
+            W = self.W
+            core.wall_pairs_without_tension(
+                x, m, rho, p, kind, *lists, self.h, nbrs.h, W.id, W.sigma, out
+            )
+        if self.wall_av_used == "mirror":
+            (n_wall,) = nbrs.halo.extended(work, "n_wall")
+            core.mirror_wall_viscosity(
+                x, v, m, rho, kind, *lists, nbrs.h, n_wall, self.pair_params, out
+            )
 
 
 class Workspace:

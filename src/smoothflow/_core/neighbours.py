@@ -245,3 +245,30 @@ def level_lists(tau, nbr_start, nbr_j, start_now, j_now, start_coarser):
                         j_coarser[c] = j
                         c += 1
     return start_now[n], j_coarser
+
+
+@nb.njit(cache=True, parallel=True)
+def pairs_with(rows, members, nbr_start, nbr_j, start_out, j_out):
+    """The part of a neighbour list from the ``rows`` (owned rows) to the
+    ``members`` (image rows included): for each row with ``rows[i]``, its
+    neighbours with ``members[j]`` (``start_out``, ``j_out``; ``j_out``
+    must hold ``len(nbr_j)``); the other rows get empty lists. Returns the
+    length of ``j_out`` used."""
+    n = nbr_start.shape[0] - 1
+    for i in nb.prange(n):
+        c = 0
+        if rows[i]:
+            for k in range(nbr_start[i], nbr_start[i + 1]):
+                c += members[nbr_j[k]]
+        start_out[i + 1] = c
+    start_out[0] = 0
+    for i in range(n):
+        start_out[i + 1] += start_out[i]
+    for i in nb.prange(n):
+        if rows[i]:
+            c = start_out[i]
+            for k in range(nbr_start[i], nbr_start[i + 1]):
+                if members[nbr_j[k]]:
+                    j_out[c] = nbr_j[k]
+                    c += 1
+    return start_out[n]
