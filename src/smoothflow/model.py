@@ -362,11 +362,10 @@ class Model:
         halo = self.neighbours.halo
         fluid = halo.append("fluid", pa.fluid)
         lists = self.neighbours.nbr_start, self.neighbours.nbr_j
-        out = np.empty_like(tau)
-        first = tau
+        raw, out = tau, np.empty_like(tau)
         while limit_levels(halo.append("tau", tau), fluid, *lists, out):
-            tau, out = out, (tau if tau is not first else np.empty_like(tau))
-        self._levels = (key, first, None if out.max() == 1.0 else out)
+            tau = out.copy()
+        self._levels = (key, raw, None if out.max() == 1.0 else out)
         return self._levels[2]
 
     def extremes(self) -> tuple:
@@ -404,6 +403,7 @@ class Model:
         after = self._hooks["after_step"]
         if tau is None:
             self.integrator.step(self.particles, self.rhs, self.constrain, dt)
+            self._tau_rates = None  # the kept rates have no dv_level now
         else:
             if self.integrator.rates is None or not np.array_equal(tau, self._tau_rates):
                 # the first kick's rates, with the pair weights of these levels

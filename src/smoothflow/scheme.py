@@ -468,10 +468,8 @@ class Scheme:
             x, v, v_visc, m, rho, p, sigma, kind, *lists, nbrs.h, mu, g, self.pair_params, out
         )
         if self.tension == "bulk":
-            W = self.W
-            core.wall_pairs_without_tension(
-                x, m, rho, p, kind, *lists, self.h, nbrs.h, W.id, W.sigma, out
-            )
+            kernel_args = self.pair_lists(nbrs)[2:]
+            core.wall_pairs_without_tension(x, m, rho, p, kind, *lists, *kernel_args, out)
         if self.wall_av_used == "mirror":
             (n_wall,) = nbrs.halo.extended(work, "n_wall")
             core.mirror_wall_viscosity(
