@@ -339,3 +339,26 @@ def test_wall_names_must_be_unique_identifiers():
         scene.load(text)
     with pytest.raises(ConfigError, match=r"wall\[0\].name = 'the floor'"):
         scene.load(FORCE_TANK.replace('name = "bottom"', 'name = "the floor"'))
+
+
+def test_a_run_measuring_forces_restarts_bit_identical():
+    """The force samples rebuild the run's neighbour list when it is out of
+    date; a run stopped and continued from its state still ends exactly
+    where an uninterrupted one does, with the same force samples."""
+    text = FORCE_TANK.replace("end_time = 0.01", "end_time = 0.02\n[measure]\ninterval = 0.001")
+    ref = scene.build(scene.load(text))
+    ref.run()
+    sim = scene.build(scene.load(text))
+    sim.model.rates()
+    sim._run_due()  # the samples at t = 0, as run() takes them
+    for _ in range(40):
+        sim.step()
+        sim._run_due()
+    groups, attrs = sim.state()
+    again = scene.build(scene.load(text))
+    again.restore(groups, attrs)
+    again.run()
+    assert ref.step_count > 40
+    for k, a in ref.particles.arrays().items():
+        assert np.array_equal(a, again.particles.arrays()[k]), k
+    assert np.array_equal(ref.measures["forces"].array(), again.measures["forces"].array())
