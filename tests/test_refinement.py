@@ -13,7 +13,15 @@ from smoothflow.domain import Domain
 from smoothflow.geometry import lattice, refine
 from smoothflow.kernels import Kernel
 from smoothflow.particles import FLUID, Particles
-from smoothflow.refinement import graded_h, merge, merge_pairs, relax, split, vorticity
+from smoothflow.refinement import (
+    at_surface,
+    graded_h,
+    merge,
+    merge_pairs,
+    relax,
+    split,
+    vorticity,
+)
 from smoothflow.scheme import Scheme
 
 TANK = """
@@ -405,3 +413,18 @@ def test_refinement_criteria_errors_name_the_key():
         scene.load(bad)
     text = str(exc.value)
     assert "refine[0].vorticity" in text and "max_particles" in text and ">= 0" in text
+
+
+def test_particles_at_the_free_surface_are_found_and_walls_count_as_fluid():
+    """In the tank at rest the top layer of fluid is at the free surface
+    (kernel sum at the coarse h below 0.9) and the layer on the bottom wall
+    and the middle are not (the wall fills their support), so splits wait
+    at the surface only."""
+    sim = scene.build(scene.load(TANK))
+    pa = sim.particles
+    rows = np.nonzero(pa.fluid)[0]
+    surface = at_surface(pa, rows, sim.scheme, sim.domain)
+    y = pa.x[rows, 1]
+    assert surface[y > y.max() - 1e-9].all()
+    assert not surface[y < y.min() + 1e-9].any()
+    assert not surface[np.abs(y - 0.25) < 0.026].any()

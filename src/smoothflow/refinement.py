@@ -358,7 +358,8 @@ def adapt(
     cap: int = 0,
 ) -> tuple[Particles, int, int]:
     """Split the fluid particles coarser than the zones want where they
-    are, unless at a free surface (:func:`split`, :func:`at_surface`), merge pairs of those finer than wanted within
+    are, unless at a free surface (:func:`split`, :func:`at_surface`),
+    merge pairs of those finer than wanted within
     :data:`MERGE_MARGIN` coarse spacings of where they are
     (:func:`merge`, :func:`merge_pairs`), and grade the smoothing lengths
     anew (:func:`graded_h`). ``omega`` is the particles' vorticity (for
