@@ -132,12 +132,11 @@ class KickDriftKick(_Integrator):
                 rates = rhs(tuple(self.kicked.values()), active)
             else:
                 active = tau
-            for half in (s > 0, s < n_sub):
-                if half:
-                    for f, r in self.kicked.items():
-                        axpy_levels(getattr(state, f), 0.5 * dt_f, active, rates[r], everyone)
-                        extra = rates[LEVEL_EXTRA[r]]
-                        axpy_levels(getattr(state, f), 0.5 * dt_f, active, extra, everyone)
+            # the end of one step's kick and the start of the next: the same rates
+            half_kicks = (s > 0) + (s < n_sub)
+            for f, r in self.kicked.items():
+                for rate in (rates[r], rates[LEVEL_EXTRA[r]]):
+                    axpy_levels(getattr(state, f), 0.5 * dt_f * half_kicks, active, rate, everyone)
             if s < n_sub:
                 axpy(state.x, dt_f, state.v, state.fluid)
                 if drift is not None:

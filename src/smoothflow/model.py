@@ -141,8 +141,7 @@ class Model:
         self.clock = Stopwatch()
         self.stats = Stats()
         self.steps = 0
-        self._tau_rates = None
-        self._gradients_everywhere = False
+        self._forget_levels()
         #: the last levels made: (neighbour build, levels before the limiter, after)
         self._levels = None
         self._level_buffers = None
@@ -437,6 +436,9 @@ class Model:
             term.reset()
         self.integrator.invalidate()
         self.neighbours.invalidate()
+        self._forget_levels()
+
+    def _forget_levels(self) -> None:
         #: the time levels the kept rates were evaluated with (their ``dv_level``)
         self._tau_rates = None
         #: the last gradient pass covered every row (its stresses can serve a momentum pass)

@@ -715,7 +715,8 @@ def build(scene: Scene, out=None):
         if planes
         else None
     )
-    moving = pa.id[xf.shape[0] :][moves[in_wall]]  # walls follow the fluid in the particle set
+    wall_ids = pa.id[xf.shape[0] :]  # walls follow the fluid in the particle set
+    moving = wall_ids[moves[in_wall]]
     zones = [Zone(shape, L) for shape, L in scene.refine] + scene.criteria
     sim = simulation_for(
         p,
@@ -736,7 +737,6 @@ def build(scene: Scene, out=None):
         sim.record(Probes(sim, scene.probes, interval, scene.sensors))
     if scene.gauges:
         sim.record(Gauges(sim, scene.gauges, interval))
-    wall_ids = pa.id[xf.shape[0] :]
     bodies = {s.name: wall_ids[s.contains(grid[in_wall])] for s in scene.walls if s.name}
     if bodies:
         sim.record(Forces(sim, bodies, interval))
