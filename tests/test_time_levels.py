@@ -73,28 +73,52 @@ def test_the_limiter_keeps_neighbours_within_a_factor_two():
     assert out.tolist() == [4.0, 2.0, 1.0, 2.0, 4.0]
 
 
+def _level_lists(w, start, nbr):
+    n = len(start)
+    start_now, j_now, start_coarser, unit = (
+        np.empty(n, np.int64),
+        np.empty(len(nbr), np.int64),
+        np.empty(n, np.int64),
+        np.empty(n - 1),
+    )
+    used, coarser = level_lists(
+        np.asarray(w, float), start, nbr, start_now, j_now, start_coarser, unit
+    )
+    now = [j_now[start_now[i] : start_now[i + 1]].tolist() for i in range(n - 1)]
+    more = [coarser[start_coarser[i] : start_coarser[i + 1]].tolist() for i in range(n - 1)]
+    return used, now, more, unit
+
+
 def test_level_lists_pairs_kicked_now_and_the_coarser_weights():
     """Rows 0 and 1 kicked (tau 1 and 2), row 2 between its kicks: the
     pairs kicked now leave out row 2; row 0's coarser neighbour 1 appears
-    tau_1 / tau_0 - 1 = 1 time, row 3 (tau 1) sees row 1 once."""
-    tau = np.array([1.0, 2.0, 0.0, 1.0])
+    (tau_1 - tau_0) / unit = 1 time with unit 1, row 3 (tau 1) sees row 1
+    once; rows without coarser neighbours have unit 0."""
     start = np.array([0, 2, 4, 5, 6])
     nbr = np.array([1, 2, 0, 3, 0, 1])
-    start_now, j_now, start_coarser = (
-        np.empty(5, np.int64),
-        np.empty(6, np.int64),
-        np.empty(5, np.int64),
-    )
-    used, coarser = level_lists(tau, start, nbr, start_now, j_now, start_coarser)
-    rows = [j_now[start_now[i] : start_now[i + 1]].tolist() for i in range(4)]
-    assert rows == [[1], [0, 3], [], [1]]
+    used, now, more, unit = _level_lists([1.0, 2.0, 0.0, 1.0], start, nbr)
+    assert now == [[1], [0, 3], [], [1]]
     assert used == 4
-    assert [coarser[start_coarser[i] : start_coarser[i + 1]].tolist() for i in range(4)] == [
-        [1],
-        [],
-        [],
-        [1],
-    ]
+    assert more == [[1], [], [], [1]]
+    assert unit.tolist() == [1, 0, 0, 1]
+
+
+def test_level_lists_give_every_pair_the_larger_weight():
+    """Weights 1, 3, 7 (what is left of steps 1, 4 and 8 when a step on
+    levels ends early): w_i times the pairs kicked now plus unit_i times
+    the coarser list weighs each pair with max(w_i, w_j), also where w_j /
+    w_i is not a whole number; and with levels 1, 2, 4, 8 no pair is
+    repeated more than tau_j / tau_i - 1 times."""
+    start = np.array([0, 2, 4, 6])
+    nbr = np.array([1, 2, 0, 2, 0, 1])
+    for w in ([1.0, 3.0, 7.0], [1.0, 2.0, 4.0], [2.0, 8.0, 4.0]):
+        _, now, more, unit = _level_lists(w, start, nbr)
+        for i in range(3):
+            weight = {j: w[i] for j in now[i]}
+            for j in more[i]:
+                weight[j] += unit[i]
+            assert weight == {j: max(w[i], w[j]) for j in nbr[start[i] : start[i + 1]]}
+            assert all(more[i].count(j) <= w[j] / w[i] - 1 for j in more[i])
 
 
 def test_momentum_is_conserved_to_round_off_across_levels():
@@ -182,3 +206,46 @@ def test_time_levels_errors_name_the_key_and_the_cause(change, why):
     with pytest.raises(ValueError, match="time_levels = 1") as err:
         scene.build(scene.load(text))
     assert why in str(err.value)
+
+
+def test_a_step_woken_early_ends_for_all_and_keeps_momentum():
+    """Levels 1, 2 and 4 (a band of level 2, h_slope 0.2 so that its
+    particles reach the fine h), every step woken before its last finest
+    time: each particle ends its own step after 3, 1 or 1 finest steps
+    (what is left of it), the pair weights max(w_i, w_j) are then not
+    powers of two, and still the total momentum stays at round-off and the
+    time advances by 3 of the 4 finest steps."""
+    sim = _taylor_green(time_levels=2, band_level=2, h_slope=0.2, end_time=0.02)
+    tau = sim.model.time_levels(sim.step_limits(1.0, 0.0), 2)
+    assert tau is not None and set(np.unique(tau)) == {1.0, 2.0, 4.0}
+    sim.model.wake = lambda *args: lambda s: s == 3
+    m, U = sim.particles.m.sum(), 1.0
+    for _ in range(5):
+        sim.step()
+        pa = sim.particles
+        assert np.abs((pa.m[:, None] * pa.v).sum(0)).max() < 1e-14 * m * U
+    assert sim.stats.wakeups == 5 and sim.stats.substeps == 15
+
+
+def test_a_fast_particle_wakes_the_step_on_levels():
+    """The wake-up test of a step on levels in the tank at rest: no wake-up
+    at rest or when one particle's speed shortens the acoustic limit h /
+    (c0 + |u|) by less than the factor WAKE, a wake-up when by more."""
+    from smoothflow.model import WAKE
+
+    sim = scene.build(scene.load(TANK))
+    u, a = sim.diagnose()
+    limits = sim.step_limits(u, a)
+    dt, _ = sim.policy(limits)
+    tau = sim.model.time_levels(limits, 1)
+    assert tau is not None and dt == sim.policy.cfl * limits["acoustic"]
+    c0 = sim.scheme.c0
+    k = np.nonzero(sim.particles.fluid)[0][0]
+    for speed, woken in (
+        (0.0, False),
+        (0.5 * (WAKE - 1) * c0, False),
+        (1.5 * (WAKE - 1) * c0, True),
+    ):
+        wake = sim.model.wake(u, a, dt, tau, sim.policy.cfl)
+        sim.particles.v[k] = [speed, 0.0]
+        assert wake(1) is woken

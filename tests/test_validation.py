@@ -5,13 +5,20 @@ Each case states its quick tolerances and why in
 """
 
 import json
+import math
 
 import numpy as np
 import pytest
 
 from smoothflow.validation import suite
 
-GUARDED = list(suite.CASES)
+#: quick cases too slow for the test run, and why (``smoothflow validate
+#: --quick NAME`` runs them)
+SLOW = {
+    "towed_cylinder": "two runs of 6 D of travel at D/dx = 10: 90 s alone, 205 s beside the "
+    "other tests; its parts are tested below",
+}
+GUARDED = [c for c in suite.CASES if c not in SLOW]
 
 
 @pytest.mark.parametrize("case", GUARDED)
@@ -85,3 +92,39 @@ def test_validate_judges_another_method_when_asked(tmp_path, monkeypatch):
         suite.run(["couette_morris"], out=tmp_path, method={"mu": "1", "tension": "bulky"})
     text = "\n".join(exc.value.problems)
     assert "--set mu: not a method key" in text and "tension = 'bulky'" in text
+
+
+def test_shedding_reads_a_noisy_lift_signal():
+    """Mean drag, lift amplitude and Strouhal number from signals with the
+    published Re = 100 values (Cd 1.35, Cl 0.339, St 0.164) and white noise
+    of 0.2 (the acoustic noise of the force samples): St within 1 % (a
+    dozen zero crossings), Cd within 1 %, the amplitude within 8 % (the 1 D/U
+    moving average passes this period at 0.956, the noise left adds to the
+    rms)."""
+    rng = np.random.default_rng(1)
+    t = np.arange(0.0, 80.0, 0.02)
+    cd = 1.35 + 0.2 * rng.standard_normal(t.size)
+    cl = 0.339 * np.sin(2 * np.pi * 0.164 * t) + 0.2 * rng.standard_normal(t.size)
+    f = suite.shedding(t, cd, cl, 70.0)
+    assert f["St"] == pytest.approx(0.164, rel=0.01)
+    assert f["Cd"] == pytest.approx(1.35, rel=0.01)
+    assert f["Cl"] == pytest.approx(0.339, rel=0.08)
+
+
+def test_towed_tank_drags_the_cylinder_against_its_motion():
+    """The towing tank of ``towed_cylinder`` at D/dx = 5 for 0.3 D: the
+    fluid's force on the cylinder points against the motion (Cd > 0, the
+    impulsive start's drag above the steady value 1.35), the lift is far
+    smaller (the flow is symmetric), and the zone keeps the mass exact."""
+    from smoothflow.scene import build, load
+
+    zones = ((1, 1.5, 3.0, 1.5),)
+    for z in ((), zones):
+        sim = build(load(suite._towed_tank(5, (6.0, 6.0), 0.3, z, 1 if z else 0)))
+        mass = math.fsum(sim.particles.m[sim.particles.fluid])
+        sim.run()
+        F = sim.measures["forces"].array()
+        q = 0.5 * 1000.0 * suite.TOW_U**2 * suite.TOW_D
+        cd, cl = -F[1:, 1].mean() / q, np.abs(F[1:, 2]).mean() / q
+        assert cd > 1.35 and cl < 0.1 * cd
+        assert math.fsum(sim.particles.m[sim.particles.fluid]) == mass

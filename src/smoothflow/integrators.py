@@ -95,7 +95,9 @@ class KickDriftKick(_Integrator):
         self.rates = rhs(tuple(self.kicked.values()))
         self._kick(state, 0.5 * dt, everyone)
 
-    def step_levels(self, state, rhs, constrain, dt: float, tau: np.ndarray, drift=None) -> None:
+    def step_levels(
+        self, state, rhs, constrain, dt: float, tau: np.ndarray, drift=None, wake=None
+    ) -> int:
         """One step of ``dt`` on power-of-two time levels: particle i is
         kicked every ``tau[i]`` finest steps ``dt_f = dt / max(tau)``
         (block time steps; ``tau`` powers of two dividing ``max(tau)``, 1 for
@@ -113,19 +115,33 @@ class KickDriftKick(_Integrator):
         one's level: the rhs adds ``a_level`` (``dv_level``), so that both
         get the impulse ``max(tau_i, tau_j) dt_f / 2 F_ij`` and the pair
         forces obey Newton's third law across levels (momentum conserved to
-        round-off). ``rhs(names, tau)`` evaluates the rates of the rows with
-        ``tau > 0``; the kept :attr:`rates` must belong to ``tau`` (all
-        particles kicked). ``drift(dt_f)`` is called after each drift (moving
-        walls); the state at the end is synchronised, as after :meth:`step`.
-        """
+        round-off). ``rhs(names, w)`` evaluates the rates of the rows with
+        kick weight ``w > 0`` (finest steps); the kept :attr:`rates` must
+        belong to ``tau`` (all particles kicked). ``drift(dt_f)`` is called
+        after each drift (moving walls).
+
+        Wake-up (after Saitoh & Makino 2009): before each finest time inside
+        the step, ``wake(s)`` may end the step there (the flow has sped up
+        so that a level's step is too long). Every particle then ends its
+        own step early, after ``w_i = ((s - 1) mod tau_i) + 1`` finest steps
+        (its density by ``w_i dt_f drho_i``, its last half kick ``w_i dt_f /
+        2``, a pair ``max(w_i, w_j) dt_f / 2``: still equal and opposite).
+        The half kicks at the start were those of the whole step, so the
+        woken particles took a first-order step; the next step starts on
+        fresh levels. The state at the end is synchronised, as after
+        :meth:`step`. Returns the finest steps taken (``max(tau)`` unless
+        woken)."""
         _, density = self._split(state)
         everyone = self._everyone(state)
         n_sub = int(tau.max())
         dt_f = dt / n_sub
         rates = self.rates
         for s in range(n_sub + 1):
+            end = s == n_sub
+            if 0 < s < n_sub and wake is not None and wake(s):
+                end, tau = True, np.mod(s - 1, tau) + 1.0  # what is left of each step
             if s > 0:
-                active = np.where(s % tau == 0, tau, 0.0)
+                active = tau if end else np.where(s % tau == 0, tau, 0.0)
                 rates = rhs(tuple(density.values()), active)
                 for f, r in density.items():
                     axpy_levels(getattr(state, f), dt_f, active, rates[r], everyone)
@@ -133,16 +149,18 @@ class KickDriftKick(_Integrator):
             else:
                 active = tau
             # the end of one step's kick and the start of the next: the same rates
-            half_kicks = (s > 0) + (s < n_sub)
+            half_kicks = (s > 0) + (not end)
             for f, r in self.kicked.items():
                 for rate in (rates[r], rates[LEVEL_EXTRA[r]]):
                     axpy_levels(getattr(state, f), 0.5 * dt_f * half_kicks, active, rate, everyone)
-            if s < n_sub:
-                axpy(state.x, dt_f, state.v, state.fluid)
-                if drift is not None:
-                    drift(dt_f)
-                constrain()
+            if end:
+                break
+            axpy(state.x, dt_f, state.v, state.fluid)
+            if drift is not None:
+                drift(dt_f)
+            constrain()
         self.rates = rates
+        return s
 
 
 class PredictorCorrector(_Integrator):

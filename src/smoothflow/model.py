@@ -30,7 +30,7 @@ from .neighbours import CellList
 from .particles import Particles
 from .physics import terms_for
 from .scheme import NO_TAU, Scheme, Workspace
-from .timestep import time_levels
+from .timestep import H_POWER, time_levels
 from .timing import Stopwatch
 from .walls import Planes
 
@@ -46,6 +46,12 @@ class Unstable(Exception):
 
     def __init__(self, check: str, what: str, bad, value=None, label: str = ""):
         super().__init__(check, what, bad, value, label)
+
+
+#: a step on time levels ends early when a particle's step has grown past
+#: this factor times its limit (:meth:`Model.wake`): C = 0.36 at the default
+#: C = 0.3, which the default dam break runs at (it runs at 0.6)
+WAKE = 1.2
 
 
 @dataclass
@@ -64,8 +70,10 @@ class Stats:
     #: refinement events: particles split, pairs merged (``[[refine]]`` zones)
     splits: int = 0
     merges: int = 0
-    #: finest steps taken within steps on time levels
+    #: finest steps taken within steps on time levels, and such steps ended
+    #: early by a wake-up (:meth:`Model.wake`)
     substeps: int = 0
+    wakeups: int = 0
     dt_min: float = np.inf
     dt_max: float = 0.0
     limit_counts: dict = field(default_factory=dict)
@@ -204,33 +212,46 @@ class Model:
                     term.rates(self)
             self._gradients_everywhere = tau.size == 0 or bool((tau > 0).all())
         if "dv_dt" in names:
-            levels = self._level_lists(tau) if tau.size else None
+            levels, scale = self._level_lists(tau) if tau.size else (None, None)
             self.scheme.acceleration(
                 pa, self.neighbours, self.period, self.work, self.clock, levels
             )
+            if scale is not None:
+                self.work.dv_level *= scale
             self.stats.rhs_evaluations += 1
         return self.work.rates()
 
-    def _level_lists(self, tau: np.ndarray) -> tuple:
-        """The pair lists of the rows kicked now on time levels ``tau``
-        (:func:`~smoothflow._core.neighbours.level_lists`), kept for each
-        pattern of levels kicked until the neighbour list is built anew;
-        with every row kicked, the full list serves as the first."""
+    def _level_lists(self, w: np.ndarray) -> tuple:
+        """The pair lists of the rows kicked now with the kick weights ``w``
+        (finest steps: a row's time level, or what it has left of it; 0:
+        not kicked; :func:`~smoothflow._core.neighbours.level_lists`) and
+        the factor ``unit / w`` that scales ``dv_level`` to the weight of the
+        first (None: 1 everywhere), kept for each pattern of weights until
+        the neighbour list is built anew; with every row kicked, the full
+        list serves as the first."""
         nb = self.neighbours
-        key = tau.tobytes()
+        key = w.tobytes()
         if self._level_buffers is None or self._level_buffers[0] != nb.builds:
             self._level_buffers = (nb.builds, {})
         kept = self._level_buffers[1]
         if key not in kept:
             n = nb.nbr_start.shape[0]
             start_now, start_coarser = np.empty(n, np.int64), np.empty(n, np.int64)
-            j_now = np.empty_like(nb.nbr_j)
+            j_now, unit = np.empty_like(nb.nbr_j), np.empty(n - 1)
             used, j_coarser = level_lists(
-                nb.halo.append("tau", tau), nb.nbr_start, nb.nbr_j, start_now, j_now, start_coarser
+                nb.halo.append("tau", w),
+                nb.nbr_start,
+                nb.nbr_j,
+                start_now,
+                j_now,
+                start_coarser,
+                unit,
             )
             if used == nb.nbr_j.shape[0]:  # every pair: the list itself
                 start_now, j_now = nb.nbr_start, nb.nbr_j
-            kept[key] = (start_now, j_now[:used], start_coarser, j_coarser)
+            scale = np.divide(unit, w, out=np.zeros_like(unit), where=unit > 0)
+            lists = (start_now, j_now[:used], start_coarser, j_coarser)
+            kept[key] = (lists, None if np.all(scale[unit > 0] == 1.0) else scale[:, None])
         return kept[key]
 
     def update_neighbours(self) -> None:
@@ -367,6 +388,37 @@ class Model:
         self._levels = (key, raw, None if out.max() == 1.0 else out)
         return self._levels[2]
 
+    def wake(self, u_max: float, a_max: float, dt_f: float, tau: np.ndarray, cfl: float):
+        """The wake-up test of a step on time levels ``tau`` of finest step
+        ``dt_f``, begun with ``|u|max`` and ``|a|max`` (after Saitoh & Makino
+        2009, who wake a particle whose step a fast neighbour has made too
+        long): ``wake(s)`` before each finest time s inside the step, True
+        when some particle's step ``tau_i dt_f`` has grown past
+        :data:`WAKE` times ``cfl`` times its own limit (each limit of
+        :meth:`step_limits` at its h, :data:`~smoothflow.timestep.H_POWER`),
+        with the largest fluid speed and acceleration of the step so far (the
+        acceleration of each row at its last kick). The levels come from the
+        global ``|u|max`` and ``|a|max``, so a fast particle shortens every level's
+        step; the integrator then ends the step for all
+        (:meth:`~smoothflow.integrators.KickDriftKick.step_levels`)."""
+        pa, work = self.particles, self.work
+        f = pa.fluid
+        r = pa.h[f] / self.h_min
+        longest = {
+            k: float((tau[f] / r ** H_POWER.get(k, 0.0)).max())
+            for k in self.step_limits(u_max, a_max)
+        }
+        seen = [u_max, a_max]
+
+        def wake(s: int) -> bool:
+            seen[0] = max(seen[0], float(np.sqrt((pa.v[f] ** 2).sum(1).max())))
+            a = work.dv_dt[f] + work.dv_level[f]
+            seen[1] = max(seen[1], float(np.sqrt((a**2).sum(1).max())))
+            limits = self.step_limits(*seen)
+            return any(dt_f * longest[k] > WAKE * cfl * lim for k, lim in limits.items())
+
+        return wake
+
     def extremes(self) -> tuple:
         """Over fluid particles: ``|u|max``, ``|a|max``, ``max |rho/rho0 - 1|``
         (expansions only in the bulk with ``tension = bulk``), the kinetic
@@ -390,15 +442,17 @@ class Model:
             self.extremes_rows,
         )
 
-    def step(self, dt: float, tau: np.ndarray | None = None) -> None:
+    def step(self, dt: float, tau: np.ndarray | None = None, wake=None) -> float:
         """Advance by ``dt``: the integrator's step, the terms' after-step
         actions, and every :attr:`reorder_every` steps (and after the first,
         since a lattice's own order is far from cell order in 3D) the cell
         sort. With time levels ``tau`` (:meth:`time_levels`), ``dt`` is the
         step of the coarsest and the integrator's
         :meth:`~smoothflow.integrators.KickDriftKick.step_levels` takes it
-        in ``max(tau)`` finest steps; the terms that move walls
-        (:attr:`~smoothflow.physics.term.Term.drifts`) act after each."""
+        in ``max(tau)`` finest steps, ended early where ``wake`` (:meth:`wake`)
+        says so; the terms that move walls
+        (:attr:`~smoothflow.physics.term.Term.drifts`) act after each.
+        Returns the time advanced."""
         after = self._hooks["after_step"]
         if tau is None:
             self.integrator.step(self.particles, self.rhs, self.constrain, dt)
@@ -414,9 +468,15 @@ class Model:
                 for term in drifts:
                     term.after_step(self, dt_f)
 
-            self.integrator.step_levels(self.particles, self.rhs, self.constrain, dt, tau, drift)
-            self._tau_rates = tau
-            self.stats.substeps += int(tau.max())
+            n_sub = int(tau.max())
+            taken = self.integrator.step_levels(
+                self.particles, self.rhs, self.constrain, dt, tau, drift, wake
+            )
+            # woken: the kept rates have the pair weights of the shortened steps
+            self._tau_rates = tau if taken == n_sub else None
+            self.stats.substeps += taken
+            self.stats.wakeups += taken < n_sub
+            dt *= taken / n_sub
             after = [t for t in after if not t.drifts]
         for term in after:
             term.after_step(self, dt)
@@ -425,6 +485,7 @@ class Model:
         if every and (self.steps % every == 0 or self.steps == 1):
             with self.clock("reorder"):
                 self.reorder()
+        return dt
 
     def replace(self, particles: Particles) -> None:
         """Go on with another particle set (a restore, or refinement events

@@ -491,10 +491,15 @@ class Simulation:
             t_next = self._next_event()
             self.dt = clip_to(self.t, dt if tau is None else dt * tau.max(), t_next)
             self.dt_limit = limit
+            wake = None
+            if tau is not None and limit != "fixed":
+                wake = self.model.wake(u, a, self.dt / tau.max(), tau, self.policy.cfl)
             with self._unstable_is_blow_up():
-                self.model.step(self.dt, tau)
+                taken = self.model.step(self.dt, tau, wake)
             # land exactly on scheduled times
-            self.t = t_next if self.dt == t_next - self.t else self.t + self.dt
+            landed = self.dt == t_next - self.t and taken == self.dt
+            self.dt = taken
+            self.t = t_next if landed else self.t + self.dt
             self.step_count += 1
             st = self.stats
             st.steps += 1

@@ -206,25 +206,43 @@ def max_displacement2(x, x0):
     return out.max() if n > 0 else 0.0
 
 
+@nb.njit(cache=True)
+def _gcd(a, b):
+    while b:
+        a, b = b, a % b
+    return a
+
+
 @nb.njit(cache=True, parallel=True)
-def level_lists(tau, nbr_start, nbr_j, start_now, j_now, start_coarser):
-    """The pairs of a step on time levels (``tau``, image rows included;
-    0: between its kicks), from the full list: for each row kicked now,
-    its neighbours kicked now (``start_now``, ``j_now``; ``j_now`` must
-    hold ``len(nbr_j)``) and those of them on a coarser level, ``tau_j >
-    tau_i``, each ``tau_j / tau_i - 1`` times (``start_coarser`` and the
-    list returned): summed over it, a pair term gets the extra weight a
-    kick at the coarser level gives it. Rows not kicked now get empty lists.
-    Returns the length of ``j_now`` used and the coarser list."""
+def level_lists(w, nbr_start, nbr_j, start_now, j_now, start_coarser, unit):
+    """The pairs of a step on time levels, from the full list: ``w`` the
+    rows' kick weights in finest steps (whole numbers; image rows included;
+    0: between its kicks). For each row kicked now, its neighbours kicked
+    now (``start_now``, ``j_now``; ``j_now`` must hold ``len(nbr_j)``), and
+    those of larger weight, each ``(w_j - w_i) / unit_i`` times
+    (``start_coarser`` and the list returned), ``unit_i`` (owned rows) the
+    greatest common divisor of the differences: ``w_i`` times the first sum
+    plus ``unit_i`` times the second gives each pair the weight ``max(w_i,
+    w_j)`` (with power-of-two levels ``unit_i = w_i`` or a multiple, and no
+    pair repeated more than ``w_j / w_i - 1`` times). Rows not kicked now get
+    empty lists. Returns the length of ``j_now`` used and the coarser list."""
     n = nbr_start.shape[0] - 1
     for i in nb.prange(n):
         a = c = 0
-        if tau[i] > 0.0:
+        wi = int(w[i] + 0.5)
+        u = 0
+        if wi > 0:
             for k in range(nbr_start[i], nbr_start[i + 1]):
-                t = tau[nbr_j[k]]
-                a += t > 0.0
-                if t > tau[i]:
-                    c += int(t / tau[i]) - 1
+                wj = int(w[nbr_j[k]] + 0.5)
+                a += wj > 0
+                if wj > wi:
+                    u = _gcd(u, wj - wi)
+            if u > 0:
+                for k in range(nbr_start[i], nbr_start[i + 1]):
+                    wj = int(w[nbr_j[k]] + 0.5)
+                    if wj > wi:
+                        c += (wj - wi) // u
+        unit[i] = u
         start_now[i + 1] = a
         start_coarser[i + 1] = c
     start_now[0] = start_coarser[0] = 0
@@ -233,15 +251,17 @@ def level_lists(tau, nbr_start, nbr_j, start_now, j_now, start_coarser):
         start_coarser[i + 1] += start_coarser[i]
     j_coarser = np.empty(start_coarser[n], nbr_j.dtype)
     for i in nb.prange(n):
-        if tau[i] > 0.0:
+        wi = int(w[i] + 0.5)
+        if wi > 0:
             a, c = start_now[i], start_coarser[i]
             for k in range(nbr_start[i], nbr_start[i + 1]):
                 j = nbr_j[k]
-                if tau[j] > 0.0:
+                wj = int(w[j] + 0.5)
+                if wj > 0:
                     j_now[a] = j
                     a += 1
-                if tau[j] > tau[i]:
-                    for _ in range(int(tau[j] / tau[i]) - 1):
+                if wj > wi:
+                    for _ in range((wj - wi) // unit[i]):
                         j_coarser[c] = j
                         c += 1
     return start_now[n], j_coarser

@@ -804,6 +804,275 @@ def refined_hydrostatic(quick: bool, out: Path) -> list[Metric]:
     return rows
 
 
+# ---------------------------------------------------------- towed cylinder
+#: the towed cylinder: diameter [m] and speed [m/s] (Re = U D / nu = 100)
+TOW_D, TOW_U, TOW_RE = 0.1, 0.2, 100.0
+#: per ``quick``: fine spacings per diameter, the tank (length, height), the
+#: travel and the window of the averages (the end of the travel) [D], and the
+#: zones travelling with the cylinder: (level, ahead, behind, half height) [D]
+TOW_RUN = {
+    True: (10, (12.0, 8.0), 6.0, 3.0, ((1, 3.0, 10.0, 2.5),)),
+    False: (20, (44.0, 8.0), 40.0, 16.0, ((1, 3.0, 12.0, 3.0), (2, 2.0, 6.0, 2.0))),
+}
+#: the adaptive runs' h_slope: h reaches a level's own (h_c - h_f) / h_slope
+#: inside its zone, 5 coarse spacings at 0.1 (10 at the default 0.05, which
+#: left the quick zone without a particle of the fine h)
+TOW_SLOPE = 0.1
+#: the width of the moving average taken of the force signals [D / U]
+TOW_SMOOTH = 1.0
+#: uniform flow at Re = 100: Liu, Zheng & Sung (1998); Williamson (1996): St 0.166
+TOW_PUBLISHED = {"Cd": 1.350, "Cl": 0.339, "St": 0.164}
+#: adaptive against uniform-fine (issue 16), the least particle and wall-time
+#: ratios and the least gain of the time levels
+TOW_TOL, TOW_FEWER, TOW_FASTER, TOW_LEVELS = 0.03, 4.0, 3.0, 1.3
+
+
+def _towed_tank(ppd: int, tank, travel: float, zones=(), time_levels: int = 0) -> dict:
+    """The towing tank as a scene: a closed tank ``tank`` diameters long and
+    high at rest, the cylinder (wall particles, ``name = "cylinder"``)
+    starting 2 D from the left wall on the centre line and towed ``travel``
+    diameters at TOW_U. Fine spacing D / ``ppd``; with ``zones`` (see
+    TOW_RUN) the scene's spacing is 2^level of the finest zone times that,
+    the zones travel with the cylinder and h_slope is TOW_SLOPE."""
+    levels = max((z[0] for z in zones), default=0)
+    D, U = TOW_D, TOW_U
+    dx = D / ppd * 2**levels
+    L, H, pad = tank[0] * D, tank[1] * D, 3 * dx
+    x0, y0 = 2 * D, tank[1] * D / 2
+
+    def box(lo, hi):
+        return {"box": {"lo": lo, "hi": hi}}
+
+    return {
+        "dim": 2,
+        "dx": dx,
+        "name": "towed cylinder",
+        "gravity": [0.0, 0.0],
+        "u_ref": 2 * U,
+        "domain": {"lo": [-pad, -pad], "hi": [L + pad, H + pad]},
+        "material": {"mu": 1000.0 * U * D / TOW_RE},
+        "numerics": {
+            "alpha": 0.0,
+            "shifting": "sun2017",
+            "end_time": travel * D / U,
+            "output_interval": 0.0,
+            **({"time_levels": time_levels, "h_slope": TOW_SLOPE} if zones else {}),
+        },
+        "measure": {"interval": 0.02 * D / U},
+        "fluid": [box([0.0, 0.0], [L, H])],
+        "wall": [
+            box([-pad, -pad], [L + pad, 0.0]),
+            box([-pad, H], [L + pad, H + pad]),
+            box([-pad, 0.0], [0.0, H]),
+            box([L, 0.0], [L + pad, H]),
+            {
+                "circle": {"centre": [x0, y0], "radius": D / 2},
+                "velocity": [U, 0.0],
+                "moving": True,
+                "name": "cylinder",
+            },
+        ],
+        "refine": [
+            {
+                **box([x0 - behind * D, y0 - half * D], [x0 + ahead * D, y0 + half * D]),
+                "level": level,
+                "velocity": [U, 0.0],
+            }
+            for level, ahead, behind, half in zones
+        ],
+    }
+
+
+def shedding(t: np.ndarray, cd: np.ndarray, cl: np.ndarray, window: float) -> dict[str, float]:
+    """Mean drag, lift amplitude and Strouhal number from force coefficients
+    over ``t`` (in D / U, evenly sampled), over the last ``window`` of it,
+    after a centred moving average TOW_SMOOTH wide (the acoustic noise of
+    weakly compressible SPH; it passes a period of 6 D / U at 95 %): ``Cd``
+    the mean, ``Cl`` sqrt(2) times the rms (the amplitude of a sine), ``St``
+    = f D / U from the lift's upward zero crossings, each counted once the
+    lift has gone from below -Cl/4 to above Cl/4 (what noise is left does
+    not count twice; NaN with fewer than two)."""
+    dt = t[1] - t[0]
+    cd, cl = (moving_average(c, TOW_SMOOTH, dt) for c in (cd, cl))
+    late = t >= t[-1] - window
+    tw, cw = t[late], cl[late]
+    amplitude = float(np.sqrt(2 * np.mean(cw**2)))
+    cross, below, zero = [], False, None
+    for k in range(1, len(cw)):
+        if cw[k - 1] < 0 <= cw[k]:
+            zero = tw[k - 1] - cw[k - 1] * dt / (cw[k] - cw[k - 1])
+        if cw[k] < -amplitude / 4:
+            below = True
+        elif below and cw[k] > amplitude / 4 and zero is not None:
+            cross.append(zero)
+            below = False
+    return {
+        "Cd": float(cd[late].mean()),
+        "Cl": amplitude,
+        "St": float((len(cross) - 1) / (cross[-1] - cross[0])) if len(cross) > 1 else math.nan,
+    }
+
+
+def towed_cylinder(quick: bool, out: Path) -> list[Metric]:
+    """A cylinder at Re = 100 towed through a closed tank of water at rest
+    (:data:`TOW_RUN`; quick: D / dx = 10 fine, a tank 12 D x 8 D, 6 D of
+    travel; full: D / dx = 20, 44 D x 8 D, 40 D), the adaptive run (zones
+    of levels 1 and 2 travelling with the cylinder, the scene's spacing 2 or
+    4 times the fine one, as many time levels) against the same tank at the
+    fine spacing everywhere (the uniform-fine run), and in the full case the
+    adaptive run on one global step. Forces from the cylinder's wall
+    particles (:class:`~smoothflow.measure.Forces`), Cd = -F_x / (rho U^2 D
+    / 2) (the drag against the motion) and Cl = F_y / (rho U^2 D / 2), over
+    the end of the travel (:func:`shedding`).
+
+    Judged (issue 16): the fluid mass of the adaptive run exact; its mean
+    Cd within 3 % of the uniform-fine run's; full: Cl amplitude and St
+    within 3 % of it too, at least 4 times fewer particles, 3 times less
+    wall time, and 1.3 times less on time levels than on one step. Quick:
+    the wake is still symmetric after 6 D (the shedding starts after about
+    20 D at D / dx = 10), so Cd alone is judged. Reported: Cd, Cl and St of
+    the runs against Liu, Zheng & Sung (1998) for an unbounded uniform flow
+    (the tank's walls block 1/8 of it, which raises drag and frequency), the
+    particle counts (the most during the run) and wall times, the splits and
+    merges, the largest density error."""
+    from ..scene import build, load
+
+    ppd, tank, travel, window, zones = TOW_RUN[quick]
+    levels = max(z[0] for z in zones)
+    q = 0.5 * 1000.0 * TOW_U**2 * TOW_D
+    runs = {}
+    cases = [("fine", (), 0), ("adaptive", zones, levels)]
+    for key, zoned, time_levels in cases + ([] if quick else [("one step", zones, 0)]):
+        sim = build(load(_towed_tank(ppd, tank, travel, zoned, time_levels), _scene_sets()))
+        mass = math.fsum(sim.particles.m[sim.particles.fluid])
+        counts = []
+        sim.add_callback(lambda s: counts.append(s.particles.fluid.sum()), 0.5 * TOW_D / TOW_U)
+        wall = _timed(sim)
+        F = sim.measures["forces"].array()
+        t = F[:, 0] * TOW_U / TOW_D
+        runs[key] = dict(
+            sim=sim,
+            wall=wall,
+            mass=mass,
+            t=t,
+            cd=-F[:, 1] / q,
+            cl=F[:, 2] / q,
+            n=int(max(counts)),
+            **shedding(t, -F[:, 1] / q, F[:, 2] / q, window),
+        )
+    fine, ada = runs["fine"], runs["adaptive"]
+    name, nan = "towed_cylinder", float("nan")
+    labels = {k: f"D/dx={ppd} {k}" for k in runs}
+    resl = labels["adaptive"]
+    pa = ada["sim"].particles
+    dm = abs(math.fsum(pa.m[pa.fluid]) - ada["mass"]) / ada["mass"]
+    rows = [Metric(name, "|fluid mass change| / mass", dm, 0.0, dm == 0.0, resl, 0)]
+    for k in ("Cd", "Cl", "St"):
+        err = abs(ada[k] / fine[k] - 1)
+        tol = TOW_TOL if (k == "Cd" or not quick) else nan
+        rows.append(
+            Metric(
+                name,
+                f"{k} over the last {window:g} D: {ada[k]:.4f} vs uniform-fine {fine[k]:.4f} "
+                "(relative difference)",
+                err,
+                tol,
+                err < tol,
+                resl,
+                ada["wall"],
+            )
+        )
+        for key in runs:
+            rows.append(
+                Metric(
+                    name,
+                    f"{k} over the last {window:g} D (Liu et al. 1998, unbounded: "
+                    f"{TOW_PUBLISHED[k]:g})",
+                    runs[key][k],
+                    nan,
+                    None,
+                    labels[key],
+                    runs[key]["wall"],
+                )
+            )
+    ratios = [
+        ("particles, uniform-fine / adaptive", fine["n"], ada["n"], TOW_FEWER),
+        ("wall time [s], uniform-fine / adaptive", fine["wall"], ada["wall"], TOW_FASTER),
+    ]
+    if "one step" in runs:
+        one = runs["one step"]["wall"]
+        ratios.append(("wall time [s], one step / time levels", one, ada["wall"], TOW_LEVELS))
+    for text, a, b, target in ratios:
+        tol = nan if quick else target
+        rows.append(
+            Metric(
+                name,
+                f"{text} ({a:.0f} / {b:.0f}; target >= {target:g})",
+                a / b,
+                tol,
+                a / b >= tol,
+                resl,
+                0,
+            )
+        )
+    st = ada["sim"].stats
+    rows += [
+        Metric(
+            name,
+            f"splits and merges ({st.splits} and {st.merges})",
+            st.splits + st.merges,
+            nan,
+            None,
+            resl,
+            0,
+        ),
+        Metric(name, "max |rho/rho0 - 1| over the run", st.max_density_error, nan, None, resl, 0),
+        Metric(
+            name,
+            "max |rho/rho0 - 1| over the run",
+            fine["sim"].stats.max_density_error,
+            nan,
+            None,
+            labels["fine"],
+            0,
+        ),
+    ]
+    plt = pyplot()
+    fig = plt.figure(figsize=(11, 7), dpi=110)
+    ax_d, ax_l = fig.add_subplot(3, 1, 1), fig.add_subplot(3, 1, 2, sharex=None)
+    for key, run in runs.items():
+        dt = run["t"][1] - run["t"][0]
+        ax_d.plot(run["t"], moving_average(run["cd"], TOW_SMOOTH, dt), lw=0.9, label=labels[key])
+        ax_l.plot(run["t"], moving_average(run["cl"], TOW_SMOOTH, dt), lw=0.9, label=labels[key])
+    for ax, k in ((ax_d, "Cd"), (ax_l, "Cl")):
+        ax.axhline(TOW_PUBLISHED[k], color="k", ls=":", lw=0.8)
+        ax.axvspan(travel - window, travel, color="0.9")
+        ax.set(ylabel=k)
+        ax.grid(alpha=0.3)
+    ax_d.legend(fontsize=7)
+    ax_l.set_xlabel("t U / D (shaded: the averaging window)")
+    ax_p = fig.add_subplot(3, 1, 3)
+    f = pa.fluid
+    ax_p.scatter(
+        pa.x[f, 0] / TOW_D,
+        pa.x[f, 1] / TOW_D,
+        c=pa.level[f],
+        s=2 / 2.0 ** pa.level[f],
+        cmap="viridis",
+    )
+    ax_p.scatter(*(pa.x[~f].T / TOW_D), s=1, c="0.4")
+    ax_p.set_aspect("equal")
+    ax_p.set(
+        xlabel="x / D",
+        ylabel="y / D",
+        title=f"adaptive run at t U / D = {travel:g}, coloured by level",
+    )
+    fig.tight_layout()
+    save_figure(fig, out / "towed_cylinder.png")
+    plt.close(fig)
+    return rows
+
+
 # ---------------------------------------------------------- non-Newtonian
 #: the channel of the Poiseuille cases (L = 1 mm, rho0 = 1000, F = 1e-4 m/s^2):
 #: the driving pressure gradient rho0 F [Pa/m] and the half-width [m]
@@ -2059,6 +2328,7 @@ CASES = {
     "hydrostatic": hydrostatic,
     "hydrostatic_long": hydrostatic_long,
     "refined_hydrostatic": refined_hydrostatic,
+    "towed_cylinder": towed_cylinder,
     "power_law": power_law,
     "bingham": bingham,
     "carreau": carreau,
@@ -2122,6 +2392,7 @@ CHOICES = {
     "hydrostatic": "default scheme with c0 = 20 sqrt(2 g H) (Mach 0.05)",
     "hydrostatic_long": "default scheme and c0 (Mach 0.1), blow-up guard on; end time set for the step count",
     "refined_hydrostatic": "a scene with a [[refine]] zone of level 1 inside the water; default scheme and c0",
+    "towed_cylinder": "alpha = 0 (viscous flow); particle shifting sun2017; c0 = 20 U; mu from Re",
     "refined_taylor_green": "as taylor_green (Morris); a band 0.2 < y < 0.7 of level 1, particles split and merge at its edges",
     "power_law": "seed stress form with mu(gamma_dot); alpha = 0; the Poiseuille channel; n = 0.5 capped at 10 mu_wall",
     "bingham": "Papanastasiou m = 50 mu_p / tau0; alpha = 0; the Poiseuille channel",
