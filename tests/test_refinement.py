@@ -14,6 +14,8 @@ from smoothflow.geometry import lattice, refine
 from smoothflow.kernels import Kernel
 from smoothflow.particles import FLUID, Particles
 from smoothflow.refinement import (
+    Zone,
+    adapt,
     at_surface,
     graded_h,
     merge,
@@ -22,6 +24,7 @@ from smoothflow.refinement import (
     split,
     vorticity,
 )
+from smoothflow.scene import Shape
 from smoothflow.scheme import Scheme
 
 TANK = """
@@ -252,6 +255,47 @@ def test_a_merge_conserves_mass_exactly_momentum_to_round_off_and_volume(dim):
     p0 = [math.fsum(pa.m * pa.v[:, a]) for a in range(dim)]
     p1 = [math.fsum(out.m * out.v[:, a]) for a in range(dim)]
     np.testing.assert_allclose(p1, p0, rtol=0, atol=1e-13 * math.fsum(pa.m * np.abs(pa.v).sum(1)))
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_a_merged_particle_back_in_its_zone_becomes_its_pair_again(dim, monkeypatch):
+    """Merged particles (level 1 - 1/dim, twice the level-1 mass) split as
+    ``pairs``: two daughters of level 1 with half the mass, one level-1
+    spacing apart on the first axis around the parent, its velocity and
+    density; mass and momentum exactly rounded as before. In ``adapt`` a
+    merged particle in a level-1 zone splits into its pair, not into 2^dim
+    particles of level 2 - 1/dim (finer than the zone and its time step)."""
+    pa = _disordered(dim, seed=1)
+    domain = Domain([0.0] * dim, [0.6] * dim, [False] * dim)
+    merged = merge(pa, *merge_pairs(pa, pa.level == 1, domain))
+    rows = np.nonzero(np.isclose(merged.level, 1 - 1 / dim))[0]
+    out = split(merged, np.zeros(0, np.int64), 0.1, rows)
+    kids = slice(out.n - 2 * len(rows), out.n)
+    assert np.all(out.level[kids] == 1.0) and np.all(
+        out.m[kids] == np.repeat(merged.m[rows] / 2, 2)
+    )
+    gap = out.x[kids][1::2] - out.x[kids][::2]
+    np.testing.assert_allclose(gap[:, 0], 0.1 / 2, rtol=1e-12)
+    np.testing.assert_allclose(
+        (out.x[kids][1::2] + out.x[kids][::2]) / 2, merged.x[rows], atol=1e-15
+    )
+    assert np.all(out.rho[kids] == np.repeat(merged.rho[rows], 2))
+    assert math.fsum(out.m) == math.fsum(merged.m)
+    for a in range(dim):
+        assert math.fsum(out.m * out.v[:, a]) == math.fsum(merged.m * merged.v[:, a])
+    assert len(np.unique(out.id)) == out.n
+
+    class Method:  # what adapt reads of a scheme
+        dx, h, h_slope, support = 0.1, 0.13, 0.05, 0.26
+
+    everywhere = Zone(Shape("box", {"lo": np.full(dim, -1.0), "hi": np.full(dim, 2.0)}, 0.0), 1)
+    monkeypatch.setattr(
+        "smoothflow.refinement.at_surface", lambda pa, rows, *a: np.zeros(len(rows), bool)
+    )
+    monkeypatch.setattr("smoothflow.refinement.relax", lambda x, *a, **k: x)
+    after, splits, _ = adapt(merged, [everywhere], 0.0, Method, domain)
+    assert splits == int(np.sum(merged.level < 1 - 1e-9))
+    assert after.level.max() == 1.0 and math.fsum(after.m) == math.fsum(merged.m)
 
 
 def test_merge_pairs_are_mutually_nearest_and_meet_across_a_periodic_face():

@@ -250,7 +250,7 @@ MERGE_REACH = 1.5
 EVENT_RELAX = 20
 
 
-def split(pa: Particles, rows: np.ndarray, dx: float) -> Particles:
+def split(pa: Particles, rows: np.ndarray, dx: float, pairs: np.ndarray | None = None) -> Particles:
     """The particles with each of ``rows`` replaced by ``2^dim`` daughters
     at the centres of its sub-cells, ``x_k = x +- s/4`` on each axis (``s =
     dx / 2^L`` its spacing): the pattern of the static zones
@@ -260,22 +260,36 @@ def split(pa: Particles, rows: np.ndarray, dx: float) -> Particles:
     and momentum are conserved exactly (a power-of-two division), and with
     the density carried by the continuity equation the pressure is
     unchanged by the split (Vacondio et al. 2013 keep the parent's density
-    for the same reason). The first daughter keeps the parent's id, the
-    others take new ones after the largest. Smoothing lengths are left to
-    the caller."""
-    dim, k = pa.dim, 2**pa.dim
+    for the same reason). The particles of ``pairs`` (merged ones, level
+    ``L - 1 / dim``: :func:`merge`) become the pair they were instead, two
+    daughters of level ``L`` a spacing ``dx / 2^L`` apart on the first axis,
+    so that none ends finer than its zone. The first daughter keeps the
+    parent's id, the others take new ones after the largest; the daughters
+    follow the kept rows, those of ``rows`` first. Smoothing lengths are
+    left to the caller."""
+    dim = pa.dim
+    pairs = np.zeros(0, np.int64) if pairs is None else pairs
     keep = np.ones(pa.n, bool)
-    keep[rows] = False
-    kids = {name: np.repeat(a[rows], k, axis=0) for name, a in pa.arrays().items()}
-    s = dx * 2.0 ** -pa.level[rows]
-    offsets = lattice([-0.5] * dim, [0.5] * dim, 0.5)  # (+-1/4, ...) in units of s
-    kids["x"] = (pa.x[rows, None, :] + s[:, None, None] * offsets[None]).reshape(-1, dim)
-    kids["m"] = kids["m"] / k
-    kids["level"] = kids["level"] + 1
-    fresh = np.arange(pa.id.max(initial=-1) + 1, pa.id.max(initial=-1) + 1 + len(rows) * (k - 1))
-    ids = kids["id"].reshape(len(rows), k)
-    ids[:, 1:] = fresh.reshape(len(rows), k - 1)
-    return _joined(pa, keep, kids)
+    keep[rows] = keep[pairs] = False
+    # daughters at offsets in units of their spacing: the sub-cell centres +-1/2 on each
+    # axis, or for a pair +-1/2 on the first
+    cells = 2 * lattice([-0.5] * dim, [0.5] * dim, 0.5)
+    two = np.zeros((2, dim))
+    two[:, 0] = (-0.5, 0.5)
+    parts, next_id = [], pa.id.max(initial=-1) + 1
+    for parents, offsets, up in ((rows, cells, 1.0), (pairs, two, 1.0 / dim)):
+        k = len(offsets)
+        s = dx * 2.0 ** -(pa.level[parents] + up)  # the daughters' spacing
+        kids = {name: np.repeat(a[parents], k, axis=0) for name, a in pa.arrays().items()}
+        kids["x"] = (pa.x[parents, None, :] + s[:, None, None] * offsets[None]).reshape(-1, dim)
+        kids["m"] = kids["m"] / k
+        kids["level"] = kids["level"] + up
+        ids = kids["id"].reshape(len(parents), k)
+        ids[:, 1:] = np.arange(next_id, next_id + len(parents) * (k - 1)).reshape(-1, k - 1)
+        next_id += len(parents) * (k - 1)
+        parts.append(kids)
+    new = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
+    return _joined(pa, keep, new)
 
 
 def merge(pa: Particles, i: np.ndarray, j: np.ndarray, d: np.ndarray) -> Particles:
@@ -368,7 +382,8 @@ def adapt(
     Returns the particles (``pa`` itself when nothing changed), the number
     of splits and of merges."""
     fluid = pa.fluid
-    coarse = fluid & (pa.level < target_level(zones, pa.x, t, omega=omega) - 1e-9)
+    want = target_level(zones, pa.x, t, omega=omega)
+    coarse = fluid & (pa.level < want - 1e-9)
     if coarse.any():  # a particle at a free surface splits once it is inside the fluid
         coarse[coarse] = ~at_surface(pa, np.nonzero(coarse)[0], scheme, domain)
     if cap and coarse.any():
@@ -381,10 +396,15 @@ def adapt(
             coarse[:] = False
             coarse[rows[np.argsort(-rank[rows], kind="stable")[:room]]] = True
     if coarse.any():
+        # a merged particle (level L - 1/dim) in a zone of level L becomes its pair again
+        pair = coarse & (pa.level + 1.0 > want + 1e-9)
+        whole, pair = np.nonzero(coarse & ~pair)[0], np.nonzero(pair)[0]
         kept = np.nonzero(~coarse)[0]
-        pa = split(pa, np.nonzero(coarse)[0], scheme.dx)
+        pa = split(pa, whole, scheme.dx, pair)
         if omega is not None:  # the daughters take their parent's
-            omega = np.concatenate([omega[kept], np.repeat(omega[coarse], 2**pa.dim)])
+            omega = np.concatenate(
+                [omega[kept], np.repeat(omega[whole], 2**pa.dim), np.repeat(omega[pair], 2)]
+            )
         fluid = pa.fluid
     fine = fluid & (pa.level > 0)
     fine[fine] = (
@@ -401,7 +421,8 @@ def adapt(
     if splits or merges:
         pa.h = graded_h(pa.x, scheme.h * 2.0**-pa.level, domain, scheme.h_slope)
         new = np.zeros(pa.n, bool)
-        new[pa.n - splits * 2**pa.dim - merges :] = True  # split and merge append their rows
+        born = len(whole) * 2**pa.dim + 2 * len(pair) if splits else 0
+        new[pa.n - born - merges :] = True  # split and merge append their rows
         # relax within two supports of the new particles, with the neighbours' neighbours
         # (and their surface test) around them: a subset within four supports
         near = _within(pa.x, pa.x[new], 4 * scheme.support, domain)

@@ -1039,7 +1039,7 @@ def towed_cylinder(quick: bool, out: Path) -> list[Metric]:
     ]
     plt = pyplot()
     fig = plt.figure(figsize=(11, 7), dpi=110)
-    ax_d, ax_l = fig.add_subplot(3, 1, 1), fig.add_subplot(3, 1, 2, sharex=None)
+    ax_d, ax_l = fig.add_subplot(3, 1, 1), fig.add_subplot(3, 1, 2)
     for key, run in runs.items():
         dt = run["t"][1] - run["t"][0]
         ax_d.plot(run["t"], moving_average(run["cd"], TOW_SMOOTH, dt), lw=0.9, label=labels[key])
