@@ -49,8 +49,9 @@ class Unstable(Exception):
 
 
 #: a step on time levels ends early when a particle's step has grown past
-#: this factor times its limit (:meth:`Model.wake`): C = 0.36 at the default
-#: C = 0.3, which the default dam break runs at (it runs at 0.6)
+#: this factor times its limit (:meth:`Model.wake`): at the default C = 0.3 a
+#: step runs at C = 0.36 at most (the default dam break runs stably at 0.6:
+#: :data:`~smoothflow.timestep.CFL`)
 WAKE = 1.2
 
 
