@@ -2392,7 +2392,8 @@ CHOICES = {
     "hydrostatic": "default scheme with c0 = 20 sqrt(2 g H) (Mach 0.05)",
     "hydrostatic_long": "default scheme and c0 (Mach 0.1), blow-up guard on; end time set for the step count",
     "refined_hydrostatic": "a scene with a [[refine]] zone of level 1 inside the water; default scheme and c0",
-    "towed_cylinder": "alpha = 0 (viscous flow); particle shifting sun2017; c0 = 20 U; mu from Re",
+    "towed_cylinder": "alpha = 0 (viscous flow); particle shifting sun2017; c0 = 20 U; mu from Re; "
+    "h_slope = 0.1 in the adaptive runs",
     "refined_taylor_green": "as taylor_green (Morris); a band 0.2 < y < 0.7 of level 1, particles split and merge at its edges",
     "power_law": "seed stress form with mu(gamma_dot); alpha = 0; the Poiseuille channel; n = 0.5 capped at 10 mu_wall",
     "bingham": "Papanastasiou m = 50 mu_p / tau0; alpha = 0; the Poiseuille channel",
