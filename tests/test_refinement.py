@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 import reference_sph as ref
+from restart import assert_same_particles, run_and_restart, steps
 
 from smoothflow import preflight, render, scene
 from smoothflow.checkpoint import read
@@ -367,22 +368,15 @@ def test_restart_after_refinement_events_is_bit_identical():
     """Stopped after split and merge events and continued from its state,
     a run with a moving zone ends exactly where an uninterrupted one does."""
     text = MOVING.replace("end_time = 0.15", "end_time = 0.06")
-    ref = scene.build(scene.load(text))
-    ref.run()
-    sim = scene.build(scene.load(text))
-    while sim.stats.merges == 0:
-        sim.step()
-        sim._run_due()
-    for _ in range(5):
-        sim.step()
-        sim._run_due()
-    groups, attrs = sim.state()
-    again = scene.build(scene.load(text))
-    again.restore(groups, attrs)
-    again.run()
+
+    def advance(sim):
+        while sim.stats.merges == 0:
+            steps(sim, 1)
+        steps(sim, 5)
+
+    ref, again = run_and_restart(lambda: scene.build(scene.load(text)), advance)
     assert again.step_count == ref.step_count and ref.stats.splits and ref.stats.merges
-    for k, a in ref.particles.arrays().items():
-        assert np.array_equal(a, again.particles.arrays()[k]), k
+    assert_same_particles(ref, again)
 
 
 def test_vorticity_of_solid_body_rotation_and_of_shear():

@@ -13,6 +13,7 @@ import h5py
 import meshio
 import numpy as np
 import pytest
+from restart import assert_same_particles, run_and_restart, steps
 
 from smoothflow import checkpoint, preflight
 from smoothflow.cases import CASES
@@ -220,19 +221,11 @@ def test_stop_and_restart_is_bit_identical_in_process(tmp_path, case, kw):
     """A run that stopped (in memory, at any step) and went on from its
     state ends exactly where an uninterrupted run does (also with the
     kernel sums of ``tension = bulk``, across cell reorders)."""
-    ref = _build(case, resolution=16, end_time=0.2, **kw)
-    ref.run()
-    sim = _build(case, resolution=16, end_time=0.2, **kw)
-    for _ in range(37):
-        sim.step()
-        sim._run_due()
-    groups, attrs = sim.state()
-    again = _build(case, resolution=16, end_time=0.2, **kw)
-    again.restore(groups, attrs)
-    again.run()
+    ref, again = run_and_restart(
+        lambda: _build(case, resolution=16, end_time=0.2, **kw), lambda sim: steps(sim, 37)
+    )
     assert again.step_count == ref.step_count
-    for k, a in ref.particles.arrays().items():
-        assert np.array_equal(a, again.particles.arrays()[k]), k
+    assert_same_particles(ref, again)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

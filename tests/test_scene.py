@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from restart import assert_same_particles, run_and_restart, steps
 
 from smoothflow import scene
 from smoothflow.cases import CASES
@@ -346,19 +347,13 @@ def test_a_run_measuring_forces_restarts_bit_identical():
     date; a run stopped and continued from its state still ends exactly
     where an uninterrupted one does, with the same force samples."""
     text = FORCE_TANK.replace("end_time = 0.01", "end_time = 0.02\n[measure]\ninterval = 0.001")
-    ref = scene.build(scene.load(text))
-    ref.run()
-    sim = scene.build(scene.load(text))
-    sim.model.rates()
-    sim._run_due()  # the samples at t = 0, as run() takes them
-    for _ in range(40):
-        sim.step()
-        sim._run_due()
-    groups, attrs = sim.state()
-    again = scene.build(scene.load(text))
-    again.restore(groups, attrs)
-    again.run()
+
+    def advance(sim):
+        sim.model.rates()
+        sim._run_due()  # the samples at t = 0, as run() takes them
+        steps(sim, 40)
+
+    ref, again = run_and_restart(lambda: scene.build(scene.load(text)), advance)
     assert ref.step_count > 40
-    for k, a in ref.particles.arrays().items():
-        assert np.array_equal(a, again.particles.arrays()[k]), k
+    assert_same_particles(ref, again)
     assert np.array_equal(ref.measures["forces"].array(), again.measures["forces"].array())

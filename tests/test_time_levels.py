@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from restart import assert_same_particles, run_and_restart, steps
 
 from smoothflow import scene
 from smoothflow._core.neighbours import level_lists
@@ -176,19 +177,9 @@ def test_a_tank_at_rest_on_levels_keeps_mass_and_stays_at_rest():
 def test_restart_on_levels_is_bit_identical():
     """Stopped and continued from its state, a run on time levels ends
     exactly where an uninterrupted one does."""
-    ref = scene.build(scene.load(TANK))
-    ref.run()
-    sim = scene.build(scene.load(TANK))
-    for _ in range(7):
-        sim.step()
-        sim._run_due()
-    groups, attrs = sim.state()
-    again = scene.build(scene.load(TANK))
-    again.restore(groups, attrs)
-    again.run()
+    ref, again = run_and_restart(lambda: scene.build(scene.load(TANK)), lambda sim: steps(sim, 7))
     assert again.step_count == ref.step_count and ref.stats.substeps
-    for k, a in ref.particles.arrays().items():
-        assert np.array_equal(a, again.particles.arrays()[k]), k
+    assert_same_particles(ref, again)
 
 
 @pytest.mark.parametrize(
