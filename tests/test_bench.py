@@ -32,7 +32,9 @@ def test_measure_reports_every_stage_of_a_real_run():
 
 def test_bench_command_writes_json(tmp_path):
     path = tmp_path / "bench.json"
-    assert main(["bench", "--size", "S", "--dim", "2", "--steps", "2", "--json", str(path)]) == 0
+    args = ["bench", "--size", "S", "--dim", "2", "--steps", "2", "--no-start-up"]
+    assert main([*args, "--json", str(path)]) == 0
     rows = json.loads(path.read_text())
     assert [r["workload"] for r in rows] == ["2D S"]
-    assert rows[0]["cold_start_s"] > rows[0]["warm_start_s"] > 0
+    assert rows[0]["steps"] == 2 and rows[0]["particles"] > 10_000  # S: about 12k
+    assert "cold_start_s" not in rows[0]  # the start-up timings cost a compilation: skipped

@@ -24,6 +24,7 @@ SMOKE = {
     "hydrostatic_3d": dict(resolution=5, end_time=0.01, output_interval=0.005),
     "channel": dict(resolution=8, end_time=0.005, output_interval=0.0025, sample_times="0.005"),
     "taylor_green": dict(resolution=12, end_time=0.01, output_interval=0.005),
+    "taylor_green_3d": dict(resolution=8, end_time=0.01, output_interval=0.005),
     "cavity": dict(resolution=10, end_time=0.02, output_interval=0.01),
     "melting": dict(resolution=6, end_time=0.02, output_interval=0.01),
 }
@@ -63,6 +64,22 @@ def test_smoke_every_case_writes_readable_output(name, tmp_path):
         assert rows[0] == "component,s,sph_over_U,ghia_over_U" and len(rows) == 31
 
 
+def test_taylor_green_3d_starts_from_brachets_field():
+    """The 3D start (Brachet et al. 1983): kinetic energy rho U^2 / 8 per unit
+    volume (exact on the lattice), no net momentum, and a divergence-free
+    field: its SPH divergence (the density rate over rho) below 3 % of the
+    velocity gradient's scale 2 pi sqrt(3) U on 16^3."""
+    sim = _build("taylor_green_3d", resolution=16)
+    pa = sim.particles
+    E = 0.5 * (pa.m[:, None] * pa.v**2).sum()
+    assert E == pytest.approx(1000.0 / 8, rel=1e-12)
+    assert np.abs((pa.m[:, None] * pa.v).sum(0)).max() < 1e-9
+    div = -sim.model.rhs(("drho_dt",))["drho_dt"] / pa.rho
+    assert np.abs(div).max() < 0.03 * 2 * np.pi * np.sqrt(3)
+    with pytest.raises(ValueError, match="band_level = 1: the refined band is 2D only"):
+        _build("taylor_green_3d", resolution=8, band_level=1)
+
+
 def test_kernels_run_without_jit(tmp_path):
     """The whole step loop also runs as plain Python (NUMBA_DISABLE_JIT=1)."""
     env = dict(os.environ, NUMBA_DISABLE_JIT="1")
@@ -95,13 +112,14 @@ def test_kernels_run_without_jit(tmp_path):
 
 
 def test_hydrostatic_tank_pressure():
-    """H/dx = 40, after 2 s: pressure at the bottom (kernel-interpolated from
+    """H/dx = 20, after 2 s: pressure at the bottom (kernel-interpolated from
     fluid and wall particles) within 2 % of rho0 g H (the issue's target;
     weak compressibility and the wall extrapolation each contribute a few
-    0.1 %), the whole profile within 2 % of rho0 g H, the fluid nearly at
-    rest and no particle outside the tank."""
-    sim = _build("hydrostatic", resolution=40, end_time=2.0)
-    p = make(CASES["hydrostatic"][1], dict(resolution=40))
+    0.1 %; measured 0.8 %), the whole profile within 2 % of rho0 g H, the
+    fluid nearly at rest and no particle outside the tank. (The case's
+    default H/dx = 40 took 43 s of the test run, against 6 s here.)"""
+    sim = _build("hydrostatic", resolution=20, end_time=2.0)
+    p = make(CASES["hydrostatic"][1], dict(resolution=20))
     sim.run()
     y, pr = profile(sim, p)
     exact = p.rho0 * p.g * (p.H - y)
@@ -114,12 +132,14 @@ def test_hydrostatic_tank_pressure():
 
 
 def test_dam_break_front_against_martin_moyce():
-    """Default resolution a/dx = 50. With the stated time shift
-    (TIME_SHIFT = 0.175 in T, the correction Lethe applies to the same data)
-    the front is within 10 % of both digitisations for T in [0.5, 2.5], the
-    issue's target. Raw (unshifted) it runs ahead of the experiment, whose
-    gate took time to open; we only guard that it stays within 20 %."""
-    sim = _build("dam_break", end_time=(2.5 + TIME_SHIFT) / np.sqrt(2 * 9.81) + 0.02)
+    """The default case's set-up at a/dx = 25 (its default, 50, is what
+    ``smoothflow run`` runs: 54 s of the test run, against 10 s here). With
+    the stated time shift (TIME_SHIFT = 0.175 in T, the correction Lethe
+    applies to the same data) the front is within 10 % of both
+    digitisations for T in [0.5, 2.5] (measured 3.5 and 4.1 %), the issue's
+    target. Raw (unshifted) it runs ahead of the experiment, whose gate took
+    time to open; we only guard that it stays within 20 % (measured 15 %)."""
+    sim = _build("dam_break", resolution=25, end_time=(2.5 + TIME_SHIFT) / np.sqrt(2 * 9.81) + 0.02)
     sim.run()
     TZ = sim.recorder.TZ()
     for which in ("pysph", "lethe"):

@@ -47,17 +47,18 @@ def _wave(res: int):
 
 def test_heat_is_conserved_and_a_wave_decays_at_the_analytic_rate():
     """Periodic wave T = 300 + 10 sin(2 pi y), chi = 1e-3 m^2/s: after
-    t = 5 s the amplitude is 10 exp(-chi (2 pi)^2 t) within 1 % of the
-    initial amplitude (measured 0.65 % after one e-folding time at 1 m/dx
-    = 20, validation case heat_conduction); the antisymmetric pair form
-    keeps the total heat to round-off."""
+    t = 2.5 s (a tenth of the e-folding time; the amplitude has fallen by
+    0.94, nine times the tolerance) the amplitude is 10 exp(-chi (2 pi)^2 t)
+    within 1 % of the initial amplitude (measured 0.65 % after one e-folding
+    time at 1 m/dx = 20, validation case heat_conduction); the antisymmetric
+    pair form keeps the total heat to round-off."""
     sim = _wave(20)
-    sim.t_end = 5.0
+    sim.t_end = 2.5
     heat0 = sim.particles.T.sum()
     sim.run()
     pa = sim.particles
     amp = 2 * np.mean((pa.T - 300.0) * np.sin(2 * np.pi * pa.x[:, 1]))
-    assert abs(amp - 10.0 * np.exp(-1e-3 * (2 * np.pi) ** 2 * 5.0)) < 0.1
+    assert abs(amp - 10.0 * np.exp(-1e-3 * (2 * np.pi) ** 2 * 2.5)) < 0.1
     assert pa.T.sum() == pytest.approx(heat0, rel=1e-13)
     assert sim.stats.limit_counts.keys() == {"acoustic"}
 

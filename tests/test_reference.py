@@ -32,3 +32,22 @@ def test_experimental_series_are_time_ordered():
         assert TZ.shape[1] == 2 and np.all(TZ[:, 1] >= 1.0)
     TP = buchner_pressure()
     assert np.all(np.diff(TP[:, 0]) >= 0)
+
+
+def test_spheric_gauges_are_named_by_where_they_stand():
+    """The MARIN file's "H1" and "H3" columns are swapped (reference README):
+    by name, the gauge nearest the water (x = 1.488 m) wets first and the one
+    behind the box (x = 0.496 m) last; the reservoir gauge starts at the
+    water height 0.55 m and falls; P1 first passes 1 kPa near 0.394 s."""
+    from smoothflow.reference import spheric_test2
+
+    d = spheric_test2()
+    t = d["t"]
+    assert np.all(np.diff(t) > 0) and t[-1] > 7.0
+
+    def wets(x):
+        return t[np.argmax(d[f"H{x:g}"] > 0.01)]
+
+    assert wets(1.488) < wets(0.992) < wets(0.496)
+    assert d["H2.638"][0] == pytest.approx(0.55, abs=0.01) and d["H2.638"][-1] < 0.3
+    assert t[np.argmax(d["P1"] > 1000.0)] == pytest.approx(0.394, abs=0.003)

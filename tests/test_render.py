@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
+
 import imageio.v2 as imageio
 import numpy as np
 import pytest
@@ -178,3 +180,98 @@ def test_3d_run_renders_a_slice(tmp_path):
     assert main(["render", str(run), "--format", "gif"]) == 0
     with Image.open(run / "render" / "speed.gif") as gif:
         assert gif.n_frames == len(render.snapshots(run)) == 3
+
+
+# ------------------------------------------------ surfaces (graphics extra)
+#: half an open-topped tank of water, z up: the fluid x < 0.5 of x < 1
+POOL = """
+name = "pool"
+dim = 3
+dx = 0.05
+up = "z"
+[domain]
+lo = [-0.15, -0.15, -0.15]
+hi = [1.15, 0.65, 0.8]
+[run]
+end_time = 0.002
+output_interval = 0.001
+[[fluid]]
+box = { lo = [0.0, 0.0, 0.0], hi = [0.5, 0.5, 0.3] }
+[[wall]]
+box = { lo = [-0.15, -0.15, -0.15], hi = [1.15, 0.65, 0.0] }
+[[wall]]
+box = { lo = [-0.15, -0.15, 0.0], hi = [0.0, 0.65, 0.6] }
+[[wall]]
+box = { lo = [1.0, -0.15, 0.0], hi = [1.15, 0.65, 0.6] }
+[[wall]]
+box = { lo = [0.0, -0.15, 0.0], hi = [1.0, 0.0, 0.6] }
+[[wall]]
+box = { lo = [0.0, 0.5, 0.0], hi = [1.0, 0.65, 0.6] }
+"""
+
+
+@pytest.fixture(scope="module")
+def pool(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("pool")
+    (folder / "pool.toml").write_text(POOL)
+    assert main(["run", str(folder / "pool.toml"), "--quiet", "--out", str(folder / "run")]) == 0
+    return folder / "run"
+
+
+def test_surface_meshes_enclose_the_fluid(pool, capsys):
+    """One .ply and .vtp per snapshot and a .pvd series with their times; the
+    mesh bounds the water block 0.5 x 0.5 x 0.3 m to within a particle
+    spacing (the colour-field level 0.6 lies about dx / 2 beyond the outer
+    particles' centres, which are dx / 2 inside the block)."""
+    import pyvista as pv
+
+    assert main(["surface", str(pool)]) == 0
+    assert "3 surfaces from 600 fluid particles" in capsys.readouterr().out
+    folder = pool / "surface"
+    entries = ET.parse(folder / "surface.pvd").getroot().findall(".//DataSet")
+    assert [float(e.get("timestep")) for e in entries] == pytest.approx([0.0, 0.001, 0.002])
+    for e in entries:
+        assert (folder / e.get("file")).exists()
+        assert (folder / e.get("file")).with_suffix(".ply").exists()
+    mesh = pv.read(folder / "surface_00000.ply")
+    assert mesh.n_cells > 100 and mesh.is_all_triangles
+    lo, hi = np.array(mesh.bounds).reshape(3, 2).T
+    assert np.abs(lo - [0.0, 0.0, 0.0]).max() < 0.05 and np.abs(hi - [0.5, 0.5, 0.3]).max() < 0.05
+
+
+def test_render_surface_shows_the_liquid_where_the_particles_are(pool, tmp_path):
+    """Seen from the front (along +y), the water fills the left half of the
+    tank: the liquid-coloured pixels (blue above red by 40) make up more than
+    2 % of a frame and sit left of the tank's middle; the frame is not blank."""
+    out = tmp_path / "frames"
+    argv = ["render", str(pool), "--surface", "--format", "png", "--out", str(out)]
+    assert main([*argv, "--camera=0.5,-3,0.3", "--focus=0.5,0.25,0.3", "--size=320,200"]) == 0
+    frames = sorted(out.glob("frame_*.png"))
+    assert len(frames) == 3
+    img = np.asarray(Image.open(frames[-1]).convert("RGB")).astype(int)
+    assert img.shape == (200, 320, 3) and img.std() > 10
+    liquid = img[:, :, 2] > img[:, :, 0] + 40
+    assert liquid.mean() > 0.02
+    assert np.nonzero(liquid)[1].mean() < 160  # the tank's middle x = 0.5 is the frame's
+
+
+def test_render_surface_of_a_2d_run_says_what_to_do(run2d, capsys):
+    assert main(["render", str(run2d), "--surface"]) == 2
+    assert "smoothflow surface RUN_DIR" in capsys.readouterr().err
+
+
+def test_surface_of_a_2d_run_writes_its_free_surface_lines(run2d):
+    """2D: contour lines of the colour field, closed around the column, all
+    inside the tank, and one .vtp per snapshot."""
+    import pyvista as pv
+
+    assert main(["surface", str(run2d), "--every", "2"]) == 0
+    files = sorted((run2d / "surface").glob("surface_*.vtp"))
+    assert len(files) == 3  # snapshots 0, 2, 4 of 6
+    lines = pv.read(files[0])
+    assert lines.n_lines >= 1
+    fields, _ = read_h5(run2d / "h5" / "snap_00000.h5")
+    fluid = fields["x"][fields["kind"] == 0]
+    pts = lines.points[:, :2]
+    # the contour of the column lies within 1.5 dx of its outer particles
+    assert np.all(pts.min(0) > fluid.min(0) - 0.15) and np.all(pts.max(0) < fluid.max(0) + 0.15)

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import tomli_w
 from restart import assert_same_particles, run_and_restart, steps
 
 from smoothflow import scene
@@ -67,7 +68,10 @@ def test_every_example_scene_runs_and_writes_its_measurements(name, tmp_path):
     ):
         assert (tmp_path / f).stat().st_size > 0, f
     rows = np.loadtxt(tmp_path / "probes.csv", delimiter=",", skiprows=1)
-    assert rows.shape[0] >= 3 and np.isfinite(rows).all()
+    header = (tmp_path / "probes.csv").read_text().splitlines()[0].split(",")
+    # pressures read 0 at a dry sensor; a velocity is NaN where no fluid is near
+    pressures = [k for k, name in enumerate(header) if name == "t_s" or name.endswith("_p_Pa")]
+    assert rows.shape[0] >= 3 and np.isfinite(rows[:, pressures]).all()
 
 
 @pytest.mark.parametrize("script", sorted(p.name for p in EXAMPLES.glob("*.py")))
@@ -90,6 +94,22 @@ def test_scene_cavity_is_the_builtin_cavity():
 
     def rows(pa):
         a = np.round(np.column_stack([pa.x, pa.v, pa.kind]), 9)
+        return a[np.lexsort(a.T[::-1])]
+
+    assert mine.n == case.n
+    assert np.allclose(rows(mine), rows(case), atol=1e-12)
+
+
+def test_spheric_example_is_the_validation_scene():
+    """examples/spheric_test2.toml places the particles, densities and up
+    axis of the validation case's scene at its dx (0.05 m)."""
+    from smoothflow.validation.suite import spheric_scene
+
+    mine = scene.build(scene.load(EXAMPLES / "spheric_test2.toml")).particles
+    case = scene.build(scene.load(spheric_scene(0.05, 2.0))).particles
+
+    def rows(pa):
+        a = np.round(np.column_stack([pa.x, pa.rho, pa.kind]), 9)
         return a[np.lexsort(a.T[::-1])]
 
     assert mine.n == case.n
@@ -357,3 +377,77 @@ def test_a_run_measuring_forces_restarts_bit_identical():
     assert ref.step_count > 40
     assert_same_particles(ref, again)
     assert np.array_equal(ref.measures["forces"].array(), again.measures["forces"].array())
+
+
+#: a small open-topped 3D tank, z up as in SPHERIC Test 2, with no up or gravity
+BOX_TANK = {
+    "name": "z-up tank",
+    "dim": 3,
+    "dx": 0.1,
+    "domain": {"lo": [-0.3, -0.3, -0.3], "hi": [1.3, 1.3, 1.3]},
+    "run": {"end_time": 0.001},
+    "fluid": [{"box": {"lo": [0.0, 0.0, 0.0], "hi": [1.0, 1.0, 0.5]}}],
+    "wall": [
+        {"box": {"lo": [-0.3, -0.3, -0.3], "hi": [1.3, 1.3, 0.0]}},
+        {"box": {"lo": [-0.3, -0.3, 0.0], "hi": [0.0, 1.3, 1.0]}},
+        {"box": {"lo": [1.0, -0.3, 0.0], "hi": [1.3, 1.3, 1.0]}},
+        {"box": {"lo": [0.0, -0.3, 0.0], "hi": [1.0, 0.0, 1.0]}},
+        {"box": {"lo": [0.0, 1.0, 0.0], "hi": [1.0, 1.3, 1.0]}},
+    ],
+}
+
+
+def test_a_3d_scene_must_say_which_way_is_up():
+    """Gravity along -y by default was a silent guess in 3D (a z-up scene's
+    water fell sideways): a 3D scene names ``up`` or ``gravity``, and the two
+    must agree."""
+    with pytest.raises(ConfigError, match='up: a 3D scene must say which way is up: up = "z"'):
+        scene.load(BOX_TANK)
+    with pytest.raises(ConfigError, match="up = 'w': the up axis: one of 'x', 'y', 'z'"):
+        scene.load({**BOX_TANK, "up": "w"})
+    with pytest.raises(ConfigError, match="gravity = \\[0, -9.81, 0\\]: must point along -up"):
+        scene.load({**BOX_TANK, "up": "z", "gravity": [0, -9.81, 0]})
+    z = scene.load({**BOX_TANK, "up": "z", "run": {"end_time": 0.001, "g": 5.0}})
+    assert z.up == 2 and z.gravity.tolist() == [0.0, 0.0, -5.0]
+    assert scene.load({**BOX_TANK, "gravity": [0, 0, -9.81]}).up == 2
+    # a 2D scene keeps y up; a body force driving a flow has no up
+    assert scene.load(TANK).gravity.tolist() == [0.0, -9.81]
+    assert scene.load({**scene.load(TANK).data, "gravity": [1e-4, 0.0]}).up is None
+
+
+def test_a_z_up_scene_starts_hydrostatic_along_z():
+    """p = rho0 g (H - z) in the lattice column (the start was along y only):
+    the bottom row's density above the top row's by the Tait step of rho0 g
+    H / c0^2 within 2 % (the rows are dx / 2 from the bottom and the top)."""
+    sim = scene.build(scene.load({**BOX_TANK, "up": "z"}))
+    pa, sc = sim.particles, sim.scheme
+    f = pa.fluid
+    z = pa.x[f, 2]
+    bottom, top = pa.rho[f][z < z.min() + 1e-9], pa.rho[f][z > z.max() - 1e-9]
+    assert np.ptp(bottom) < 1e-9 and np.ptp(top) < 1e-9  # uniform in x and y
+    drop = 1000.0 * 9.81 * (z.max() - z.min()) / sc.c0**2
+    assert bottom[0] - top[0] == pytest.approx(drop, rel=0.02)
+
+
+def test_gravity_along_the_wrong_axis_is_warned_before_the_run():
+    """The z-up tank run with y up: the walls close every side but +z, so a
+    warning asks whether z is up; gravity towards the open top: no wall in
+    its direction, the fluid will fall out; with up = "z": no warning."""
+    from smoothflow.preflight import warnings
+
+    def said(data):
+        return [w for w in warnings(scene.build(scene.load(data))) if "gravity" in w]
+
+    assert said({**BOX_TANK, "up": "z"}) == []
+    (w,) = said({**BOX_TANK, "up": "y"})
+    assert "points along -y" in w and "every side except +z" in w and 'up = "z"' in w
+    (w,) = said({**BOX_TANK, "gravity": [0.0, 0.0, 9.81]})  # towards the open top
+    assert "points along +z" in w and "no wall below 100% of the fluid" in w
+
+
+def test_the_run_header_and_config_give_gravity(tmp_path, capsys):
+    out, path = tmp_path / "run", tmp_path / "tank.toml"
+    path.write_text(tomli_w.dumps({**BOX_TANK, "up": "z"}))
+    assert main(["run", str(path), "--out", str(out), "--quiet"]) == 0
+    assert "gravity [0, 0, -9.81] m/s^2" in capsys.readouterr().out
+    assert scene.load((out / "config.toml").read_text()).gravity.tolist() == [0.0, 0.0, -9.81]

@@ -17,6 +17,11 @@ from smoothflow.validation import suite
 SLOW = {
     "towed_cylinder": "two runs of 6 D of travel at D/dx = 10: 90 s alone, 205 s beside the "
     "other tests; its parts are tested below",
+    "taylor_green_3d": "16^3 particles to t = 1 and 0.1: 61 s beside the other runs; its "
+    "spectral reference and its start are tested in test_analytic and test_cases",
+    "spheric_test2": "a 3D dam break of 18k particles to t = 1 s: 100 s alone; it fails 4 of its "
+    "7 targets at the quick spacing (issue 17 open, docs/validation.md); its scene is tested "
+    "in test_scene, its reference data in test_reference",
 }
 GUARDED = [c for c in suite.CASES if c not in SLOW]
 

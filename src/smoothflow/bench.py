@@ -143,15 +143,23 @@ def start_times(threads=None) -> dict:
 
 
 def run(
-    sizes=("S", "M"), dims=(2, 3), threads=None, steps=None, json_path=None, echo=print
+    sizes=("S", "M"),
+    dims=(2, 3),
+    threads=None,
+    steps=None,
+    json_path=None,
+    start_up=True,
+    echo=print,
 ) -> list[dict]:
-    """Every requested workload (and the start-up times); prints a table."""
-    rows = []
-    starts = start_times(threads)
-    echo(
-        f"start-up: cold {starts['cold_start_s']:.1f} s (empty compilation cache), "
-        f"warm {starts['warm_start_s']:.1f} s, process start to end of first step"
-    )
+    """Every requested workload (and, with ``start_up``, the start-up
+    times: a compilation from an empty cache, some 40 s); prints a table."""
+    rows, starts = [], {}
+    if start_up:
+        starts = start_times(threads)
+        echo(
+            f"start-up: cold {starts['cold_start_s']:.1f} s (empty compilation cache), "
+            f"warm {starts['warm_start_s']:.1f} s, process start to end of first step"
+        )
     echo(
         f"machine load (1, 5, 15 min): {' '.join(f'{x:.2f}' for x in os.getloadavg())}, cores {os.cpu_count()}"
     )

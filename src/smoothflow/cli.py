@@ -1,4 +1,4 @@
-"""Command line: ``smoothflow run|validate|bench|render|list|info``."""
+"""Command line: ``smoothflow run|validate|bench|render|surface|list|info``."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ import tomli_w
 
 from . import checkpoint, scene
 from .cases import CASES
+from .cases.common import gravity
 from .checkpoint import CheckpointError
 from .guard import BlowUp
 from .output import atomic
@@ -172,7 +173,13 @@ def cmd_run(args) -> int:
         import numba
 
         numba.set_num_threads(args.threads)
-    config = tomli_w.dumps({"case": case, **(params.data if case == "scene" else as_dict(params))})
+    if case == "scene":  # the body force as resolved from up or gravity, written out
+        config = tomli_w.dumps({"case": case, **params.data, "gravity": params.gravity.tolist()})
+    else:
+        config = (
+            f"# gravity = {list(gravity(params))} m/s^2: the built-in cases have y up\n"
+            + tomli_w.dumps({"case": case, **as_dict(params)})
+        )
     with atomic(out / "config.toml") as f:
         f.write(config)
     try:
@@ -198,7 +205,8 @@ def cmd_run(args) -> int:
     fluid = int(sim.particles.fluid.sum())
     print(
         f"smoothflow: {sim.name if case == 'scene' else case}, {fluid} fluid + {sim.particles.n - fluid} "
-        f"wall particles, to t = {sim.t_end:g} s; writing to {out}"
+        f"wall particles, to t = {sim.t_end:g} s, gravity [{', '.join(f'{c:g}' for c in sim.scheme.g)}] "
+        f"m/s^2; writing to {out}"
     )
     try:
         stats = sim.run(progress=not args.quiet)
@@ -321,6 +329,7 @@ def cmd_bench(args) -> int:
         threads=args.threads,
         steps=args.steps,
         json_path=args.json,
+        start_up=not args.no_start_up,
     )
     return 0
 
@@ -328,13 +337,47 @@ def cmd_bench(args) -> int:
 def cmd_render(args) -> int:
     from . import render
 
-    problems = render.problems(args.run_dir, args.field, args.format, args.fps)
+    problems = render.problems(args.run_dir, args.field, args.format, args.fps, args.surface)
+    view = {}
+    for key in ("camera", "focus", "size"):
+        text, n = getattr(args, key), 2 if key == "size" else 3
+        try:
+            value = [float(v) for v in text.split(",")] if text else None
+            if value is not None and (len(value) != n or not all(np.isfinite(value))):
+                raise ValueError
+        except ValueError:
+            problems.append(f"--{key} {text!r}: expected {n} numbers separated by commas")
+            continue
+        view[key] = value
+    if view.get("size") and min(view["size"]) < 16:
+        problems.append(f"--size {args.size}: width and height must be at least 16 pixels")
     if problems:
         for prob in problems:
             print(f"smoothflow render: {prob}", file=sys.stderr)
         return EXIT_CONFIG
-    path = render.render(args.run_dir, args.field, args.format, args.fps, args.out)
+    path = render.render(
+        args.run_dir,
+        args.field,
+        args.format,
+        args.fps,
+        args.out,
+        surface=args.surface,
+        position=view.get("camera"),
+        focus=view.get("focus"),
+        size=tuple(int(v) for v in view.get("size") or (960, 540)),
+    )
     print(f"wrote {path}")
+    return 0
+
+
+def cmd_surface(args) -> int:
+    from . import surface
+
+    try:
+        surface.surface(args.run_dir, args.every)
+    except (ValueError, ImportError) as exc:
+        print(f"smoothflow surface: {exc}", file=sys.stderr)
+        return EXIT_CONFIG
     return 0
 
 
@@ -409,6 +452,11 @@ def main(argv=None) -> int:
         "--steps", type=int, help="timed steps per workload (default: 2e7 particle-steps)"
     )
     bench.add_argument("--json", metavar="FILE", help="also write the results as a JSON list")
+    bench.add_argument(
+        "--no-start-up",
+        action="store_true",
+        help="skip the cold and warm start-up timings (a compilation from an empty cache)",
+    )
     rend = sub.add_parser("render", help="movie or pictures of a run's snapshots")
     rend.add_argument("run_dir", metavar="RUN_DIR", help="run folder written by 'smoothflow run'")
     rend.add_argument(
@@ -430,6 +478,23 @@ def main(argv=None) -> int:
         metavar="FILE",
         help="output file, a folder for png (default RUN_DIR/render/FIELD.mp4, .gif or FIELD/)",
     )
+    rend.add_argument(
+        "--surface",
+        action="store_true",
+        help="3D: render the free-surface meshes (made by 'smoothflow surface' where missing)",
+    )
+    rend.add_argument("--camera", metavar="X,Y,Z", help="--surface: the camera's position [m]")
+    rend.add_argument(
+        "--focus", metavar="X,Y,Z", help="--surface: the point it looks at (default: the middle)"
+    )
+    rend.add_argument(
+        "--size", metavar="W,H", help="--surface: frame width and height in pixels (960,540)"
+    )
+    surf = sub.add_parser(
+        "surface", help="free-surface meshes of a run's snapshots (.ply, .vtp, .pvd)"
+    )
+    surf.add_argument("run_dir", metavar="RUN_DIR", help="run folder written by 'smoothflow run'")
+    surf.add_argument("--every", type=int, default=1, help="every N-th snapshot (default 1)")
     sub.add_parser("list", help="list the cases")
     sub.add_parser("info", help="versions and threading")
     args = parser.parse_args(argv)
@@ -446,6 +511,8 @@ def main(argv=None) -> int:
         return cmd_bench(args)
     if args.command == "render":
         return cmd_render(args)
+    if args.command == "surface":
+        return cmd_surface(args)
     parser.print_help()
     return 0
 

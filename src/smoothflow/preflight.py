@@ -79,7 +79,8 @@ def output_problems(sim) -> list[str]:
 def warnings(sim) -> list[str]:
     """Doubts about the set-up, each with its numbers: Mach number above
     0.1, h/dx outside the kernel's usual range, too few particles across the
-    fluid, a fixed dt above the acoustic limit, fluid overlapping walls, a
+    fluid, a fixed dt above the acoustic limit, fluid overlapping walls,
+    gravity pointing at no wall or sideways in an open container, a
     refinement zone too narrow for its level."""
     sc, pa, out = sim.scheme, sim.particles, []
     if sc.u_ref > 0 and sc.u_ref / sc.c0 > 0.1:
@@ -116,9 +117,59 @@ def warnings(sim) -> list[str]:
             )
     if dx > 0:
         out += _overlaps(sim, dx)
+        out += _up(pa, np.asarray(sc.g, float), dx, sim.domain.periodic)
     if "refine" in pa.groups:
         out += _graded(pa, sc.h, sc.h_slope)
     return out
+
+
+def _closed(pa, dx: float) -> dict[tuple[int, int], float]:
+    """For each axis direction (axis, sign): the fraction of the fluid's
+    lattice columns along that axis with a wall particle beyond the fluid's
+    last particle in that direction (1: the walls close that side)."""
+    out = {}
+    fluid, walls = pa.x[pa.fluid], pa.x[pa.kind == WALL]
+    for axis in range(pa.dim):
+        cells = np.rint(np.delete(np.vstack([fluid, walls]), axis, axis=1) / dx)
+        column = np.unique(cells, axis=0, return_inverse=True)[1].ravel()
+        wet = np.unique(column[: len(fluid)])
+        for sign in (-1, 1):
+            reach = np.full(column.max() + 1, -np.inf)
+            np.maximum.at(reach, column[: len(fluid)], sign * fluid[:, axis])
+            beyond = np.zeros(column.max() + 1, bool)
+            beyond[column[len(fluid) :][sign * walls[:, axis] > reach[column[len(fluid) :]]]] = True
+            out[axis, sign] = float(beyond[wet].mean())
+    return out
+
+
+def _up(pa, g: np.ndarray, dx: float, periodic) -> list[str]:
+    """Gravity that points at no wall below most of the fluid (it falls out
+    of the domain), or at a wall while the container is open on another side
+    (its top: up is another axis, as for a z-up scene run with y up).
+    Periodic axes are neither open nor closed."""
+    if not (pa.fluid.any() and (pa.kind == WALL).any() and g.any()):
+        return []
+    axis = int(np.argmax(np.abs(g)))
+    if periodic[axis]:
+        return []
+    down = (axis, int(np.sign(g[axis])))
+    closed = _closed(pa, dx)
+    name = "xyz"
+    where = f"gravity [{', '.join(f'{c:g}' for c in g)}] m/s^2 points along {'-+'[down[1] > 0]}{name[axis]}"
+    if closed[down] < 0.5:
+        return [
+            f"{where}, but there is no wall below {1 - closed[down]:.0%} of the fluid: it will fall out "
+            'of the domain; is another axis up (up = "z" or gravity in a scene)?'
+        ]
+    open_sides = [
+        f"{'-+'[s > 0]}{name[a]}" for (a, s), f in closed.items() if f < 0.5 and not periodic[a]
+    ]
+    if closed[axis, -down[1]] >= 0.5 and open_sides:
+        return [
+            f"{where}, but the walls close the fluid's container on every side except "
+            f'{", ".join(open_sides)}: is {open_sides[0][1]} up (up = "{open_sides[0][1]}" in a scene)?'
+        ]
+    return []
 
 
 def _graded(pa, h: float, slope: float) -> list[str]:

@@ -66,3 +66,27 @@ def ghia(component: str, Re: float) -> tuple[np.ndarray, np.ndarray]:
     order = np.argsort(s)
     interior = (s[order] > 0.0) & (s[order] < 1.0)
     return s[order][interior], value[order][interior]
+
+
+#: SPHERIC Test 2 height gauges: x on the tank's centre line [m] -> the
+#: measured file's column (its "H1" and "H3" labels are swapped: the column
+#: headed H1 wets first, so it is the gauge nearest the reservoir)
+SPHERIC_GAUGE_COLUMNS = {
+    0.496: "H3_m_filelabel_x0.496",
+    0.992: "H2_m_x0.992",
+    1.488: "H1_m_filelabel_x1.488",
+    2.638: "H4_m_x2.638_reservoir",
+}
+
+
+def spheric_test2() -> dict[str, np.ndarray]:
+    """SPHERIC Test 2, the MARIN 3D dam break against a box (Kleefsman et
+    al. 2005): ``t`` [s], pressures ``P1`` ... ``P8`` [Pa] and water heights
+    ``H0.496``, ``H0.992``, ``H1.488``, ``H2.638`` [m] named by the gauge's x
+    (:data:`SPHERIC_GAUGE_COLUMNS`)."""
+    header, data = load("spheric_test2_MARIN_exp_P1-P8_H1-H4.csv")
+    cols = dict(zip(header, data.T))
+    out = {"t": cols["t_s"]}
+    out.update({f"P{k}": cols[f"P{k}_Pa"] for k in range(1, 9)})
+    out.update({f"H{x:g}": cols[c] for x, c in SPHERIC_GAUGE_COLUMNS.items()})
+    return out

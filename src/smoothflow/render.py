@@ -49,10 +49,25 @@ def snapshots(run_dir: Path) -> list[Path]:
     return [p for _, p in sorted(found)]
 
 
-def problems(run_dir, field: str, fmt: str, fps: int) -> list[str]:
+def problems(run_dir, field: str, fmt: str, fps: int, surface: bool = False) -> list[str]:
     """What is wrong with a render request, one message per problem
     (empty when it can go ahead)."""
     out = []
+    if surface:
+        from .surface import missing
+
+        if why := missing():
+            out.append(f"--surface: {why}")
+        elif Path(run_dir).is_dir() and snapshots(run_dir):
+            import h5py
+
+            with h5py.File(snapshots(run_dir)[0], "r") as f:
+                if int(f.attrs["dim"]) != 3:
+                    out.append(
+                        "--surface renders a 3D run's surface meshes; a 2D run's free surface "
+                        "is lines: 'smoothflow surface RUN_DIR' writes them for ParaView"
+                    )
+        field = "speed"
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         out.append(f"run folder {run_dir}: no such folder")
@@ -357,6 +372,73 @@ def frames(run_dir, field: str = "speed"):
         yield paint(frame, decimals)
 
 
+# ------------------------------------------------------------- surfaces
+#: colours of the liquid and of the walls in a surface rendering
+LIQUID_COLOUR, SOLID_COLOUR = "#2a7fd4", "#c8c8c8"
+
+
+def camera(box: np.ndarray, up: np.ndarray, position=None, focus=None) -> list:
+    """pyvista's camera ``[position, focus, view up]``: by default the
+    middle of ``box`` (2, 3) seen from the front left and 35 degrees above,
+    from 1.6 times the box's diagonal."""
+    centre = box.mean(0) if focus is None else np.asarray(focus, float)
+    if position is None:
+        axis = int(np.argmax(np.abs(up)))
+        side, depth = [a for a in range(3) if a != axis]
+        d = np.zeros(3)
+        d[side], d[depth], d[axis] = -0.55, -1.0, 0.8
+        position = centre + 1.6 * np.linalg.norm(np.ptp(box, axis=0)) * d / np.linalg.norm(d)
+    return [tuple(np.asarray(position, float)), tuple(centre), tuple(np.asarray(up, float))]
+
+
+def surface_frames(run_dir, position=None, focus=None, size=(960, 540)):
+    """RGB arrays of each snapshot's free surface (``RUN_DIR/surface``, made
+    by :func:`smoothflow.surface.surface` where missing), shaded, with the
+    walls of the first snapshot as a translucent surface, from one fixed
+    camera (:func:`camera`), time stamped; offscreen through VTK (pyvista),
+    no display needed."""
+    if not os.environ.get("DISPLAY"):  # headless: VTK's EGL window, without trying X first
+        os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+    import pyvista as pv
+
+    from . import surface as sf
+
+    run_dir = Path(run_dir)
+    files = snapshots(run_dir)
+    meshes = [sf.mesh_path(f) for f in files]
+    if not all(m.exists() for m in meshes):
+        sf.surface(run_dir, echo=lambda *a: None)
+    fields, attrs = read_h5(files[0])
+    g = np.asarray(attrs.get("gravity", [0.0, -1.0, 0.0]), float)
+    up = -g / np.linalg.norm(g) if g.any() else np.array([0.0, 1.0, 0.0])
+    box = np.array([fields["x"].min(0), fields["x"].max(0)])
+    view = camera(box, up, position, focus)
+    walls = fields["x"][fields["kind"] != 0]
+    solid = sf.mesh_3d(walls, float(attrs["dx"])) if len(walls) else None
+    plotter = pv.Plotter(off_screen=True, window_size=list(size))
+    try:
+        for path, mesh_path in zip(files, meshes):
+            t = float(read_h5(path)[1]["t"])
+            plotter.clear()
+            plotter.set_background("white")
+            liquid = pv.read(mesh_path)
+            if liquid.n_points:
+                plotter.add_mesh(
+                    liquid,
+                    color=LIQUID_COLOUR,
+                    smooth_shading=True,
+                    specular=0.4,
+                    specular_power=30,
+                )
+            if solid is not None and solid.n_points:
+                plotter.add_mesh(solid, color=SOLID_COLOUR, opacity=0.2, smooth_shading=True)
+            plotter.add_text(f"t = {t:.3f} s", position="upper_left", font_size=12, color="black")
+            plotter.camera_position = view
+            yield plotter.screenshot(return_img=True)[:, :, :3].copy()
+    finally:
+        plotter.close()
+
+
 # ------------------------------------------------------------------ writers
 def _tmp(path: Path) -> Path:
     """A hidden temporary name beside ``path`` that keeps its suffix."""
@@ -438,7 +520,17 @@ def write_pngs(folder: Path, images) -> None:
             old.unlink()
 
 
-def render(run_dir, field: str = "speed", fmt: str = "mp4", fps: int = 10, out=None) -> Path:
+def render(
+    run_dir,
+    field: str = "speed",
+    fmt: str = "mp4",
+    fps: int = 10,
+    out=None,
+    surface: bool = False,
+    position=None,
+    focus=None,
+    size=(960, 540),
+) -> Path:
     """Render the snapshot series of ``run_dir``; returns the path written.
 
     Parameters
@@ -454,11 +546,19 @@ def render(run_dir, field: str = "speed", fmt: str = "mp4", fps: int = 10, out=N
         Frames per second of a movie.
     out : path, optional
         The file (a folder for ``png``); default :func:`default_output`.
+    surface : bool
+        Render the free-surface meshes of a 3D run (:func:`surface_frames`)
+        instead of coloured particles (``field`` is then not used).
+    position, focus : 3 floats, optional
+        The camera's position and the point it looks at (default: :func:`camera`).
+    size : (int, int)
+        Width and height of a surface frame in pixels.
     """
-    bad = problems(run_dir, field, fmt, fps)
+    bad = problems(run_dir, field, fmt, fps, surface)
     if bad:
         raise ValueError("; ".join(bad))
-    path = Path(out) if out is not None else default_output(run_dir, field, fmt)
+    name = "surface" if surface else field
+    path = Path(out) if out is not None else default_output(run_dir, name, fmt)
     if fmt == "mp4" and (why := ffmpeg_problem()):
         path = path.with_suffix(".gif")
         print(
@@ -466,7 +566,7 @@ def render(run_dir, field: str = "speed", fmt: str = "mp4", fps: int = 10, out=N
             file=sys.stderr,
         )
         fmt = "gif"
-    images = frames(run_dir, field)
+    images = surface_frames(run_dir, position, focus, size) if surface else frames(run_dir, field)
     if fmt == "png":
         write_pngs(path, images)
         return path

@@ -7,7 +7,9 @@ domain, so that no fluid particle overlaps a wall particle::
     dim = 2
     dx = 0.02                      # particle spacing [m]
     u_ref = 3.0                    # optional: the largest speed expected [m/s]; c0 = 10 u_ref
-    gravity = [0.0, -9.81]         # optional body force [m/s^2]; default (0, -numerics.g)
+    up = "y"                       # the up axis: "x", "y" or "z"; gravity is run.g along -up
+    gravity = [0.0, -9.81]         # or the body force itself [m/s^2]; a 3D scene must give
+                                   # up or gravity (2D: y is up)
 
     [domain]                       # particles leaving it stop the run
     lo = [-0.1, -0.1]
@@ -120,6 +122,7 @@ TOP = (
     "dim",
     "dx",
     "u_ref",
+    "up",
     "gravity",
     "domain",
     "material",
@@ -143,7 +146,9 @@ WALL_SHAPES = FLUID_SHAPES + ("polyline", "plane")
 #: the finest refinement level a ``[[refine]]`` zone may ask for (spacing dx / 2^3)
 MAX_LEVEL = 3
 #: keys ``--set`` changes at the top of a scene; the others go to [numerics]
-TOP_SCALARS = ("name", "dx", "u_ref")
+TOP_SCALARS = ("name", "dx", "u_ref", "up")
+#: the names of the axes, for ``up``
+AXES = "xyz"
 
 
 class _Check:
@@ -281,7 +286,8 @@ class Scene:
     name: str
     dx: float
     u_ref: float | None
-    gravity: np.ndarray | None
+    #: the body force [m/s^2] (``gravity``, or ``run.g`` along -``up``)
+    gravity: np.ndarray
     domain: Domain
     params: NumericsParams
     fluid: list[Shape]
@@ -296,6 +302,9 @@ class Scene:
     criteria: list = field(default_factory=list)
     #: the cap on the particle count of refinement events (0: none)
     max_particles: int = 0
+    #: the up axis (0, 1, 2), along which the fluid starts hydrostatic; None
+    #: without gravity
+    up: int | None = 1
 
 
 def _shape(
@@ -424,7 +433,7 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
             continue
         key, value = key.strip(), value.strip()
         if key in TOP_SCALARS:
-            data[key] = value if key == "name" else _number(value)
+            data[key] = value if key in ("name", "up") else _number(value)
             continue
         # replaces the scene's own value, where it is; a new key goes to [numerics]
         where = next((t for t, d in tables.items() if d and key in d), "numerics")
@@ -461,6 +470,8 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
     except ConfigError as exc:
         check.problems += [f"numerics: {p}" for p in exc.problems]
         params = None
+    if params is not None:
+        gravity, up = _gravity(check, data, dim, gravity, params.g)
     dom = check.keys("domain", data.get("domain"), ("lo", "hi", "periodic"))
     lo, hi = (
         check.vector("domain.lo", dom.get("lo"), dim),
@@ -603,7 +614,37 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
         refine,
         criteria,
         cap,
+        up,
     )
+
+
+def _gravity(check: _Check, data: dict, dim: int, gravity, g: float):
+    """The scene's body force and up axis: ``gravity`` as given (up: the axis
+    of its largest component, where that points down), or ``g`` along
+    -``up``; a 3D scene must give one of them (y up, the 2D convention, is
+    no safe guess in 3D: engineering scenes are often z up)."""
+    up = data.get("up")
+    if up is not None and (not isinstance(up, str) or up not in AXES[:dim]):
+        check.bad("up", up, f"the up axis: one of {', '.join(map(repr, AXES[:dim]))}")
+        return gravity, 1
+    if up is None and "gravity" not in data and dim == 3:
+        check.problems.append(
+            'up: a 3D scene must say which way is up: up = "z" (or "y", "x"), with gravity '
+            "run.g = 9.81 m/s^2 along -up, or gravity = [gx, gy, gz] [m/s^2]"
+        )
+        return gravity, 1
+    if gravity is None:  # invalid (already named) or not given
+        if "gravity" in data:
+            return gravity, 1
+        axis = AXES.index(up or "y")
+        gravity = np.zeros(dim)
+        gravity[axis] = -g
+        return gravity, axis
+    axis = int(np.argmax(np.abs(gravity)))
+    down = gravity[axis] < 0  # else no up: a body force driving a flow, or none
+    if up is not None and (not down or AXES.index(up) != axis):
+        check.bad("gravity", data["gravity"], f"must point along -up, up = {up!r}: drop one")
+    return gravity, axis if down else None
 
 
 def _number(text: str):
@@ -617,8 +658,9 @@ def build(scene: Scene, out=None):
     """The :class:`~smoothflow.simulation.Simulation` a scene describes."""
     dim, dx, p = scene.params.dim, scene.dx, scene.params
     grid = lattice(scene.domain.lo, scene.domain.hi, dx)
-    # the lattice column of each point (for the hydrostatic start)
-    column = np.unique(np.rint(np.delete(grid, 1, axis=1) / dx), axis=0, return_inverse=True)[
+    up = 1 if scene.up is None else scene.up
+    # the lattice column of each point along up (for the hydrostatic start)
+    column = np.unique(np.rint(np.delete(grid, up, axis=1) / dx), axis=0, return_inverse=True)[
         1
     ].ravel()
     level = np.zeros(len(grid), np.int8)
@@ -654,16 +696,16 @@ def build(scene: Scene, out=None):
         if shape.temperature is not None:
             T[inside] = shape.temperature
         surface = np.full(column.max() + 1, -np.inf)
-        np.maximum.at(surface, column[inside], grid[inside, 1] + 0.5 * dxi[inside])
+        np.maximum.at(surface, column[inside], grid[inside, up] + 0.5 * dxi[inside])
         top[inside] = surface[column[inside]]
     if not in_fluid.any():
         raise ValueError(
             "the fluid shapes hold no lattice point outside the walls: check fluid and dx"
         )
-    g = scene.gravity if scene.gravity is not None else np.array([0.0, -p.g] + [0.0] * (dim - 2))
+    g = scene.gravity
     xf = grid[in_fluid]
     u_ref = scene.u_ref or max(
-        np.sqrt(2.0 * np.linalg.norm(g) * (np.ptp(xf[:, 1]) + dx)),
+        np.sqrt(2.0 * np.linalg.norm(g) * (np.ptp(xf[:, up]) + dx)),
         float(np.abs(v[in_fluid | in_wall]).max(initial=0.0)),
     )
     if not u_ref > 0:
@@ -687,8 +729,8 @@ def build(scene: Scene, out=None):
         )
         xf = grid[in_fluid]
     rho = np.full(len(xf), p.rho0)
-    if g[1] < 0:
-        rho = density_from_pressure(scheme, p.rho0 * -g[1] * (top[in_fluid] - xf[:, 1]))
+    if scene.up is not None and not scene.domain.periodic[up]:
+        rho = density_from_pressure(scheme, p.rho0 * -g[up] * (top[in_fluid] - xf[:, up]))
 
     def optional(sel):
         """The optional fields: temperature, and the level and smoothing

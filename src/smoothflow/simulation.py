@@ -243,6 +243,7 @@ class Simulation:
             lo=self.domain.lo,
             hi=self.domain.hi,
             periodic=np.array(self.domain.periodic),
+            gravity=np.array(sc.g, float),
         )
         self.snapshots += 1
 

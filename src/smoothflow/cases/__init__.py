@@ -12,6 +12,7 @@ CASES = {
     "hydrostatic_3d": (hydrostatic, hydrostatic.Params3D),
     "channel": (channel, channel.Params),
     "taylor_green": (taylor_green, taylor_green.Params),
+    "taylor_green_3d": (taylor_green, taylor_green.Params3D),
     "cavity": (cavity, cavity.Params),
     "melting": (melting, melting.Params),
 }

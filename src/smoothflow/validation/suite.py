@@ -187,9 +187,8 @@ def _orders(
     which must be positive (the error decreases)."""
     rows = []
     for variant, errs in errors.items():
-        orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:])) / np.log2(
-            resolutions[1] / resolutions[0]
-        )
+        r = np.asarray(resolutions, float)
+        orders = np.log(np.array(errs[:-1]) / np.array(errs[1:])) / np.log(r[1:] / r[:-1])
         label = ",".join(map(str, resolutions))
         for res, e in zip(resolutions, errs):
             rows.append(
@@ -227,11 +226,12 @@ def _orders(
 def convergence_poiseuille(quick: bool, out: Path) -> list[Metric]:
     """Observed order of the steady Poiseuille error, both viscous forms.
 
-    L/dx = 10, 20, 40 (quick: 6, 12, 24), error max|u - u_exact|/u_max at
+    L/dx = 10, 20, 40 (quick: 6, 12, 18; the cost grows as (L/dx)^4, the
+    viscous step limit being h^2 / nu), error max|u - u_exact|/u_max at
     t = 1 s (steady). The issue asks for the order to be reported; the only
     check is that the error decreases (order > 0) between the two finest
     resolutions."""
-    resolutions = (6, 12, 24) if quick else (10, 20, 40)
+    resolutions = (6, 12, 18) if quick else (10, 20, 40)
     errors, walls = {}, {}
     for viscosity in ("stress", "morris"):
         errors[viscosity], walls[viscosity] = [], 0.0
@@ -261,10 +261,11 @@ def convergence_poiseuille(quick: bool, out: Path) -> list[Metric]:
 
 def convergence_taylor_green(quick: bool, out: Path) -> list[Metric]:
     """Observed order of the Taylor-Green L2 velocity error at t = 1,
-    25 x 25, 50 x 50, 100 x 100 (quick: 12, 24, 48), both viscous forms,
-    with the same scheme as :func:`taylor_green`. Check: the error
-    decreases between the two finest resolutions."""
-    resolutions = (12, 24, 48) if quick else (25, 50, 100)
+    25 x 25, 50 x 50, 100 x 100 (quick: 12, 24, 36; the 50 x 50 run is the
+    quick :func:`taylor_green`'s), both viscous forms, with the same scheme
+    as :func:`taylor_green`. Check: the error decreases between the two
+    finest resolutions."""
+    resolutions = (12, 24, 36) if quick else (25, 50, 100)
     errors, walls = {}, {}
     for viscosity in ("morris", "stress"):
         errors[viscosity], walls[viscosity] = [], 0.0
@@ -319,7 +320,8 @@ def taylor_green(quick: bool, out: Path) -> list[Metric]:
     particle shifting of Sun et al. (2017) (standard WCSPH without it loses
     54 % of max|u| at 50 x 50 from particle disorder) and c0 = 20 U
     (:data:`TAYLOR_GREEN_C0`). Judged with the Morris viscous term; the
-    seed's stress form is reported beside it.
+    seed's stress form is reported beside it (full only: the quick run
+    judges, and convergence_taylor_green's quick runs judge the stress form).
     Targets (full, 100 x 100): max|u| within 1 % of U e^{bt}; L2 velocity
     error below 5 %. Quick (50 x 50): max|u| within 1.5 %, L2 below 5 %;
     the 50 x 50 discretisation error is about twice the 100 x 100 one
@@ -328,7 +330,7 @@ def taylor_green(quick: bool, out: Path) -> list[Metric]:
     rows = []
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(5, 4), dpi=110)
-    for viscosity in ("morris", "stress"):
+    for viscosity in ("morris",) if quick else ("morris", "stress"):
         e_max, e_l2, wall, hist = _taylor_green_run(res, viscosity)
         judged = viscosity == "morris"
         tol1, tol2 = ((0.015 if quick else 0.01), 0.05) if judged else (float("nan"), float("nan"))
@@ -364,6 +366,91 @@ def taylor_green(quick: bool, out: Path) -> list[Metric]:
         "max |u|",
         f"Taylor-Green vortex, Re = 100, {res} x {res}",
     )
+    return rows
+
+
+#: 3D Taylor-Green: particles per side by ``quick``, the Reynolds numbers
+#: with their end times, and the judged tolerances (see :func:`taylor_green_3d`)
+TG3D_RES = {True: (16,), False: (24, 32, 48)}
+TG3D_RUNS = {100.0: 1.0, 10.0: 0.1}
+TG3D_TOL = {True: (0.12, 0.08), False: (0.05, 0.03)}
+
+
+def _energy_run(res: int, Re: float, end: float, viscosity: str = "morris"):
+    """A 3D Taylor-Green run: (t, E_k / E_k(0)) every 0.01 (Re = 10: every
+    0.002), the simulation, wall seconds."""
+    sim, params = _build(
+        "taylor_green_3d",
+        resolution=res,
+        Re=Re,
+        viscosity=viscosity,
+        c0=TAYLOR_GREEN_C0,
+        end_time=end,
+    )
+    hist = []
+
+    def sample(s):
+        pa = s.particles
+        hist.append((s.t, 0.5 * (pa.m[:, None] * pa.v**2).sum()))
+
+    sim.add_callback(sample, end / 50)
+    wall = _timed(sim)
+    h = np.array(hist)
+    return h[:, 0], h[:, 1] / h[0, 1], sim, wall
+
+
+def taylor_green_3d(quick: bool, out: Path) -> list[Metric]:
+    """The 3D Taylor-Green vortex (Brachet et al. 1983) in the unit
+    periodic box, U = 1, c0 = 20 U, Morris viscosity and shifting sun2017
+    as in :func:`taylor_green`, N^3 particles, N = 24, 32, 48 (quick: 16).
+    References: the kinetic energy of a pseudo-spectral solution of the
+    same flow (:func:`~smoothflow.validation.analytic.taylor_green_3d_energy`,
+    converged to 1e-6; no published DNS curve at this Reynolds number is in
+    the reference data: Brachet's and DeBonis's are at Re = 1600 in 2 pi-box
+    units, 10,000 here), and for Re = 10 the linear decay exp(-24 pi^2 t /
+    Re), which that solution follows within 0.4 % to t = 0.1.
+
+    Judged at the finest N: Re = 100 to t = 1, max over t of abs(E / E_ref - 1)
+    below 5 % (E falls to 6.7 % of its start; the vortex stretching makes it
+    29 % lower than the linear decay at t = 1); Re = 10 to t = 0.1, the mean
+    decay rate -ln(E(0.1)) / 0.1 within 3 % of the linear one; at the other
+    N these errors are reported (the trend is the convergence). The SPH
+    energy decays too slowly, and the error falls with the spacing: measured
+    at N = 16 and 24, 9.7 and 6.4 % at Re = 100 (first order), 5.7 and 2.9 %
+    in the rate at Re = 10 (second order), so N = 48 should give about 3 and
+    1 %. Quick, N = 16, three times the finest spacing: 12 % and 8 %, below
+    the full targets scaled at those orders (15 % and 27 %); a viscosity off
+    by a factor of two moves the Re = 10 rate by 100 %."""
+    from .analytic import taylor_green_3d_energy
+
+    rows, tol_e, tol_r = [], *TG3D_TOL[quick]
+    resolutions = TG3D_RES[quick]
+    fig, (ax, ax10) = pyplot().subplots(1, 2, figsize=(10, 4), dpi=110)
+    for Re, end in TG3D_RUNS.items():
+        t_ref = np.linspace(0.0, end, 51)
+        E_ref = taylor_green_3d_energy(Re, t_ref, n=24, dt=min(4e-3, end / 50))
+        linear = 24 * np.pi**2 / Re
+        axis = ax if Re == 100 else ax10
+        axis.semilogy(t_ref, E_ref, "k-", lw=1.5, label="spectral 24^3")
+        axis.semilogy(t_ref, np.exp(-linear * t_ref), "k:", lw=1, label="linear decay")
+        for res in resolutions:
+            t, E, sim, wall = _energy_run(res, Re, end)
+            judged = res == resolutions[-1]
+            resl = f"N={res}, Re={Re:g}"
+            axis.semilogy(t, E, "o-", ms=2, lw=1, label=f"smoothflow N = {res}")
+            if Re == 100:
+                err, tol = float(np.abs(E / np.interp(t, t_ref, E_ref) - 1).max()), tol_e
+                text = f"max over t<={end:g} |E/E_spectral - 1|, Re={Re:g}"
+            else:
+                err, tol = abs(-np.log(E[-1]) / t[-1] / linear - 1), tol_r
+                text = f"|mean decay rate to t={end:g} / (24 pi^2 / Re) - 1|, Re={Re:g}"
+            tol = tol if judged else float("nan")
+            rows.append(
+                Metric("taylor_green_3d", text, err, tol, err < tol if judged else True, resl, wall)
+            )
+        axis.set(title=f"Re = {Re:g}", xlabel="t")
+        axis.legend(fontsize=7)
+    _save(fig, ax, out / "taylor_green_3d.png", "t", "E_k / E_k(0)", "3D Taylor-Green, Re = 100")
     return rows
 
 
@@ -525,20 +612,36 @@ HYDROSTATIC_MACH_FACTOR = 20.0
 
 
 def hydrostatic(quick: bool, out: Path) -> list[Metric]:
-    """Tank at rest, 5 s (quick: H/dx = 20, 2 s), c0 = 20 sqrt(2 g H).
-    Targets: bottom pressure within 0.5 % of rho g H after settling (the
-    mean over the last 1 s, sampled every 0.05 s); max speed below 1e-3
-    sqrt(g H) at the end; no fluid particle moves more than 0.1 dx over the
-    last 2 s (quick: the last 1 s). Quick tolerances: 2 % and 2e-2
-    sqrt(gH), those of the core-solver issue's hydrostatic check, as the
-    coarse column has not settled after 2 s; the displacement bound stays
-    0.1 dx."""
+    """Tank at rest, 5 s, H/dx = 40 and 80 (quick: H/dx = 20, 2 s), c0 = 20
+    sqrt(2 g H). Targets: bottom pressure within 0.5 % of rho g H after
+    settling (the mean over the last 1 s, sampled every 0.05 s); max speed
+    below 1e-3 sqrt(g H) at the end; no fluid particle moves more than 0.1
+    dx over the last 2 s (quick: the last 1 s). Quick tolerances: 2 % and
+    2e-2 sqrt(gH), those of the core-solver issue's hydrostatic check, as
+    the coarse column has not settled after 2 s; the displacement bound
+    stays 0.1 dx."""
+    return _hydrostatic("hydrostatic", (20,) if quick else (40, 80), quick, out, (2.0, 1.0))
+
+
+def hydrostatic_3d(quick: bool, out: Path) -> list[Metric]:
+    """The same in 3D: a cube of water H x H x H in a tank with walls on
+    five sides (case ``hydrostatic_3d``), 5 s at H/dx = 12 and 20 (quick:
+    10, 1 s, the pressure averaged and the displacement measured over the
+    last 0.5 s), the targets and quick tolerances of :func:`hydrostatic`;
+    the pressure is read on the vertical centre line."""
+    return _hydrostatic("hydrostatic_3d", (10,) if quick else (12, 20), quick, out, (1.0, 0.5))
+
+
+def _hydrostatic(case: str, resolutions, quick: bool, out: Path, times) -> list[Metric]:
+    """The hydrostatic tank ``case`` at each H/dx of ``resolutions``; quick
+    runs to ``times = (end, window)``."""
     from ..cases.hydrostatic import profile
 
     rows = []
-    for res in (20,) if quick else (40, 80):
-        end, window = (2.0, 1.0) if quick else (5.0, 2.0)
-        module, cls = RUN_CASES["hydrostatic"]
+    for res in resolutions:
+        end, window = times if quick else (5.0, 2.0)
+        averaged = min(1.0, window)  # the bottom pressure's averaging window
+        module, cls = RUN_CASES[case]
         p = _params(cls, dict(resolution=res, end_time=end))
         p = replace(p, c0=HYDROSTATIC_MACH_FACTOR * np.sqrt(2 * p.g * p.H))
         sim = module.build(p)
@@ -548,7 +651,8 @@ def hydrostatic(quick: bool, out: Path) -> list[Metric]:
             TimeInterval(np.inf, start=end - window),
         )
         sim.add_callback(
-            lambda s: bottom.append(profile(s, p, n=2)[1][0]), TimeInterval(0.05, start=end - 1.0)
+            lambda s: bottom.append(profile(s, p, n=2)[1][0]),
+            TimeInterval(0.05, start=end - averaged),
         )
         speeds = []  # (t, max, mean) fluid speed, for the figure
 
@@ -571,19 +675,17 @@ def hydrostatic(quick: bool, out: Path) -> list[Metric]:
         resl = f"H/dx={res}"
         rows += [
             Metric(
-                "hydrostatic",
-                "|mean p_bottom (last 1 s) - rho g H| / rho g H",
+                case,
+                f"|mean p_bottom (last {averaged:g} s) - rho g H| / rho g H",
                 e_p,
                 tol_p,
                 e_p < tol_p,
                 resl,
                 wall,
             ),
+            Metric(case, "max|u| / sqrt(g H) at end", speed, tol_u, speed < tol_u, resl, wall),
             Metric(
-                "hydrostatic", "max|u| / sqrt(g H) at end", speed, tol_u, speed < tol_u, resl, wall
-            ),
-            Metric(
-                "hydrostatic",
+                case,
                 f"max displacement / dx over the last {window:g} s",
                 moved,
                 0.1,
@@ -607,6 +709,9 @@ def hydrostatic(quick: bool, out: Path) -> list[Metric]:
         ax_u.set_ylabel("fluid speed / sqrt(g H)")
         ax_u.legend(fontsize=8)
         xf, vf = pa.x[fluid], pa.v[fluid]
+        if p.dim == 3:  # the particles nearest the mid-plane z = W / 2
+            mid = np.abs(xf[:, 2] - 0.5 * p.width * p.H) < 0.5 * p.H / res + 1e-9
+            xf, vf = xf[mid], vf[mid]
         ax_q.quiver(
             xf[:, 0] / p.H,
             xf[:, 1] / p.H,
@@ -618,7 +723,7 @@ def hydrostatic(quick: bool, out: Path) -> list[Metric]:
         ax_q.set_aspect("equal")
         ax_q.set(xlabel="x / H", ylabel="y / H", title=f"fluid velocity at t = {sim.t:g} s")
         fig.tight_layout()
-        fig.savefig(out / f"hydrostatic_{res}.png")
+        fig.savefig(out / f"{case}_{res}.png")
         plt.close(fig)
     return rows
 
@@ -1082,10 +1187,11 @@ RHEO_U = 1.25e-5
 #: run time [s] and the earlier sample that measures how steady the end is
 RHEO_END, RHEO_EARLIER = 1.5, 1.0
 #: the same for the ``--quick`` Bingham run (its plug's viscosity makes it
-#: the slowest of the quick suite): the Newtonian
-#: channel of the same width and viscosity is steady to e^-9.9 at 1 s
-#: (:data:`CHANNEL_TIMES`)
-RHEO_QUICK_TIMES = (1.0, 0.5)
+#: the slowest of the quick suite): the Newtonian channel of the same width
+#: and viscosity is steady to e^-9.9 at 1 s (:data:`CHANNEL_TIMES`), so to
+#: e^-5.9 (0.3 % of u_max, against the 6 % target) at 0.6 s; measured: the
+#: error 4.1 % at 0.6 s, 4.4 % at 1 s
+RHEO_QUICK_TIMES = (0.6, 0.4)
 
 
 def _rheology_run(
@@ -1186,8 +1292,8 @@ def bingham(quick: bool, out: Path) -> list[Metric]:
     < 3 % of u_max and the plug edges (particles with mu gamma_dot < tau0)
     within 2 dx of y0, at t = 1.5 s, L/dx = 20: the viscous step limit of
     the plug (dt ~ 0.125 h^2 / (51 nu), about 250,000 steps at L/dx = 20)
-    makes finer runs hours long. Quick: L/dx = 10, 6 % and 2 dx at t = 1 s
-    (the profile's drift from t = 0.5 s is reported: 0.7 % of u_max here)."""
+    makes finer runs hours long. Quick: L/dx = 10, 6 % and 2 dx at t = 0.6 s
+    (the profile's drift from t = 0.4 s is reported: 1.7 % of u_max here)."""
     from .analytic import bingham_poiseuille
 
     mu_p, tau0 = 1e-3, 0.3 * RHEO_G * RHEO_B
@@ -2220,6 +2326,193 @@ def buchner(quick: bool, out: Path) -> list[Metric]:
     return rows
 
 
+# ------------------------------------------------------- SPHERIC Test 2
+#: the MARIN tank (x, y, z up) [m], the water block's lower x, its height,
+#: the box (lo, hi), and the pressure sensors on its face x = 0.8245 that
+#: faces the water: z of P1-P4, at y = 0.295 + 0.176 (0.176 m from the
+#: box's lateral edge; reference README)
+SPHERIC_TANK, SPHERIC_WATER = (3.22, 1.0, 1.0), (1.992, 0.55)
+SPHERIC_BOX = ([0.6635, 0.295, 0.0], [0.8245, 0.698, 0.161])
+SPHERIC_SENSORS = {"P1": 0.021, "P2": 0.061, "P3": 0.101, "P4": 0.141}
+SPHERIC_SENSOR_Y, SPHERIC_DIAMETER = 0.471, 0.02
+#: spacings [m] and end time [s] by ``quick``; samples every SPHERIC_SAMPLE s
+SPHERIC_RUN = {True: ((0.055,), 1.0), False: ((0.05, 0.04, 0.03), 6.0)}
+SPHERIC_SAMPLE, SPHERIC_WINDOW = 1e-3, 5e-3
+
+
+def spheric_scene(dx: float, end: float) -> dict:
+    """SPHERIC Test 2 as a scene, z up: the open tank (walls three spacings
+    thick), the water block at its right end, the box on the floor; default
+    scheme, the density guard at 30 % (the default 10 % stops the run at
+    dx = 0.04 in the splash behind the box, issue 17's trial)."""
+    (L, W, H), (x0, h0), pad = SPHERIC_TANK, SPHERIC_WATER, 3 * dx
+
+    def box(lo, hi):
+        return {"box": {"lo": lo, "hi": hi}}
+
+    return {
+        "name": "SPHERIC Test 2",
+        "dim": 3,
+        "dx": dx,
+        "up": "z",
+        "domain": {"lo": [-pad, -pad, -pad], "hi": [L + pad, W + pad, H + 0.6]},
+        "run": {"end_time": end, "output_interval": 0.0},
+        "guard": {"guard_density": 0.3},
+        "fluid": [box([x0, 0.0, 0.0], [L, W, h0])],
+        "wall": [
+            box([-pad, -pad, -pad], [L + pad, W + pad, 0.0]),
+            box([-pad, -pad, 0.0], [0.0, W + pad, H]),
+            box([L, -pad, 0.0], [L + pad, W + pad, H]),
+            box([0.0, -pad, 0.0], [L, 0.0, H]),
+            box([0.0, W, 0.0], [L, W + pad, H]),
+            box(*SPHERIC_BOX),
+        ],
+    }
+
+
+def spheric_test2(quick: bool, out: Path) -> list[Metric]:
+    """SPHERIC Test 2 (Kleefsman et al. 2005; MARIN's measurements, the
+    reference README): a 3D dam break against a box, z up, at dx = 0.05,
+    0.04, 0.03 m to t = 6 s (quick: 0.055 m to t = 1 s). P1-P4 are sensor
+    patches SPHERIC_DIAMETER across on the box face, the gauges read the
+    water level on the centre line (:class:`~smoothflow.measure.Gauges`:
+    the highest wet point, so splashes count), sampled every 1 ms; the
+    pressures are compared as 5 ms moving averages (the experiment's
+    sensors and ours both ring at the impact).
+
+    Judged at the finest spacing (issue 17's targets): P1's impact time
+    (first P1 > 1 kPa; measured 0.394 s) within 5 %; P1's mean over t =
+    0.5-1.0 s (4.09 kPa) and, full only, over 1.0-2.5 s within 15 %; the
+    first P1 peak (11.2 kPa at 0.415 s) within 30 %; each gauge's RMS error
+    over the run below 10 % of the water height (0.055 m). Reported: the
+    coarser runs, P2-P4, wall times."""
+    from .. import scene
+    from ..guard import BlowUp
+    from ..measure import Gauges, Probes
+    from ..reference import SPHERIC_GAUGE_COLUMNS, spheric_test2
+
+    exp = spheric_test2()
+    t_exp = exp["t"]
+    p1_exp = moving_average(exp["P1"], SPHERIC_WINDOW, float(np.median(np.diff(t_exp))))
+    impact_exp = first_crossing(t_exp, p1_exp, 1e3)
+    peak_exp = p1_exp[(t_exp > 0.3) & (t_exp < 0.5)].max()
+    spacings, end = SPHERIC_RUN[quick]
+    face = SPHERIC_BOX[1][0]
+    rows, curves, nan = [], {}, float("nan")
+    for dx in spacings:
+        sim = scene.build(scene.load(spheric_scene(dx, end), _scene_sets()))
+        sensors = Probes(
+            sim,
+            {k: [face, SPHERIC_SENSOR_Y, z] for k, z in SPHERIC_SENSORS.items()},
+            SPHERIC_SAMPLE,
+            {k: ([1.0, 0.0, 0.0], SPHERIC_DIAMETER) for k in SPHERIC_SENSORS},
+        )
+        gauges = Gauges(
+            sim,
+            {f"H{x:g}": ([x, 0.5, 0.0], [x, 0.5, SPHERIC_TANK[2]]) for x in SPHERIC_GAUGE_COLUMNS},
+            SPHERIC_SAMPLE * 10,
+        )
+        sim.add_callback(sensors.sample, SPHERIC_SAMPLE, name="sensors")
+        sim.add_callback(gauges.sample, SPHERIC_SAMPLE * 10, name="gauges")
+        resl = f"dx={dx:g} m"
+        judged = dx == spacings[-1]
+        try:
+            wall = _timed(sim)
+        except BlowUp as exc:
+            rows.append(
+                Metric(
+                    "spheric_test2",
+                    f"run stopped by the {exc.check} check at t = {exc.t:.3f} s: fraction done",
+                    exc.t / end,
+                    1.0 if judged else nan,
+                    False if judged else True,
+                    resl,
+                    nan,
+                )
+            )
+            continue
+        a, g = sensors.array(), gauges.array()
+        t = a[:, 0]
+        P = {k: np.nan_to_num(a[:, 1 + 4 * i]) for i, k in enumerate(SPHERIC_SENSORS)}  # p, u
+        curves[dx] = (
+            t,
+            {k: moving_average(v, SPHERIC_WINDOW, SPHERIC_SAMPLE) for k, v in P.items()},
+            g,
+        )
+        p1 = curves[dx][1]["P1"]
+
+        def mean(tt, pp, lo, hi):
+            return pp[(tt >= lo) & (tt <= hi)].mean()
+
+        figures = [
+            ("P1 impact time (first P1 > 1 kPa)", first_crossing(t, p1, 1e3), impact_exp, 0.05),
+            ("P1 first peak", p1[(t > 0.3) & (t < 0.5)].max(), peak_exp, 0.30),
+            ("P1 mean, t = 0.5-1.0 s", mean(t, p1, 0.5, 1.0), mean(t_exp, p1_exp, 0.5, 1.0), 0.15),
+        ]
+        if end >= 2.5:
+            figures.append(
+                (
+                    "P1 mean, t = 1.0-2.5 s",
+                    mean(t, p1, 1.0, 2.5),
+                    mean(t_exp, p1_exp, 1.0, 2.5),
+                    0.15,
+                )
+            )
+        for text, value, ref, tol in figures:
+            err = abs(value / ref - 1)
+            rows.append(
+                Metric(
+                    "spheric_test2",
+                    f"{text}: sim {value:.4g} vs exp {ref:.4g} (relative error)",
+                    err,
+                    tol if judged else nan,
+                    err < tol if judged else True,
+                    resl,
+                    wall,
+                )
+            )
+        for k, x in enumerate(SPHERIC_GAUGE_COLUMNS):
+            h_exp = np.interp(g[:, 0], exp["t"], exp[f"H{x:g}"])
+            rms = float(np.sqrt(np.mean((g[:, 1 + k] - h_exp) ** 2))) / SPHERIC_WATER[1]
+            rows.append(
+                Metric(
+                    "spheric_test2",
+                    f"gauge x = {x:g} m: RMS height error, t = 0-{end:g} s / water height",
+                    rms,
+                    0.10 if judged else nan,
+                    rms < 0.10 if judged else True,
+                    resl,
+                    wall,
+                )
+            )
+        for text, value in (
+            ("particles (fluid + wall)", sim.particles.n),
+            ("max |rho/rho0 - 1| over the run", sim.stats.max_density_error),
+        ):
+            rows.append(Metric("spheric_test2", text, value, nan, True, resl, wall))
+    plt = pyplot()
+    fig, axes = plt.subplots(3, 2, figsize=(11, 9), dpi=110)
+    for ax, name in zip(axes[0], ("P1", "P3")):
+        ax.plot(
+            exp["t"], moving_average(exp[name], SPHERIC_WINDOW, 1e-3), "k-", lw=0.8, label="MARIN"
+        )
+        for dx, (t, P, _) in curves.items():
+            ax.plot(t, P[name], lw=0.9, label=f"smoothflow dx = {dx:g} m")
+        ax.set(xlim=(0, end), xlabel="t [s]", ylabel=f"{name} [Pa], 5 ms average", title=name)
+        ax.legend(fontsize=7)
+    for ax, x in zip(axes[1:].ravel(), SPHERIC_GAUGE_COLUMNS):
+        ax.plot(exp["t"], exp[f"H{x:g}"], "k-", lw=0.8, label="MARIN")
+        k = list(SPHERIC_GAUGE_COLUMNS).index(x)
+        for dx, (_, _, g) in curves.items():
+            ax.plot(g[:, 0], g[:, 1 + k], lw=0.9, label=f"smoothflow dx = {dx:g} m")
+        ax.set(xlim=(0, end), xlabel="t [s]", ylabel="water height [m]", title=f"gauge x = {x:g} m")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    save_figure(fig, out / "spheric_test2.png")
+    plt.close(fig)
+    return rows
+
+
 # ------------------------------------------------------ lid-driven cavity
 #: cavity targets of the validation issue: L-infinity of (u - u_Ghia)/U
 CAVITY_TOL = {100.0: 0.03, 1000.0: 0.08}
@@ -2325,7 +2618,9 @@ CASES = {
     "convergence_taylor_green": convergence_taylor_green,
     "taylor_green": taylor_green,
     "refined_taylor_green": refined_taylor_green,
+    "taylor_green_3d": taylor_green_3d,
     "hydrostatic": hydrostatic,
+    "hydrostatic_3d": hydrostatic_3d,
     "hydrostatic_long": hydrostatic_long,
     "refined_hydrostatic": refined_hydrostatic,
     "towed_cylinder": towed_cylinder,
@@ -2339,6 +2634,7 @@ CASES = {
     "melting": melting,
     "dam_break": dam_break,
     "buchner": buchner,
+    "spheric_test2": spheric_test2,
     "cavity": cavity,
 }
 
@@ -2390,6 +2686,9 @@ CHOICES = {
     "convergence_taylor_green": "as the Taylor-Green case (c0 = 20 U), at three resolutions",
     "taylor_green": "alpha = 0; particle shifting sun2017; c0 = 20 U (Mach 0.05); Morris judged, stress reported; mu from Re",
     "hydrostatic": "default scheme with c0 = 20 sqrt(2 g H) (Mach 0.05)",
+    "hydrostatic_3d": "default scheme with c0 = 20 sqrt(2 g H) (Mach 0.05), 3D",
+    "taylor_green_3d": "as taylor_green: Morris viscosity, c0 = 20 U, shifting sun2017, alpha = 0",
+    "spheric_test2": "a scene, default scheme and c0 (10 sqrt(2 g 0.55 m)), guard_density 0.3",
     "hydrostatic_long": "default scheme and c0 (Mach 0.1), blow-up guard on; end time set for the step count",
     "refined_hydrostatic": "a scene with a [[refine]] zone of level 1 inside the water; default scheme and c0",
     "towed_cylinder": "alpha = 0 (viscous flow); particle shifting sun2017; c0 = 20 U; mu from Re; "
