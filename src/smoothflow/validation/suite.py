@@ -416,7 +416,7 @@ def taylor_green_3d(quick: bool, out: Path) -> list[Metric]:
     decay rate -ln(E(0.1)) / 0.1 within 3 % of the linear one; at the other
     N these errors are reported (the trend is the convergence). The SPH
     energy decays too slowly, and the error falls with the spacing: measured
-    at N = 16 and 24, 9.7 and 6.4 % at Re = 100 (first order), 5.7 and 2.9 %
+    at N = 16 and 24, 9.7 and 6.4 % at Re = 100 (first order), 5.5 and 2.7 %
     in the rate at Re = 10 (second order), so N = 48 should give about 3 and
     1 %. Quick, N = 16, three times the finest spacing: 12 % and 8 %, below
     the full targets scaled at those orders (15 % and 27 %); a viscosity off
