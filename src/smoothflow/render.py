@@ -399,6 +399,7 @@ def surface_frames(run_dir, position=None, focus=None, size=(960, 540)):
     no display needed."""
     if not os.environ.get("DISPLAY"):  # headless: VTK's EGL window, without trying X first
         os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+    import h5py
     import pyvista as pv
 
     from . import surface as sf
@@ -418,7 +419,8 @@ def surface_frames(run_dir, position=None, focus=None, size=(960, 540)):
     plotter = pv.Plotter(off_screen=True, window_size=list(size))
     try:
         for path, mesh_path in zip(files, meshes):
-            t = float(read_h5(path)[1]["t"])
+            with h5py.File(path, "r") as f:  # the time only, not the particles again
+                t = float(f.attrs["t"])
             plotter.clear()
             plotter.set_background("white")
             liquid = pv.read(mesh_path)

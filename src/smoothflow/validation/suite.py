@@ -2370,6 +2370,11 @@ def spheric_scene(dx: float, end: float) -> dict:
     }
 
 
+def _window_mean(t: np.ndarray, p: np.ndarray, lo: float, hi: float) -> float:
+    """The mean of ``p`` over ``lo <= t <= hi``."""
+    return float(p[(t >= lo) & (t <= hi)].mean())
+
+
 def spheric_test2(quick: bool, out: Path) -> list[Metric]:
     """SPHERIC Test 2 (Kleefsman et al. 2005; MARIN's measurements, the
     reference README): a 3D dam break against a box, z up, at dx = 0.05,
@@ -2440,21 +2445,22 @@ def spheric_test2(quick: bool, out: Path) -> list[Metric]:
             g,
         )
         p1 = curves[dx][1]["P1"]
-
-        def mean(tt, pp, lo, hi):
-            return pp[(tt >= lo) & (tt <= hi)].mean()
-
         figures = [
             ("P1 impact time (first P1 > 1 kPa)", first_crossing(t, p1, 1e3), impact_exp, 0.05),
             ("P1 first peak", p1[(t > 0.3) & (t < 0.5)].max(), peak_exp, 0.30),
-            ("P1 mean, t = 0.5-1.0 s", mean(t, p1, 0.5, 1.0), mean(t_exp, p1_exp, 0.5, 1.0), 0.15),
+            (
+                "P1 mean, t = 0.5-1.0 s",
+                _window_mean(t, p1, 0.5, 1.0),
+                _window_mean(t_exp, p1_exp, 0.5, 1.0),
+                0.15,
+            ),
         ]
         if end >= 2.5:
             figures.append(
                 (
                     "P1 mean, t = 1.0-2.5 s",
-                    mean(t, p1, 1.0, 2.5),
-                    mean(t_exp, p1_exp, 1.0, 2.5),
+                    _window_mean(t, p1, 1.0, 2.5),
+                    _window_mean(t_exp, p1_exp, 1.0, 2.5),
                     0.15,
                 )
             )
