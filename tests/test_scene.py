@@ -131,6 +131,25 @@ def test_probe_and_gauge_read_the_hydrostatic_start(tmp_path):
     assert np.all(integrals[:, 2] == 400) and np.allclose(integrals[:, 3], 400 * 1000 * 0.05**2)
 
 
+def test_gauge_reads_the_wetted_length_not_the_highest_splash(tmp_path):
+    """A wire gauge reads the wetted length: the top 3 x 3 particles over
+    the gauge lifted 0.5 m clear of the 1 m layer leave 0.85 m of layer and
+    a 0.15 m blob, 1 m wet, where the highest wet point would read 1.5 m;
+    within dx for the four free surfaces (dx / 2 for the layer's own)."""
+    from smoothflow.measure import Gauges
+
+    sim = scene.build(scene.load(TANK), out=tmp_path)
+    pa = sim.particles
+    gauge = Gauges(sim, {"c": ([0.525, 0.0], [0.525, 1.9])}, 1.0)
+    assert abs(gauge.level(sim, *gauge.lines[0]) - 1.0) <= 0.025
+    fluid = np.flatnonzero(pa.fluid)
+    x = pa.x[fluid]
+    blob = fluid[(np.abs(x[:, 0] - 0.525) < 0.075) & (x[:, 1] > 0.85)]
+    assert len(blob) == 9
+    pa.x[blob, 1] += 0.5
+    assert abs(gauge.level(sim, *gauge.lines[0]) - 1.0) <= 0.05
+
+
 def test_sensor_reads_the_mean_pressure_over_its_face(tmp_path):
     """A sensor 0.4 m across on the tank's right wall, centred at
     mid-depth, reads the mean of rho0 g (H - y) over its face at t = 0:

@@ -288,12 +288,17 @@ class Forces(Table):
 
 
 class Gauges(Table):
-    """Water level along lines: the line from ``start`` to ``end`` is sampled
-    every dx / 4, and the level is the distance from ``start`` of the last
-    sample where the fluid's kernel sum sum_j W_j V_j (1 inside the fluid,
-    falling to 0 across the free surface) is at least 1/2, as in the wave
-    gauges of DualSPHysics. ``gauges.csv`` (level in m along each line) and
-    ``gauges.png``.
+    """Water level along lines, as a wire (resistance or capacitance) wave
+    gauge reads it: the wetted length of the line from ``start`` to ``end``.
+    The line is sampled at the midpoints of dx / 4 intervals; a sample is
+    wet where the fluid's kernel sum sum_j W_j V_j (1 inside the fluid,
+    falling to 0 across the free surface) is at least 1/2, and the level is
+    the number of wet samples times their spacing. Under a connected layer this is the
+    height of its free surface above ``start``; a splash crossing the line
+    above the layer adds only its own thickness (DualSPHysics' gauges take
+    the highest wet point instead, so that a drop at the top of the line
+    reads as a full column). ``gauges.csv`` (level in m along each line)
+    and ``gauges.png``.
     """
 
     #: kernel-sum threshold of the free surface
@@ -309,8 +314,8 @@ class Gauges(Table):
     def level(self, sim, start: np.ndarray, end: np.ndarray) -> float:
         pa, sc = sim.particles, sim.scheme
         length = float(np.linalg.norm(end - start))
-        s = np.linspace(0.0, length, max(int(4 * length / sc.dx), 1) + 1)
-        pts = start + s[:, None] * (end - start) / length
+        n = max(int(4 * length / sc.dx), 1)
+        pts = start + (np.arange(n) + 0.5)[:, None] * (end - start) / n  # midpoints
         f = pa.fluid
         near = np.all(
             (pa.x[f] > pts.min(0) - sc.support) & (pa.x[f] < pts.max(0) + sc.support), axis=1
@@ -318,12 +323,12 @@ class Gauges(Table):
         xj, vj = pa.x[f][near], (pa.m[f] / pa.rho[f])[near]
         hj = particle_h(pa, sc.h)
         hj = hj[f][near] if np.ndim(hj) else hj
-        filled = np.zeros(len(s), bool)
+        filled = np.zeros(n, bool)
         for k, pt in enumerate(pts):
             r = np.linalg.norm(xj - pt, axis=1)
             w, _ = sc.W(r, hj)
             filled[k] = (w * vj).sum() >= self.THRESHOLD
-        return float(s[np.flatnonzero(filled)[-1]]) if filled.any() else 0.0
+        return float(np.count_nonzero(filled) * length / n)
 
     def sample(self, sim) -> None:
         self.add([sim.t] + [self.level(sim, a, b) for a, b in self.lines])
