@@ -153,6 +153,67 @@ def test_density_diffusion_matches_reference(kind, dim):
 
 
 @pytest.mark.parametrize("dim", [2, 3])
+def test_two_phases_match_reference(dim):
+    """Two phases (rho0 1000 and 10, c0 20 and 30 m/s, mu 0.5 and 0.05):
+    each phase's EOS; continuity over neighbour volumes with density
+    diffusion between particles of the same phase only; the momentum form
+    of Hu & Adams (2006), -(V_i^2 + V_j^2) / m_i p~_ij grad W with p~_ij =
+    (rho_j p_i + rho_i p_j) / (rho_i + rho_j) + p_b, the Morris term with
+    the same factor and the harmonic mean of the viscosities, and Monaghan's
+    viscosity; and the total momentum of the pair forces is conserved."""
+    from smoothflow.phases import Phase
+
+    pa, dx, L = _random_set(dim, seed=21 + dim)
+    light = np.random.default_rng(dim).random(pa.n) < 0.5
+    pa.add_group("phases", phase=light.astype(np.int8))
+    pa.rho[light] /= 100.0
+    pa.m[light] /= 100.0
+    domain = Domain([0.0] * dim, [L] * dim, [False] * dim)
+    alpha, delta, pb = 0.1, 0.1, 50.0
+    phases = (Phase("heavy", 1000.0, 20.0, 7.0, 0.5), Phase("light", 10.0, 30.0, 1.4, 0.05))
+    s = Scheme(
+        dim=dim,
+        h=1.3 * dx,
+        c0=30.0,
+        kernel="wendland_c2",
+        viscosity="morris",
+        alpha=alpha,
+        diffusion="molteni",
+        delta=delta,
+        g=(0.0,) * dim,
+        phases=phases,
+        p_background=pb,
+    )
+    x, v, m, rho = pa.x.copy(), pa.v.copy(), pa.m.copy(), pa.rho.copy()
+    work = _rates(pa, s, domain)
+    rho0, c0, gamma, mu = (
+        np.array([getattr(ph, k) for ph in phases])[light * 1]
+        for k in ("rho0", "c0", "gamma", "mu")
+    )
+    p = rho0 * c0**2 / gamma * ((rho / rho0) ** gamma - 1)
+    _close(pa.p, p)
+    gv = ref.velocity_gradient(x, v, m, rho, s.W, s.h)
+    dxij, r, _, dW = ref.pairs(x, s.W, s.h)
+    same = light[:, None] == light[None, :]
+    eta2 = 0.01 * s.h**2
+    psi_dW = 2 * (rho[None, :] - rho[:, None]) * (-(dxij * dW).sum(-1)) / (r**2 + eta2)
+    D = delta * s.h * c0 * np.where(same, psi_dW * (m / rho)[None, :], 0).sum(1)
+    _close(work.drho_dt, -rho * np.einsum("iaa->i", gv) + D)
+    V = m / rho
+    K = (V[:, None] ** 2 + V[None, :] ** 2) / m[:, None]
+    pt = (rho[None, :] * p[:, None] + rho[:, None] * p[None, :]) / (rho[:, None] + rho[None, :])
+    want = -np.einsum("ij,ijd->id", K * (pt + pb), dW)
+    mu_ij = 2 * mu[:, None] * mu[None, :] / (mu[:, None] + mu[None, :])
+    xdW = (dxij * dW).sum(-1)
+    vij = v[:, None, :] - v[None, :, :]
+    want += np.einsum("ij,ijd->id", K * mu_ij * xdW / (r**2 + eta2), vij)
+    want += ref.momentum(x, v, m, rho, 0 * p, None, s.W, s.h, alpha, 0.0, 30.0)
+    _close(work.dv_dt, want)
+    total = (m[:, None] * work.dv_dt).sum(0)
+    assert np.abs(total).max() <= 1e-10 * np.abs(m[:, None] * work.dv_dt).sum(0).max()
+
+
+@pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize("periodic", [False, True])
 @pytest.mark.parametrize("viscosity", ["stress", "morris"])
 def test_variable_resolution_matches_reference(dim, periodic, viscosity):

@@ -142,6 +142,12 @@ declare(
         default=lambda n: np.arange(n),
     ),
     Field("p", "pressure, from the equation of state (derived each step)", "Pa", vtk="pressure"),
+    Field(
+        "phase",
+        "phase: the index of the particle's fluid in the run's phases (walls 0)",
+        dtype=np.int8,
+        group="phases",
+    ),
     Field("T", "temperature", "K", rate="dT_dt", vtk="temperature", group="heat"),
     Field(
         "k",

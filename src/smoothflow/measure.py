@@ -105,7 +105,14 @@ class Integrals(Table):
         pa = sim.particles
         f = pa.fluid
         m, v = pa.m[f], pa.v[f]
-        err = sim.scheme.density_error(pa.rho[f], sim.model.work.w_sum[f]).max() if f.any() else 0.0
+        rho0 = sim.scheme.reference_density(pa)
+        err = (
+            sim.scheme.density_error(
+                pa.rho[f], sim.model.work.w_sum[f], rho0[f] if np.ndim(rho0) else None
+            ).max()
+            if f.any()
+            else 0.0
+        )
         heat = []
         if self.heat is not None:
             heat = [self.heat.c_p * (m * pa.T[f]).sum(), (m * pa.T[f]).sum() / m.sum()]

@@ -428,14 +428,15 @@ class Model:
         values (``|u|^2``, ``|a|^2``, density error, outside)."""
         pa = self.particles
         self.rates()
+        rho0 = self.scheme.reference_density(pa)  # per particle with several phases
         return fluid_extremes(
             pa.x,
             pa.v,
             self.work.dv_dt,
             pa.m,
-            pa.rho,
+            pa.rho / rho0 if np.ndim(rho0) else pa.rho,
             pa.fluid,
-            self.scheme.rho0,
+            1.0 if np.ndim(rho0) else rho0,
             self.work.w_sum,
             self.scheme.expansion_w_sum,
             self._lo_box,

@@ -230,6 +230,13 @@ class MethodParams:
         " fluid-wall pairs, none at free-surface particles: the wall does not suck fluid in)",
         choices=TENSION,
     )
+    p_background: float = param(
+        0.0,
+        "background pressure of the multiphase momentum form (confined flows: it keeps the"
+        " light phase out of tension; 0 with a free surface)",
+        "Pa",
+        lo=0.0,
+    )
     wall_layers: int = param(3, "layers of wall particles", lo=1, hi=8)
     restitution: float = param(
         0.0, "restitution coefficient of particle-wall collisions", lo=0.0, hi=1.0

@@ -114,6 +114,7 @@ from .geometry import lattice, refine
 from .measure import Forces, Gauges, Probes
 from .params import TABLES, ConfigError, NumericsParams, make, table_of
 from .particles import FLUID, WALL, Particles
+from .phases import Phase
 from .refinement import Vorticity, Zone, graded_h, relax
 from .walls import Planes
 
@@ -126,6 +127,7 @@ TOP = (
     "gravity",
     "domain",
     "material",
+    "materials",
     "method",
     "run",
     "guard",
@@ -234,6 +236,8 @@ class Shape:
     temperature: float | None = None
     #: a wall's name: the force of the fluid on it is measured (``forces.csv``)
     name: str = ""
+    #: a fluid's phase: the name of its ``[materials.NAME]`` table ("": the one fluid)
+    phase: str = ""
 
     def contains(self, x: np.ndarray) -> np.ndarray:
         s = self.spec
@@ -305,6 +309,8 @@ class Scene:
     #: the up axis (0, 1, 2), along which the fluid starts hydrostatic; None
     #: without gravity
     up: int | None = 1
+    #: the fluids of a multiphase scene (``[materials.NAME]``), phase 0 first
+    phases: tuple = ()
 
 
 def _shape(
@@ -321,7 +327,7 @@ def _shape(
     present = [k for k in allowed if k in table]
     if extra is None:
         extra = (
-            ("velocity", "temperature")
+            ("velocity", "temperature", "phase")
             if allowed == FLUID_SHAPES
             else ("velocity", "moving", "temperature", "name")
         )
@@ -398,7 +404,58 @@ def _shape(
     if not isinstance(name, str) or not (name == "" or name.isidentifier()):
         check.bad(f"{key}.name", name, "expected a name of letters, digits and _")
         name = ""
-    return Shape(kind, spec, velocity, moving is True, temperature, name)
+    phase = table.get("phase", "")
+    if not isinstance(phase, str):
+        check.bad(f"{key}.phase", phase, "expected the name of a [materials.NAME] table")
+        phase = ""
+    return Shape(kind, spec, velocity, moving is True, temperature, name, phase)
+
+
+#: the keys of a ``[materials.NAME]`` table (a phase's own constants)
+PHASE_KEYS = ("rho0", "mu", "c0", "gamma")
+
+
+def _phases(check: _Check, data: dict, params, fluid: list) -> tuple[Phase, ...]:
+    """The ``[materials.NAME]`` tables as phases (in the order given; the
+    first is phase 0, the walls' reference density; a key not given takes
+    ``[material]``'s value, c0 = 0 the common sound speed), and each fluid
+    shape's ``phase`` checked against them."""
+    materials = data.get("materials", {})
+    if not isinstance(materials, dict):
+        check.bad("materials", materials, "expected [materials.NAME] tables")
+        materials = {}
+    phases = []
+    for name, t in materials.items():
+        key = f"materials.{name}"
+        if not isinstance(t, dict):
+            check.bad(key, t, "expected a table of " + ", ".join(PHASE_KEYS))
+            continue
+        check.keys(key, t, PHASE_KEYS)
+        values = {k: check.number(f"{key}.{k}", t[k]) for k in PHASE_KEYS if k in t}
+        if params is None or None in values.values():
+            continue
+        ph = Phase(
+            name,
+            values.get("rho0", params.rho0),
+            values.get("c0", params.c0),
+            values.get("gamma", params.gamma),
+            values.get("mu", params.mu),
+        )
+        check.problems += ph.problems()
+        phases.append(ph)
+    names = [ph.name for ph in phases]
+    for k, shape in enumerate(fluid):
+        if shape is None:
+            continue
+        if materials and shape.phase not in names:
+            check.bad(
+                f"fluid[{k}].phase",
+                shape.phase,
+                f"each fluid takes the name of its material: one of {', '.join(names)}",
+            )
+        elif not materials and shape.phase:
+            check.bad(f"fluid[{k}].phase", shape.phase, "needs a [materials.NAME] table")
+    return tuple(phases)
 
 
 def load(source, sets: list[str] | tuple = ()) -> Scene:
@@ -589,6 +646,7 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
                     shape.temperature,
                     "needs heat = 'cleary_monaghan' in [material]",
                 )
+    phases = _phases(check, data, params, shapes["fluid"])
     measure = check.keys("measure", data.get("measure", {}), ("interval",))
     interval = (
         check.number("measure.interval", measure["interval"], positive=True)
@@ -615,6 +673,7 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
         criteria,
         cap,
         up,
+        phases,
     )
 
 
@@ -647,6 +706,20 @@ def _gravity(check: _Check, data: dict, dim: int, gravity, g: float):
     return gravity, axis if down else None
 
 
+def _column_weight(column: np.ndarray, z: np.ndarray, rho_dz: np.ndarray, g: float):
+    """The hydrostatic pressure of fluid points stacked in lattice columns:
+    at each point, ``g`` times the mass per area of the points above it in
+    its column (``rho_dz``: density times spacing) and half its own."""
+    order = np.lexsort((-z, column))
+    w = rho_dz[order]
+    above = np.cumsum(w) - w  # everything before it in the sorted order...
+    first = np.r_[0, np.flatnonzero(np.diff(column[order])) + 1]
+    start = np.repeat(above[first], np.diff(np.r_[first, len(order)]))
+    p = np.empty_like(w)
+    p[order] = g * (above - start + 0.5 * w)  # ...less the columns before its own
+    return p
+
+
 def _number(text: str):
     try:
         return float(text)
@@ -659,10 +732,10 @@ def build(scene: Scene, out=None):
     dim, dx, p = scene.params.dim, scene.dx, scene.params
     grid = lattice(scene.domain.lo, scene.domain.hi, dx)
     up = 1 if scene.up is None else scene.up
-    # the lattice column of each point along up (for the hydrostatic start)
-    column = np.unique(np.rint(np.delete(grid, up, axis=1) / dx), axis=0, return_inverse=True)[
-        1
-    ].ravel()
+    # the lattice column of each point along up (for the hydrostatic start); the
+    # points sit at lo + (k + 1/2) dx: floor, not rint (which rounds halves to even)
+    across = np.delete(grid - scene.domain.lo, up, axis=1) / dx
+    column = np.unique(np.floor(across), axis=0, return_inverse=True)[1].ravel()
     level = np.zeros(len(grid), np.int8)
     for shape, L in scene.refine:
         inside = shape.contains(grid)
@@ -688,9 +761,13 @@ def build(scene: Scene, out=None):
     top = np.full(
         len(grid), -np.inf
     )  # the fluid surface above each point, for the hydrostatic start
+    names = [ph.name for ph in scene.phases]
+    phase = np.zeros(len(grid), np.int8)  # walls: phase 0
     for shape in scene.fluid:
         inside = shape.contains(grid) & ~in_wall
         in_fluid |= inside
+        if names:
+            phase[inside] = names.index(shape.phase)
         v[inside] = shape.velocity
         k[inside] = p.conductivity
         if shape.temperature is not None:
@@ -713,8 +790,9 @@ def build(scene: Scene, out=None):
             "u_ref: no speed to size the sound speed by (no gravity, fluid and walls at rest): "
             "set u_ref, the largest speed you expect [m/s]"
         )
-    scheme = scheme_for(p, dx, u_ref, g=tuple(g))
-    mass = p.rho0 * dxi**dim
+    scheme = scheme_for(p, dx, u_ref, g=tuple(g), phases=scene.phases)
+    multi = scheme.multiphase
+    mass = (scheme.phase_table[phase, 0] if multi else scheme.rho0) * dxi**dim
     h = np.full(len(grid), scheme.h)
     if scene.refine:  # graded smoothing lengths, and the level interfaces relaxed
         h = graded_h(grid, scheme.h / 2.0**level, scene.domain, scheme.h_slope)
@@ -728,14 +806,21 @@ def build(scene: Scene, out=None):
             scheme,
         )
         xf = grid[in_fluid]
-    rho = np.full(len(xf), p.rho0)
+    rho0 = scheme.phase_table[phase[in_fluid], 0] if multi else np.full(len(xf), scheme.rho0)
+    rho = rho0.copy()
     if scene.up is not None and not scene.domain.periodic[up]:
-        rho = density_from_pressure(scheme, p.rho0 * -g[up] * (top[in_fluid] - xf[:, up]))
+        if multi:  # the weight of the layers above, phase by phase
+            p_f = _column_weight(column[in_fluid], xf[:, up], rho0 * dxi[in_fluid], -g[up])
+        else:
+            p_f = rho0 * -g[up] * (top[in_fluid] - xf[:, up])
+        rho = density_from_pressure(scheme, p_f, phase[in_fluid])
 
     def optional(sel):
-        """The optional fields: temperature, and the level and smoothing
-        length of a refined lattice."""
+        """The optional fields: temperature, the phase of several, and the
+        level and smoothing length of a refined lattice."""
         out = dict(T=T[sel], k=k[sel]) if scheme.heat is not None else {}
+        if multi:
+            out["phase"] = phase[sel]
         if scene.refine or scene.criteria:
             out.update(level=level[sel], h=h[sel])
         return out
@@ -746,7 +831,7 @@ def build(scene: Scene, out=None):
             x=grid[in_wall],
             v=v[in_wall],
             m=mass[in_wall],
-            rho=p.rho0,
+            rho=scheme.rho0,
             kind=WALL,
             **optional(in_wall),
         ),

@@ -18,6 +18,7 @@ from ._core import physics2d, physics3d
 from .fields import evolved, of_role
 from .kernels import Kernel
 from .particles import Particles
+from .phases import Phase
 from .physics.heat import Heat
 from .rheology import Rheology
 from .timestep import CFL
@@ -32,6 +33,9 @@ NO_CLOCK = Stopwatch()
 NO_T = np.zeros(0)
 #: the time levels passed to the core when every particle takes every step
 NO_TAU = np.zeros(0)
+#: the phases and per-phase diffusion constants passed to the core with one phase
+NO_PHASE = np.zeros(0, np.int8)
+NO_PTAB = np.zeros((0, 2))
 #: no body force (the time levels' extra pair terms)
 ZERO3 = np.zeros(3)
 
@@ -149,6 +153,12 @@ class Scheme:
     heat : Heat or None
         Heat conduction (the particles then carry ``T`` and ``k``) and the
         temperature dependence of the viscosity; None: no temperature.
+    phases : tuple of Phase
+        Several fluids (:mod:`smoothflow.phases`; the particles then carry
+        ``phase``): ``rho0`` is phase 0's (the walls' reference), ``c0``
+        the largest (the time step's), ``mu`` unused. Empty: one fluid.
+    p_background : float
+        Background pressure of the multiphase momentum form [Pa].
     """
 
     dim: int
@@ -177,6 +187,8 @@ class Scheme:
     h_slope: float = H_SLOPE
     rheology: Rheology = Rheology()
     heat: Heat | None = None
+    phases: tuple[Phase, ...] = ()
+    p_background: float = 0.0
 
     def __post_init__(self):
         for key, value, allowed in (
@@ -207,6 +219,65 @@ class Scheme:
                 else "a temperature-dependent viscosity (beta_T != 0)"
             )
             raise ValueError(f"{what} needs viscosity = stress or implicit")
+        if self.phases:
+            self._check_phases()
+
+    def _check_phases(self) -> None:
+        """Phases go with the parts of the method that know them."""
+        problems = [q for ph in self.phases for q in ph.problems()]
+        if self.rho0 != self.phases[0].rho0:
+            problems.append(f"rho0 = {self.rho0!r}: must be phase 0's, {self.phases[0].rho0!r}")
+        problems += [
+            f"phase {ph.name!r}: c0 = {ph.c0!r}; allowed: > 0"
+            for ph in self.phases
+            if not ph.c0 > 0
+        ]
+        c_max = max(ph.c0 for ph in self.phases)
+        if self.c0 != c_max:
+            problems.append(f"c0 = {self.c0!r}: must be the phases' largest, {c_max!r}")
+        for key, value, allowed in (
+            ("viscosity", self.viscosity, ("morris", "none")),
+            ("wall", self.wall, ("adami",)),
+            ("tension", self.tension, ("full",)),
+            ("shifting", self.shifting, ("none",)),
+            ("rheology", self.rheology.model, ("newtonian",)),
+            ("eos", self.eos, ("tait",)),
+        ):
+            if value not in allowed:
+                problems.append(
+                    f"{key} = {value!r}: with several phases allowed {', '.join(allowed)}"
+                )
+        if not self.p_background >= 0.0:
+            problems.append(f"p_background = {self.p_background!r}; allowed: >= 0")
+        if problems:
+            raise ValueError("; ".join(problems))
+
+    @property
+    def multiphase(self) -> bool:
+        """Whether the run has several phases (:mod:`smoothflow.phases`)."""
+        return len(self.phases) > 1
+
+    @cached_property
+    def phase_table(self) -> np.ndarray:
+        """Per phase: ``rho0, c0, gamma, mu`` (the EOS's constants, then the
+        viscosity)."""
+        return np.array([[ph.rho0, ph.c0, ph.gamma, ph.mu] for ph in self.phases], float)
+
+    @cached_property
+    def diffusion_table(self) -> np.ndarray:
+        """Per phase: Fourtakas' hydrostatic factor ``rho0 / c0^2`` and the
+        diffusion coefficient ``delta h c0`` (the velocity-gradient pass's
+        ``ptab``)."""
+        rho0, c0 = self.phase_table[:, 0], self.phase_table[:, 1]
+        fourtakas = self.diffusion == "fourtakas"
+        on = self.diffusion != "none"
+        return np.column_stack(
+            [rho0 / c0**2 if fourtakas else 0.0 * c0, self.delta * self.h * c0 if on else 0.0 * c0]
+        )
+
+    def reference_density(self, pa: Particles) -> np.ndarray | float:
+        """Each particle's rho0 (its phase's), or the scheme's one."""
+        return self.phase_table[pa.phase, 0] if self.multiphase else self.rho0
 
     @property
     def variable_mu(self) -> bool:
@@ -224,10 +295,12 @@ class Scheme:
         particles carry no pressure, so their expansion is no error."""
         return SURFACE_W_SUM if self.tension == "bulk" else 0.0
 
-    def density_error(self, rho: np.ndarray, w_sum: np.ndarray) -> np.ndarray:
+    def density_error(self, rho: np.ndarray, w_sum: np.ndarray, rho0=None) -> np.ndarray:
         """``|rho/rho0 - 1|``, expansions counted from the kernel sum
-        :attr:`expansion_w_sum` on (the rule of the blow-up guard)."""
-        e = rho / self.rho0 - 1.0
+        :attr:`expansion_w_sum` on (the rule of the blow-up guard); ``rho0``
+        per particle with several phases (default the scheme's)."""
+        rho0 = self.rho0 if rho0 is None else rho0
+        e = rho / rho0 - 1.0
         return np.abs(np.where((e < 0.0) & (w_sum < self.expansion_w_sum), 0.0, e))
 
     @property
@@ -284,6 +357,8 @@ class Scheme:
             beta=float(self.beta),
             wall_continuity=self.wall == "dynamic",
             wall_av=WALL_AV[self.wall_av_used],
+            multiphase=self.multiphase,
+            p_background=float(self.p_background),
         )
 
     def step_limits(self, u_max: float, a_max: float, h: float | None = None) -> dict[str, float]:
@@ -329,7 +404,10 @@ class Scheme:
         ``momentum`` equation with ``tension = bulk``, free-surface particles
         get no tension (:func:`~smoothflow._core.physics.surface_pressure`)."""
         eos = EOS[self.eos]
-        core.pressure(pa.rho, eos, self.rho0, self.c0, self.gamma, pa.p)
+        if self.multiphase:
+            core.pressure_phases(pa.rho, pa.phase, self.phase_table, eos, pa.p)
+        else:
+            core.pressure(pa.rho, eos, self.rho0, self.c0, self.gamma, pa.p)
         adami, mirror = self.wall == "adami", self.wall_av_used == "mirror"
         surface = momentum and self.tension == "bulk"
         halo = nbrs.halo
@@ -355,9 +433,7 @@ class Scheme:
                 self.hydrostatic_g(period),
                 self.no_slip,
                 eos,
-                self.rho0,
-                self.c0,
-                self.gamma,
+                *self.wall_eos,
                 p,
                 rho,
                 work.v_visc,
@@ -365,6 +441,15 @@ class Scheme:
             )
         else:
             work.v_visc[:] = pa.v if v is None else v
+
+    @property
+    def wall_eos(self) -> tuple[float, float, float]:
+        """``rho0, c0, gamma`` of a wall particle's density from its pressure
+        (Adami et al.): the scheme's, phase 0's with several phases."""
+        if self.multiphase:
+            ph = self.phases[0]
+            return ph.rho0, ph.c0, ph.gamma
+        return self.rho0, self.c0, self.gamma
 
     def _wall_geometry(self, x, m, rho, kind, nbrs, work) -> None:
         """What the wall stages need of each neighbour list: each wall
@@ -412,11 +497,19 @@ class Scheme:
                 self.hydrostatic_g(period),
                 self.pair_params,
                 nbrs.halo.append("tau", tau) if tau.size else tau,
+                *(
+                    (nbrs.halo.extended(pa, "phase")[0], self.diffusion_table)
+                    if self.multiphase
+                    else (NO_PHASE, NO_PTAB)
+                ),
                 work.grad_v,
                 work.sigma,
                 work.drho_dt,
             )
-            if self.variable_mu:
+            if self.multiphase:  # each phase's viscosity (the Morris term's)
+                work.mu[:] = self.phase_table[pa.phase, 3]
+                work.mu_value = None
+            elif self.variable_mu:
                 rheology = (
                     self.rheology if self.rheology.model != "newtonian" else Rheology(mu0=self.mu)
                 )

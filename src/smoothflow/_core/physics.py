@@ -59,6 +59,8 @@ class PairParams(NamedTuple):
     beta: float
     wall_continuity: bool  # walls get a continuity rate (dynamic boundary particles)
     wall_av: int  # WALL_AV_*: what the artificial viscosity sees of a wall neighbour
+    multiphase: bool  # the pair forms of several phases (Colagrossi & Landrini 2003)
+    p_background: float  # background pressure of the multiphase momentum form [Pa]
 
 
 TAIT, LINEAR = 0, 1
@@ -137,19 +139,29 @@ def pressure(rho, eos, rho0, c0, gamma, p):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def momentum_factors(rho, p, sigma):
+def pressure_phases(rho, phase, table, eos, p):
+    """p_i = f_k(rho_i) with the constants of particle i's phase k (seed
+    eq. 14; ``table[k] = rho0, c0, gamma``)."""
+    for i in nb.prange(p.shape[0]):
+        k = phase[i]
+        p[i] = eos_p(rho[i], eos, table[k, 0], table[k, 1], table[k, 2])
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FAST)
+def momentum_factors(rho, p, sigma, multiphase):
     """The per-particle factors of the momentum pass, once per particle
     instead of once per pair: columns ``1/rho``, ``p/rho^2`` and the upper
     triangle of ``sigma/rho^2`` by rows (sigma is symmetric, seed eq. 15:
     ``xx, xy, yy`` in 2D, ``xx, xy, xz, yy, yz, zz`` in 3D), for every row
     of ``rho`` (images included): three divisions fewer per pair. Measured
     on the 103k-particle dam break (2D), one thread: momentum pass 34 ->
-    30 ms."""
+    30 ms. With several phases, ``p`` and ``sigma`` themselves (the pair
+    form of Hu & Adams 2006 weighs them by the pair's densities)."""
     n, dim = sigma.shape[0], sigma.shape[1]
     q = np.empty((n, 2 + dim * (dim + 1) // 2))
     for i in nb.prange(n):
         ir = 1.0 / rho[i]
-        ir2 = ir * ir
+        ir2 = 1.0 if multiphase else ir * ir
         q[i, 0] = ir
         q[i, 1] = p[i] * ir2
         c = 2
@@ -158,6 +170,15 @@ def momentum_factors(rho, p, sigma):
                 q[i, c] = sigma[i, a, b] * ir2
                 c += 1
     return q
+
+
+@nb.njit(cache=True, inline="always", fastmath=FAST)
+def harmonic_viscosity(mu, i, j):
+    """``2 mu_ij`` of a pair across phases, ``mu_ij = 2 mu_i mu_j / (mu_i +
+    mu_j)`` (the harmonic mean: Hu & Adams 2006; the flux of momentum
+    through an interface is continuous), 0 if both are inviscid."""
+    s = mu[i] + mu[j]
+    return 4.0 * mu[i] * mu[j] / s if s > 0.0 else 0.0
 
 
 #: wall rows per block of :func:`fluid_neighbours_first` (one scratch row each)

@@ -25,6 +25,7 @@ from .physics import (
     VISC_NONE,
     VISC_STRESS,
     WALL_AV_MIRROR,
+    harmonic_viscosity,
     momentum_factors,
 )
 
@@ -39,7 +40,23 @@ def _separation(x, j, xi0, xi1):
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
 def velocity_gradient(
-    x, v, v_visc, m, rho, kind, nbr_start, nbr_j, hv, g, prm, tau, grad_v, sigma, drho_dt
+    x,
+    v,
+    v_visc,
+    m,
+    rho,
+    kind,
+    nbr_start,
+    nbr_j,
+    hv,
+    g,
+    prm,
+    tau,
+    phase,
+    ptab,
+    grad_v,
+    sigma,
+    drho_dt,
 ):
     """Velocity gradient, Newtonian stress and continuity rate in one pass.
 
@@ -73,7 +90,13 @@ def velocity_gradient(
 
     The scalars come in ``prm``, a :class:`.physics.PairParams`; ``hv``
     are the per-particle smoothing lengths of a variable-resolution run (pairs
-    at h_ij, also in ``delta h_ij c0``), or None.
+    at h_ij, also in ``delta h_ij c0``), or None. With several phases,
+    ``phase`` is each row's phase and ``ptab[k] = (rho0_k / c0_k^2, delta h
+    c0_k)`` (Fourtakas' hydrostatic factor and the diffusion coefficient of
+    phase k): the density is diffused between particles of one phase only
+    (a density jump across an interface is no error); with one, both are
+    empty. The continuity sum ``rho_i sum_j V_j u_ij . grad W`` is the form
+    that holds across a density jump (Colagrossi & Landrini 2003).
     """
     h, kid, sigma_k, visc, mu, lam = prm.h, prm.kid, prm.sigma_k, prm.visc, prm.mu, prm.lam
     diff, delta, c0, rho0 = prm.diff, prm.delta, prm.c0, prm.rho0
@@ -84,6 +107,7 @@ def velocity_gradient(
     eta2 = 0.01 * h * h  # at uniform h (kernels.pair_eta2)
     stress = visc == VISC_STRESS
     levelled = tau.shape[0] > 0
+    multi = phase.shape[0] > 0
     for i in nb.prange(n):
         if levelled and tau[i] == 0.0:
             continue  # a particle between its kicks (time levels): nothing is written
@@ -92,6 +116,9 @@ def velocity_gradient(
             drho_dt[i] = 0.0
             continue
         fluid_i = 1.0 if is_fluid else 0.0
+        ph = phase[i] if multi else 0
+        hyd = ptab[ph, 0] if multi else hydro
+        dif = ptab[ph, 1] if multi else diffusion
         xi0, xi1 = x[i, 0], x[i, 1]
         vi0, vi1 = v[i, 0], v[i, 1]
         ui0, ui1 = v_visc[i, 0], v_visc[i, 1]
@@ -114,11 +141,11 @@ def velocity_gradient(
             g10 += u1 * w0
             g11 += u1 * w1
             # density diffusion over fluid-fluid pairs; Fourtakas: minus rho0 g . x_ji / c0^2
-            pair = fluid_i if kind[j] == FLUID else 0.0
-            drho = rho[j] - rhoi + hydro * (g[0] * d0 + g[1] * d1)
+            pair = fluid_i if kind[j] == FLUID and (not multi or phase[j] == ph) else 0.0
+            drho = rho[j] - rhoi + hyd * (g[0] * d0 + g[1] * d1)
             e2 = pair_eta2(eta2, hv, hij)
             dd -= (1.0 if hv is None else hij / h) * pair * 2.0 * drho * f * r2 / (r2 + e2) * vj
-        drho_dt[i] = -rhoi * div + diffusion * dd
+        drho_dt[i] = -rhoi * div + dif * dd
         grad_v[i, 0, 0] = g00
         grad_v[i, 0, 1] = g01
         grad_v[i, 1, 0] = g10
@@ -173,10 +200,29 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, hv, mu, g, 
     :func:`.physics.wall_pairs_without_tension` then takes the negative
     pressures out of the fluid-wall pairs.
 
+    With several phases (``prm.multiphase``) the pressure term takes the
+    form of Hu & Adams (2006), with the volumes ``V = m / rho`` of the
+    continuity equation and the inter-particle pressure weighted by the
+    other particle's density::
+
+        - sum_j (V_i^2 + V_j^2) / (m_i m_j) p~_ij m_j grad_i W_ij,
+        p~_ij = (rho_j p_i + rho_i p_j) / (rho_i + rho_j) + p_b
+
+    so that a light particle beside a heavy one sees its own pressure, not
+    the heavy phase's hydrostatic gradient smoothed over the kernel (with
+    ``(p_i + p_j) / (rho_i rho_j)``, Colagrossi & Landrini's form, water
+    under air at rest pushes the air's first rows up at 10^4 m/s^2,
+    measured), and ``p_b = prm.p_background`` a confined flow's background
+    pressure. The viscous term is Morris's with the same factor and the
+    harmonic mean of the two viscosities (:func:`.physics.harmonic_viscosity`;
+    the stress form is not offered with phases). Still antisymmetric in
+    (i, j): momentum is conserved across interfaces.
+
     References
     ----------
     J. P. Morris, P. J. Fox, Y. Zhu, J. Comput. Phys. 136 (1997) 214.
     J. J. Monaghan, Annu. Rev. Astron. Astrophys. 30 (1992) 543.
+    X. Y. Hu, N. A. Adams, J. Comput. Phys. 213 (2006) 844.
 
     With the stress form: the stress term over fluid neighbours and the
     Morris term (the wall traction) over wall neighbours; with Morris
@@ -194,7 +240,9 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, hv, mu, g, 
     morris_fluid = 1.0 if visc == VISC_MORRIS else 0.0  # Morris term weight, fluid neighbour
     morris_wall = 1.0 if visc != VISC_NONE else 0.0  # Morris term weight, wall neighbour
     wall_av = 0.0 if prm.wall_av == WALL_AV_MIRROR else 1.0  # the mirror: mirror_wall_viscosity
-    q = momentum_factors(rho, p, sigma)  # 1/rho, p/rho^2, sigma/rho^2: xx, xy, yy
+    multi = prm.multiphase
+    pb = prm.p_background
+    q = momentum_factors(rho, p, sigma, multi)  # 1/rho, p/rho^2, sigma/rho^2: xx, xy, yy
     for i in nb.prange(n):
         if kind[i] != FLUID:
             dv_dt[i, 0] = 0.0
@@ -206,6 +254,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, hv, mu, g, 
         rhoi = rho[i]
         pi_, s00, s01, s11 = q[i, 1], q[i, 2], q[i, 3], q[i, 4]
         mui2 = 2.0 * mu[i] * q[i, 0]  # 2 mu_i / rho_i
+        vi = m[i] * q[i, 0]  # V_i = m_i / rho_i
         a0 = a1 = 0.0
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
@@ -219,16 +268,22 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, hv, mu, g, 
             vx = (vi0 - v[j, 0]) * d0 + (vi1 - v[j, 1]) * d1
             mu_ij = hij * min(vx, 0.0) * ire
             w_av = 1.0 if fluid_j else wall_av
-            s = -(pi_ + q[j, 1]) - w_av * (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (
-                0.5 * (rhoi + rho[j])
-            )
-            ws = on_fluid if fluid_j else 0.0
             wm = morris_fluid if fluid_j else morris_wall
+            if multi:  # Hu & Adams: -(V_i^2 + V_j^2) p~_ij / (m_i m_j), harmonic-mean viscosity
+                vj = m[j] * q[j, 0]
+                kij = (vi * vi + vj * vj) / (m[i] * m[j])
+                sp = -kij * ((rho[j] * pi_ + rhoi * q[j, 1]) / (rhoi + rho[j]) + pb)
+                cm = wm * (harmonic_viscosity(mu, i, j) if fluid_j else mui2 * rhoi) * 0.5 * kij
+            else:
+                sp = -(pi_ + q[j, 1])
+                cm = wm * mui2 * q[j, 0]
+            cm *= r2 * ire
+            s = sp - w_av * (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (0.5 * (rhoi + rho[j]))
+            ws = on_fluid if fluid_j else 0.0
             # (sigma_i/rho_i^2 + sigma_j/rho_j^2) . grad_i W_ij, and the Morris term
             S00 = s00 + q[j, 2]
             S01 = s01 + q[j, 3]
             S11 = s11 + q[j, 4]
-            cm = wm * mui2 * r2 * ire * q[j, 0]
             a0 += mf * (s * d0 + ws * (S00 * d0 + S01 * d1) + cm * (ui0 - v_visc[j, 0]))
             a1 += mf * (s * d1 + ws * (S01 * d0 + S11 * d1) + cm * (ui1 - v_visc[j, 1]))
         dv_dt[i, 0] = a0 + g[0]

@@ -17,6 +17,7 @@ from .physics import (
     VISC_NONE,
     VISC_STRESS,
     WALL_AV_MIRROR,
+    harmonic_viscosity,
     momentum_factors,
 )
 
@@ -32,7 +33,23 @@ def _separation(x, j, xi0, xi1, xi2):
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
 def velocity_gradient(
-    x, v, v_visc, m, rho, kind, nbr_start, nbr_j, hv, g, prm, tau, grad_v, sigma, drho_dt
+    x,
+    v,
+    v_visc,
+    m,
+    rho,
+    kind,
+    nbr_start,
+    nbr_j,
+    hv,
+    g,
+    prm,
+    tau,
+    phase,
+    ptab,
+    grad_v,
+    sigma,
+    drho_dt,
 ):
     """:func:`.physics2d.velocity_gradient` for ``dim = 3``."""
     h, kid, sigma_k, visc, mu, lam = prm.h, prm.kid, prm.sigma_k, prm.visc, prm.mu, prm.lam
@@ -44,6 +61,7 @@ def velocity_gradient(
     eta2 = 0.01 * h * h  # at uniform h (kernels.pair_eta2)
     stress = visc == VISC_STRESS
     levelled = tau.shape[0] > 0
+    multi = phase.shape[0] > 0
     for i in nb.prange(n):
         if levelled and tau[i] == 0.0:
             continue  # a particle between its kicks (time levels): nothing is written
@@ -52,6 +70,9 @@ def velocity_gradient(
             drho_dt[i] = 0.0
             continue
         fluid_i = 1.0 if is_fluid else 0.0
+        ph = phase[i] if multi else 0
+        hyd = ptab[ph, 0] if multi else hydro
+        dif = ptab[ph, 1] if multi else diffusion
         xi0, xi1, xi2 = x[i, 0], x[i, 1], x[i, 2]
         vi0, vi1, vi2 = v[i, 0], v[i, 1], v[i, 2]
         ui0, ui1, ui2 = v_visc[i, 0], v_visc[i, 1], v_visc[i, 2]
@@ -80,11 +101,11 @@ def velocity_gradient(
             g20 += u2 * w0
             g21 += u2 * w1
             g22 += u2 * w2
-            pair = fluid_i if kind[j] == FLUID else 0.0
-            drho = rho[j] - rhoi + hydro * (g[0] * d0 + g[1] * d1 + g[2] * d2)
+            pair = fluid_i if kind[j] == FLUID and (not multi or phase[j] == ph) else 0.0
+            drho = rho[j] - rhoi + hyd * (g[0] * d0 + g[1] * d1 + g[2] * d2)
             e2 = pair_eta2(eta2, hv, hij)
             dd -= (1.0 if hv is None else hij / h) * pair * 2.0 * drho * f * r2 / (r2 + e2) * vj
-        drho_dt[i] = -rhoi * div + diffusion * dd
+        drho_dt[i] = -rhoi * div + dif * dd
         grad_v[i, 0, 0] = g00
         grad_v[i, 0, 1] = g01
         grad_v[i, 0, 2] = g02
@@ -117,7 +138,11 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, hv, mu, g, 
     morris_fluid = 1.0 if visc == VISC_MORRIS else 0.0
     morris_wall = 1.0 if visc != VISC_NONE else 0.0
     wall_av = 0.0 if prm.wall_av == WALL_AV_MIRROR else 1.0  # the mirror: mirror_wall_viscosity
-    q = momentum_factors(rho, p, sigma)  # 1/rho, p/rho^2, sigma/rho^2: xx, xy, xz, yy, yz, zz
+    multi = prm.multiphase
+    pb = prm.p_background
+    q = momentum_factors(
+        rho, p, sigma, multi
+    )  # 1/rho, p/rho^2, sigma/rho^2: xx, xy, xz, yy, yz, zz
     for i in nb.prange(n):
         if kind[i] != FLUID:
             dv_dt[i, 0] = 0.0
@@ -131,6 +156,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, hv, mu, g, 
         pi_ = q[i, 1]
         s00, s01, s02, s11, s12, s22 = q[i, 2], q[i, 3], q[i, 4], q[i, 5], q[i, 6], q[i, 7]
         mui2 = 2.0 * mu[i] * q[i, 0]  # 2 mu_i / rho_i
+        vi = m[i] * q[i, 0]  # V_i = m_i / rho_i
         a0 = a1 = a2 = 0.0
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
@@ -143,11 +169,18 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, hv, mu, g, 
             vx = (vi0 - v[j, 0]) * d0 + (vi1 - v[j, 1]) * d1 + (vi2 - v[j, 2]) * d2
             mu_ij = hij * min(vx, 0.0) * ire
             w_av = 1.0 if fluid_j else wall_av
-            s = -(pi_ + q[j, 1]) - w_av * (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (
-                0.5 * (rhoi + rho[j])
-            )
-            ws = on_fluid if fluid_j else 0.0
             wm = morris_fluid if fluid_j else morris_wall
+            if multi:  # Hu & Adams: -(V_i^2 + V_j^2) p~_ij / (m_i m_j), harmonic-mean viscosity
+                vj = m[j] * q[j, 0]
+                kij = (vi * vi + vj * vj) / (m[i] * m[j])
+                sp = -kij * ((rho[j] * pi_ + rhoi * q[j, 1]) / (rhoi + rho[j]) + pb)
+                cm = wm * (harmonic_viscosity(mu, i, j) if fluid_j else mui2 * rhoi) * 0.5 * kij
+            else:
+                sp = -(pi_ + q[j, 1])
+                cm = wm * mui2 * q[j, 0]
+            cm *= r2 * ire
+            s = sp - w_av * (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (0.5 * (rhoi + rho[j]))
+            ws = on_fluid if fluid_j else 0.0
             S00 = s00 + q[j, 2]
             S01 = s01 + q[j, 3]
             S02 = s02 + q[j, 4]
@@ -157,7 +190,6 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, hv, mu, g, 
             t0 = S00 * d0 + S01 * d1 + S02 * d2
             t1 = S01 * d0 + S11 * d1 + S12 * d2
             t2 = S02 * d0 + S12 * d1 + S22 * d2
-            cm = wm * mui2 * r2 * ire * q[j, 0]
             a0 += mf * (s * d0 + ws * t0 + cm * (ui0 - v_visc[j, 0]))
             a1 += mf * (s * d1 + ws * t1 + cm * (ui1 - v_visc[j, 1]))
             a2 += mf * (s * d2 + ws * t2 + cm * (ui2 - v_visc[j, 2]))

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -43,14 +43,24 @@ def gravity(params) -> tuple:
     return tuple(g)
 
 
-def scheme_for(params, dx: float, u_ref: float, g: tuple | None = None) -> Scheme:
+def scheme_for(
+    params, dx: float, u_ref: float, g: tuple | None = None, phases: tuple = ()
+) -> Scheme:
     """The scheme the numerical parameters describe; ``g`` replaces gravity
-    as the body force."""
+    as the body force. ``phases`` (:class:`~smoothflow.phases.Phase`, c0 = 0:
+    the common sound speed) make a multiphase scheme: rho0 is phase 0's,
+    c0 the largest."""
+    c0 = sound_speed(params, u_ref)
+    phases = tuple(replace(ph, c0=ph.c0 or c0) for ph in phases)
+    if len(phases) == 1:  # one named material: the scheme's own constants
+        (ph,) = phases
+        params = replace(params, rho0=ph.rho0, mu=ph.mu, gamma=ph.gamma)
+        c0, phases = ph.c0, ()
     return Scheme(
         dim=params.dim,
         h=params.h_factor * dx,
-        c0=sound_speed(params, u_ref),
-        rho0=params.rho0,
+        c0=max(ph.c0 for ph in phases) if phases else c0,
+        rho0=phases[0].rho0 if phases else params.rho0,
         kernel=params.kernel,
         eos=params.eos,
         gamma=params.gamma,
@@ -73,17 +83,23 @@ def scheme_for(params, dx: float, u_ref: float, g: tuple | None = None) -> Schem
         h_slope=params.h_slope,
         rheology=params.rheology_model(),
         heat=params.heat_model(),
+        phases=phases,
+        p_background=params.p_background,
     )
 
 
-def density_from_pressure(scheme: Scheme, p: np.ndarray) -> np.ndarray:
-    """rho such that the scheme's EOS gives pressure ``p``."""
+def density_from_pressure(scheme: Scheme, p: np.ndarray, phase=None) -> np.ndarray:
+    """rho such that the scheme's EOS gives pressure ``p`` (that of each
+    particle's ``phase`` with several phases)."""
     from .._core.physics import eos_rho
     from ..scheme import EOS
 
-    return np.array(
-        [eos_rho(pk, EOS[scheme.eos], scheme.rho0, scheme.c0, scheme.gamma) for pk in p]
-    )
+    if phase is None or not scheme.multiphase:
+        return np.array(
+            [eos_rho(pk, EOS[scheme.eos], scheme.rho0, scheme.c0, scheme.gamma) for pk in p]
+        )
+    t = scheme.phase_table
+    return np.array([eos_rho(pk, EOS[scheme.eos], *t[k, :3]) for pk, k in zip(p, phase)])
 
 
 def hydrostatic_density(scheme: Scheme, y: np.ndarray, surface: float) -> np.ndarray:

@@ -36,6 +36,8 @@ class ViscousLimit(Term):
     def from_scheme(cls, scheme):
         if scheme.viscosity not in ("stress", "morris"):
             return None
+        if scheme.multiphase:  # the largest kinematic viscosity of the phases
+            return cls(float((scheme.phase_table[:, 3] / scheme.phase_table[:, 0]).max()), False)
         return cls(scheme.mu / scheme.rho0, scheme.variable_mu)
 
     def limits(self, model) -> dict[str, float]:

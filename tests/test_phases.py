@@ -1,0 +1,95 @@
+"""Several fluids in one run: the scene's materials, the start, a layered
+tank at rest (tier 2; the pair forms against the oracle are in
+test_physics)."""
+
+import numpy as np
+import pytest
+
+from smoothflow import scene
+from smoothflow.params import ConfigError
+
+#: water under air (density ratio 1000) in a closed 1 m box
+LAYERS = {
+    "name": "water under air",
+    "dim": 2,
+    "dx": 0.05,
+    "domain": {"lo": [-0.15, -0.15], "hi": [1.15, 1.15]},
+    "materials": {"water": {"rho0": 1000.0, "mu": 1e-3}, "air": {"rho0": 1.0, "mu": 1e-5}},
+    "material": {"viscosity": "morris"},
+    "run": {"end_time": 0.3, "output_interval": 0.0},
+    "fluid": [
+        {"box": {"lo": [0.0, 0.0], "hi": [1.0, 0.5]}, "phase": "water"},
+        {"box": {"lo": [0.0, 0.5], "hi": [1.0, 1.0]}, "phase": "air"},
+    ],
+    "wall": [
+        {"box": {"lo": [-0.15, -0.15], "hi": [1.15, 0.0]}},
+        {"box": {"lo": [-0.15, 1.0], "hi": [1.15, 1.15]}},
+        {"box": {"lo": [-0.15, 0.0], "hi": [0.0, 1.0]}},
+        {"box": {"lo": [1.0, 0.0], "hi": [1.15, 1.0]}},
+    ],
+}
+
+
+def _with(**changes) -> dict:
+    return {**LAYERS, **changes}
+
+
+@pytest.mark.parametrize(
+    "changes, named",
+    [
+        (
+            {"fluid": [{"box": {"lo": [0, 0], "hi": [1, 1]}, "phase": "oil"}]},
+            "fluid[0].phase = 'oil'",
+        ),
+        ({"fluid": [{"box": {"lo": [0, 0], "hi": [1, 1]}}]}, "fluid[0].phase = ''"),
+        ({"materials": {"water": {"rho0": -1.0}}}, "materials.water.rho0 = -1.0"),
+        ({"materials": {"water": {"density": 1.0}}}, "materials.water.density"),
+    ],
+)
+def test_materials_are_checked_naming_the_key(changes, named):
+    with pytest.raises(ConfigError) as exc:
+        scene.load(_with(**changes))
+    assert named in str(exc.value)
+
+
+def test_a_method_the_phases_do_not_know_is_refused_before_the_run():
+    with pytest.raises(ValueError, match="viscosity = 'stress': with several phases"):
+        scene.build(scene.load(_with(material={"viscosity": "stress"})))
+
+
+def test_phases_start_with_their_own_mass_and_the_weight_above_them():
+    """Each phase's particles carry its rho0 dx^2; the start is hydrostatic
+    through both layers: at the tank's floor rho_w g 0.5 m + rho_a g 0.5 m
+    less half a spacing of water, within the EOS's round-off."""
+    sim = scene.build(scene.load(LAYERS))
+    pa, dx = sim.particles, 0.05
+    f = pa.fluid
+    water, air = f & (pa.phase == 0), f & (pa.phase == 1)
+    assert water.sum() == air.sum() == 200
+    assert np.allclose(pa.m[water], 1000 * dx**2) and np.allclose(pa.m[air], dx**2)
+    bottom = water & (pa.x[:, 1] < dx)
+    sim.model.rates()
+    want = 9.81 * (1000 * (0.5 - dx / 2) + 1.0 * 0.5)
+    assert np.allclose(pa.p[bottom], want, rtol=1e-9)
+
+
+def test_water_under_air_stays_at_rest(tmp_path):
+    """Density ratio 1000, closed box, 0.3 s (about three periods of the
+    water layer's gravest sloshing mode would show any drift): the water's
+    pressure stays hydrostatic within 2 % of rho_w g H on average (the
+    single-phase tank's tolerance), the interface stays within dx / 2 of
+    y = 0.5 m and the phases do not mix (the water's highest particle stays
+    below the air's lowest), each phase's mass is exact."""
+    sim = scene.build(scene.load(LAYERS), out=tmp_path)
+    mass = [sim.particles.m[sim.particles.fluid & (sim.particles.phase == k)].sum() for k in (0, 1)]
+    sim.run()
+    pa, dx = sim.particles, 0.05
+    water, air = pa.fluid & (pa.phase == 0), pa.fluid & (pa.phase == 1)
+    y = pa.x[:, 1]
+    deep = water & (y < 0.4)
+    want = 1000 * 9.81 * (0.5 - y) + 9.81 * 0.5
+    assert np.abs(pa.p - want)[deep].mean() <= 0.02 * 1000 * 9.81 * 0.5
+    assert y[water].max() < y[air].min()
+    assert abs(y[water].max() - (0.5 - dx / 2)) <= dx / 2
+    assert abs(y[air].min() - (0.5 + dx / 2)) <= dx / 2
+    assert [pa.m[pa.fluid & (pa.phase == k)].sum() for k in (0, 1)] == mass
