@@ -93,3 +93,49 @@ def test_water_under_air_stays_at_rest(tmp_path):
     assert abs(y[water].max() - (0.5 - dx / 2)) <= dx / 2
     assert abs(y[air].min() - (0.5 + dx / 2)) <= dx / 2
     assert [pa.m[pa.fluid & (pa.phase == k)].sum() for k in (0, 1)] == mass
+
+
+def _drop(dx: float, R: float = 0.25) -> dict:
+    """A circle of radius R of one liquid in another of the same density,
+    a closed unit box, surface tension 1 N/m."""
+    pad = 3 * dx
+    return {
+        "name": "drop",
+        "dim": 2,
+        "dx": dx,
+        "u_ref": 2.0,
+        "gravity": [0.0, 0.0],
+        "domain": {"lo": [-pad, -pad], "hi": [1 + pad, 1 + pad]},
+        "materials": {"liquid": {"rho0": 1.0, "mu": 0.05}, "drop": {"rho0": 1.0, "mu": 0.05}},
+        "material": {"viscosity": "morris", "surface_tension": 1.0},
+        "fluid": [
+            {"box": {"lo": [0.0, 0.0], "hi": [1.0, 1.0]}, "phase": "liquid"},
+            {"circle": {"centre": [0.5, 0.5], "radius": R}, "phase": "drop"},
+        ],
+        "wall": [
+            {"box": {"lo": [-pad, -pad], "hi": [1 + pad, 0.0]}},
+            {"box": {"lo": [-pad, 1.0], "hi": [1 + pad, 1 + pad]}},
+            {"box": {"lo": [-pad, 0.0], "hi": [0.0, 1.0]}},
+            {"box": {"lo": [1.0, 0.0], "hi": [1 + pad, 1.0]}},
+        ],
+    }
+
+
+@pytest.mark.parametrize("dx", [0.025, 0.0125])
+def test_surface_force_on_a_circle_sums_to_its_perimeter_times_sigma_over_R(dx):
+    """On a lattice circle of radius R = 10 and 20 dx the continuum surface
+    force, summed over both phases, pulls inward with sigma / R times the
+    perimeter 2 pi R = 2 pi sigma, within 3 % (measured 1.0 and 1.5 %: the
+    lattice's staircase; the scalar normalisation of the curvature of Adami
+    et al. gave 15 % too much), with no net force (the circle's symmetry)."""
+    sim = scene.build(scene.load(_drop(dx)))
+    model = sim.model
+    model.rates()
+    (term,) = [t for t in model.terms if t.name == "surface_tension"]
+    model.work.dv_dt[:] = 0.0
+    term.accelerations(model)
+    pa, a = model.particles, model.work.dv_dt
+    r = pa.x - 0.5
+    inward = -(pa.m * (r * a).sum(1) / np.linalg.norm(r, axis=1).clip(1e-12))[pa.fluid].sum()
+    assert inward == pytest.approx(2 * np.pi * 1.0, rel=0.03)
+    assert np.abs((pa.m[:, None] * a).sum(0)).max() <= 1e-9 * inward

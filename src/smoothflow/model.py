@@ -35,7 +35,7 @@ from .timing import Stopwatch
 from .walls import Planes
 
 #: the hooks of :class:`~smoothflow.physics.term.Term` the model calls
-HOOKS = ("limits", "rates", "after_kick", "after_step")
+HOOKS = ("limits", "rates", "accelerations", "after_kick", "after_step")
 
 
 class Unstable(Exception):
@@ -217,6 +217,9 @@ class Model:
             self.scheme.acceleration(
                 pa, self.neighbours, self.period, self.work, self.clock, levels
             )
+            for term in self._hooks["accelerations"]:
+                with self.clock(term.name):
+                    term.accelerations(self)
             if scale is not None:
                 self.work.dv_level *= scale
             self.stats.rhs_evaluations += 1

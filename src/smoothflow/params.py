@@ -89,6 +89,13 @@ class MaterialParams:
     c0: float = param(
         0.0, "sound speed; 0 derives it from the expected maximum speed at Mach 0.1", "m/s", lo=0.0
     )
+    surface_tension: float = param(
+        0.0,
+        "surface tension sigma of every interface between phases and of free surfaces"
+        " (continuum surface force; 0: none)",
+        "N/m",
+        lo=0.0,
+    )
     rheology: str = param(
         "newtonian",
         "viscosity model: newtonian (mu), or mu(shear rate) of a generalised "

@@ -33,6 +33,7 @@ FIELDS = {
     "vorticity": ("1/s", "berlin", "coolwarm"),
     "temperature": ("K", "inferno", "inferno"),
     "level": ("", "viridis", "viridis"),
+    "phase": ("", "tab10", "tab10"),
 }
 FORMATS = ("mp4", "gif", "png")
 WALL_COLOUR = "0.82"
@@ -178,8 +179,8 @@ def field_values(fields: dict, attrs: dict, field: str) -> np.ndarray:
         return fields["rho"][fluid]
     if field == "temperature":
         return fields["T"][fluid]
-    if field == "level":
-        return fields["level"][fluid] if "level" in fields else np.zeros(fluid.sum())
+    if field in ("level", "phase"):
+        return fields[field][fluid] if field in fields else np.zeros(fluid.sum())
     domain = Domain(attrs["lo"], attrs["hi"], attrs["periodic"]) if "periodic" in attrs else None
     return vorticity(
         fields["x"][fluid],
@@ -199,7 +200,7 @@ def colour_limits(field: str, values: np.ndarray, rho0: float) -> tuple[float, f
     of temperature."""
     if values.size == 0:
         return 0.0, 1.0
-    if field in ("temperature", "level"):
+    if field in ("temperature", "level", "phase"):
         lo, hi = values.min(), values.max()
     elif field == "vorticity":
         half = np.percentile(np.abs(values), 99)

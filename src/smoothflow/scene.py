@@ -16,8 +16,14 @@ domain, so that no fluid particle overlaps a wall particle::
     hi = [2.1, 1.5]
     periodic = [false, false]      # a periodic axis must hold a whole number of dx
 
-    [material]                     # rho0, mu, lam, viscosity, eos, gamma, c0, rheology, heat, ...
-    mu = 1e-3
+    [material]                     # rho0, mu, lam, viscosity, eos, gamma, c0, rheology, heat,
+    mu = 1e-3                      # surface_tension, ...
+
+    [materials.water]              # optional: several fluids (phases), each its own table of
+    rho0 = 1000.0                  # rho0, mu, c0, gamma ([material]'s where not given; c0 = 0:
+    [materials.air]                # the common sound speed); the first is phase 0, whose rho0
+    rho0 = 1.0                     # the walls take; every [[fluid]] then names its phase
+    mu = 1.8e-5
 
     [method]                       # kernel, h_factor, alpha, diffusion, wall, cfl, xsph, ...
     alpha = 0.02
@@ -29,6 +35,8 @@ domain, so that no fluid particle overlaps a wall particle::
 
     [[fluid]]                      # box | circle (2D) | sphere (3D) | polygon (2D); optional velocity
     box = { lo = [0.0, 0.0], hi = [2.0, 0.5] }
+    phase = "water"                # with [materials.NAME]: which fluid (a later shape takes the
+                                   # lattice points it shares with an earlier one)
 
     [[wall]]                       # box | circle | sphere | polygon | polyline | plane; optional velocity
     polyline = { points = [[0, 1], [0, 0], [2, 0], [2, 1]] }    # a U-shaped container
@@ -79,6 +87,17 @@ With ``heat = "cleary_monaghan"`` in ``[material]`` (and its
 ``conductivity``, ``heat_capacity``, ``T0``, ``beta_T``, ``T_ref``), a
 fluid shape may set its own initial ``temperature`` and a wall shape the
 temperature it is held at.
+
+With ``[materials.NAME]`` tables the run has several phases
+(:mod:`smoothflow.phases`): each particle carries its phase's mass
+``rho0 dx^dim`` and equation of state, the start is hydrostatic through the
+layers above each point (the weight of every phase above it in its lattice
+column), and the method takes the forms that hold across density jumps;
+``viscosity = "morris"`` (or ``"none"``), Adami walls and Tait's equation of
+state go with it, and a confined flow wants a ``p_background`` in
+``[method]``. ``surface_tension`` in ``[material]`` adds the continuum
+surface force at every interface and free surface
+(:mod:`smoothflow.physics.tension`).
 
 A ``[[refine]]`` zone splits each lattice cell whose centre it holds
 into the ``2^(dim L)`` cells of spacing ``dx / 2^L`` (fluid and walls
@@ -647,6 +666,11 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
                     "needs heat = 'cleary_monaghan' in [material]",
                 )
     phases = _phases(check, data, params, shapes["fluid"])
+    if len(phases) > 1 and (refine or criteria):
+        check.problems.append(
+            "refine: [[refine]] zones and several [materials] do not go together yet (splits"
+            " and merges of particles of two phases)"
+        )
     measure = check.keys("measure", data.get("measure", {}), ("interval",))
     interval = (
         check.number("measure.interval", measure["interval"], positive=True)

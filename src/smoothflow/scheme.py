@@ -239,7 +239,6 @@ class Scheme:
             ("viscosity", self.viscosity, ("morris", "none")),
             ("wall", self.wall, ("adami",)),
             ("tension", self.tension, ("full",)),
-            ("shifting", self.shifting, ("none",)),
             ("rheology", self.rheology.model, ("newtonian",)),
             ("eos", self.eos, ("tait",)),
         ):

@@ -10,6 +10,7 @@ from .heat import Heat, HeatConduction
 from .moving_walls import MovingWalls
 from .refine import Refine
 from .shifting import Shifting
+from .tension import SurfaceTension
 from .term import Term
 from .viscosity import ImplicitViscosity, ViscousLimit
 from .xsph import XSPH
@@ -19,6 +20,7 @@ TERMS: tuple[type[Term], ...] = (
     ViscousLimit,
     ImplicitViscosity,
     HeatConduction,
+    SurfaceTension,
     MovingWalls,
     XSPH,
     Shifting,
@@ -54,6 +56,7 @@ __all__ = [
     "MovingWalls",
     "Refine",
     "Shifting",
+    "SurfaceTension",
     "ViscousLimit",
     "XSPH",
 ]

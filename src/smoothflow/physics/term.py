@@ -66,6 +66,11 @@ class Term:
         """Add this term's rates to ``model.work`` after the velocity-gradient
         pass (a new neighbour list and ``drho_dt`` have just been made)."""
 
+    def accelerations(self, model) -> None:
+        """Add this term's accelerations to ``model.work.dv_dt`` after the
+        momentum pass (a force that is not a pair term of the fused pass:
+        surface tension)."""
+
     def after_kick(self, model, dt: float, v_before: np.ndarray) -> None:
         """Act after each kick of ``dt`` (``v_before``: velocities before it);
         only with the kick-drift-kick integrator."""

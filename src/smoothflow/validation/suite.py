@@ -2326,6 +2326,134 @@ def buchner(quick: bool, out: Path) -> list[Metric]:
     return rows
 
 
+# ---------------------------------------------------------- static drop
+#: the drop's radius, surface tension, viscosity and background pressure;
+#: spacings and end time by ``quick`` (R / dx = 10 to 1 s; 10, 20, 40 to 2 s:
+#: the viscous time R^2 / nu is 1.25 s; at R/dx = 10 the jump at t = 1 s and
+#: 2 s agrees to 0.01 %)
+DROP_R, DROP_SIGMA, DROP_MU, DROP_PB = 0.25, 1.0, 0.05, 40.0
+DROP_RUN = {True: ((0.025,), 1.0), False: ((0.025, 0.0125, 0.00625), 2.0)}
+
+
+def drop_scene(dx: float, end: float) -> dict:
+    """A square of liquid (side sqrt(pi) R, the area of a circle of radius
+    R) in a liquid of the same density in a closed unit box, no gravity:
+    surface tension DROP_SIGMA, viscosity DROP_MU in both, c0 = 10 u_ref
+    with u_ref = 2 m/s (about the capillary speed sqrt(sigma / (rho R))),
+    the background pressure DROP_PB = 0.7 rho c0^2 / gamma."""
+    half, pad = DROP_R * np.sqrt(np.pi) / 2, 3 * dx
+
+    def box(lo, hi):
+        return {"box": {"lo": lo, "hi": hi}}
+
+    return {
+        "name": "static drop",
+        "dim": 2,
+        "dx": dx,
+        "u_ref": 2.0,
+        "gravity": [0.0, 0.0],
+        "domain": {"lo": [-pad, -pad], "hi": [1 + pad, 1 + pad]},
+        "materials": {
+            "liquid": {"rho0": 1.0, "mu": DROP_MU},
+            "drop": {"rho0": 1.0, "mu": DROP_MU},
+        },
+        "material": {"viscosity": "morris", "surface_tension": DROP_SIGMA},
+        "method": {"p_background": DROP_PB},
+        "run": {"end_time": end, "output_interval": 0.0},
+        "fluid": [
+            {**box([0.0, 0.0], [1.0, 1.0]), "phase": "liquid"},
+            {**box([0.5 - half, 0.5 - half], [0.5 + half, 0.5 + half]), "phase": "drop"},
+        ],
+        "wall": [
+            box([-pad, -pad], [1 + pad, 0.0]),
+            box([-pad, 1.0], [1 + pad, 1 + pad]),
+            box([-pad, 0.0], [0.0, 1.0]),
+            box([1.0, 0.0], [1 + pad, 1.0]),
+        ],
+    }
+
+
+def static_drop(quick: bool, out: Path) -> list[Metric]:
+    """A square drop relaxes into a circle under surface tension and comes
+    to rest (Morris 2000; Adami et al. 2010). Judged at the finest spacing:
+    the Laplace pressure jump p_in - p_out = sigma / R within 5 %, with R
+    the radius of the drop's area (its particles' volume) and the pressures
+    averaged over r < R / 2 and over the liquid beyond 1.5 R (away from the
+    walls). Reported: the largest spurious speed at the end, as a capillary
+    number mu u / sigma; the mass of each phase (particles carry their mass:
+    exact by construction); wall time."""
+    from .. import scene
+
+    rows, profiles, nan = [], {}, float("nan")
+    spacings, end = DROP_RUN[quick]
+    for dx in spacings:
+        sim = scene.build(scene.load(drop_scene(dx, end), _scene_sets()))
+        pa = sim.particles
+        mass = [float(pa.m[pa.fluid & (pa.phase == k)].sum()) for k in (0, 1)]
+        wall = _timed(sim)
+        pa = sim.particles
+        drop, liquid = pa.fluid & (pa.phase == 1), pa.fluid & (pa.phase == 0)
+        R = float(np.sqrt((pa.m[drop] / pa.rho[drop]).sum() / np.pi))
+        r = np.linalg.norm(pa.x - 0.5, axis=1)
+        far = liquid & (r > 1.5 * R) & (np.abs(pa.x - 0.5).max(1) < 0.5 - 3 * dx)
+        p_far = float(pa.p[far].mean())
+        jump = float(pa.p[drop & (r < 0.5 * R)].mean()) - p_far
+        err = abs(jump / (DROP_SIGMA / R) - 1)
+        judged = dx == spacings[-1]
+        resl = f"R/dx={DROP_R / dx:g}"
+        rows.append(
+            Metric(
+                "static_drop",
+                f"Laplace jump: sim {jump:.4g} Pa vs sigma/R = {DROP_SIGMA / R:.4g} Pa (relative error)",
+                err,
+                0.05 if judged else nan,
+                err <= 0.05 if judged else True,
+                resl,
+                wall,
+            )
+        )
+        u = float(np.linalg.norm(pa.v[pa.fluid], axis=1).max())
+        after = [float(pa.m[pa.fluid & (pa.phase == k)].sum()) for k in (0, 1)]
+        for text, value in (
+            (
+                "largest spurious speed at the end, capillary number mu u / sigma",
+                DROP_MU * u / DROP_SIGMA,
+            ),
+            (
+                "largest relative change of a phase's mass",
+                max(abs(b / a - 1) for a, b in zip(mass, after)),
+            ),
+        ):
+            rows.append(Metric("static_drop", text, value, nan, True, resl, wall))
+        band = np.abs(pa.x[:, 1] - 0.5) < dx
+        profiles[dx] = (pa.x[pa.fluid & band, 0], pa.p[pa.fluid & band], pa.x[drop], R, p_far)
+    plt = pyplot()
+    fig, (ax, ax_p) = plt.subplots(1, 2, figsize=(10, 4.5), dpi=110)
+    for dx, (xs, ps, *_) in profiles.items():
+        order = np.argsort(xs)
+        ax_p.plot(xs[order], ps[order], ".-", ms=3, lw=0.7, label=f"R/dx = {DROP_R / dx:g}")
+    dx, (_, _, xd, R, p_far) = spacings[-1], profiles[spacings[-1]]
+    ax.plot(xd[:, 0], xd[:, 1], ".", ms=2)
+    t = np.linspace(0, 2 * np.pi, 200)
+    ax.plot(0.5 + R * np.cos(t), 0.5 + R * np.sin(t), "k-", lw=0.8, label="circle of the same area")
+    ax.set(
+        aspect="equal",
+        xlim=(0, 1),
+        ylim=(0, 1),
+        title=f"drop at t = {end:g} s, R/dx = {DROP_R / dx:g}",
+    )
+    ax.legend(fontsize=7)
+    ax_p.axhline(
+        p_far + DROP_SIGMA / R, color="k", lw=0.8, ls="--", label="sigma / R above the liquid"
+    )
+    ax_p.set(xlabel="x [m] (y = 0.5 m)", ylabel="p [Pa]", title="pressure across the drop")
+    ax_p.legend(fontsize=7)
+    fig.tight_layout()
+    save_figure(fig, out / "static_drop.png")
+    plt.close(fig)
+    return rows
+
+
 # ------------------------------------------------------- SPHERIC Test 2
 #: the MARIN tank (x, y, z up) [m], the water block's lower x, its height,
 #: the box (lo, hi), and the pressure sensors on its face x = 0.8245 that
@@ -2641,6 +2769,7 @@ CASES = {
     "dam_break": dam_break,
     "buchner": buchner,
     "spheric_test2": spheric_test2,
+    "static_drop": static_drop,
     "cavity": cavity,
 }
 
