@@ -22,6 +22,9 @@ SLOW = {
     "spheric_test2": "a 3D dam break of 18k particles to t = 1 s: 176 s beside a test run; it fails 4 of its "
     "7 targets at the quick spacing (issue 17 open, docs/validation.md); its scene is tested "
     "in test_scene, its reference data in test_reference",
+    "rising_bubble": "4k particles to t = 3 s: 160 s alone on one core; its circularity "
+    "measure is tested in test_phases, its method (phases, surface tension) there and in "
+    "test_physics",
 }
 GUARDED = [c for c in suite.CASES if c not in SLOW]
 

@@ -2454,6 +2454,177 @@ def static_drop(quick: bool, out: Path) -> list[Metric]:
     return rows
 
 
+# ------------------------------------------------------- rising bubble
+#: Hysing et al. (2009), test case 1 (their TP2D group's values, reference
+#: README): (value, time) of the minimum circularity and of the largest rise
+#: velocity, the centroid's height at t = 3, and the issue's tolerances
+HYSING = {"circularity": (0.9013, 1.90), "rise velocity": (0.2417, 0.92), "centroid": (1.0813, 3.0)}
+HYSING_TOL = {"circularity": 0.05, "rise velocity": 0.03, "centroid": 0.02}
+#: spacings by ``quick`` (R / dx = 10; 10, 15, 20), background pressure, u_ref
+BUBBLE_DX = {True: (0.025,), False: (0.025, 1 / 60, 0.0125)}
+BUBBLE_PB, BUBBLE_UREF = 500.0, 1.0
+
+
+def bubble_scene(dx: float, end: float) -> dict:
+    """Hysing et al.'s test case 1: a bubble of radius 0.25 at (0.5, 0.5) in
+    a 1 x 2 box of liquid; rho 1000 / 100, mu 10 / 1, sigma 24.5, g 0.98.
+    Every wall free-slip (the benchmark's top and bottom are no-slip; the
+    slip condition is one for all walls here). The liquid's c0 = 10 u_ref, the bubble's sqrt(10) times that
+    (the same Tait stiffness rho0 c0^2 / gamma: at the common sound speed the
+    hydrostatic pressure squeezes the light bubble by 9 %)."""
+    pad = 3 * dx
+
+    def box(lo, hi):
+        return {"box": {"lo": lo, "hi": hi}}
+
+    c_liquid = 10 * BUBBLE_UREF
+    return {
+        "name": "rising bubble (Hysing et al. 2009, case 1)",
+        "dim": 2,
+        "dx": dx,
+        "u_ref": BUBBLE_UREF,
+        "up": "y",
+        "domain": {"lo": [-pad, -pad], "hi": [1 + pad, 2 + pad]},
+        "materials": {
+            "liquid": {"rho0": 1000.0, "mu": 10.0, "c0": c_liquid},
+            "bubble": {"rho0": 100.0, "mu": 1.0, "c0": c_liquid * np.sqrt(10.0)},
+        },
+        "material": {"viscosity": "morris", "surface_tension": 24.5},
+        "method": {"p_background": BUBBLE_PB, "slip": "free_slip"},
+        "run": {"end_time": end, "output_interval": 0.0, "g": 0.98},
+        "fluid": [
+            {**box([0, 0], [1, 2]), "phase": "liquid"},
+            {"circle": {"centre": [0.5, 0.5], "radius": 0.25}, "phase": "bubble"},
+        ],
+        "wall": [
+            box([-pad, -pad], [1 + pad, 0]),
+            box([-pad, 2], [1 + pad, 2 + pad]),
+            box([-pad, 0], [0, 2]),
+            box([1, 0], [1 + pad, 2]),
+        ],
+    }
+
+
+def interface_perimeter(x: np.ndarray, inside: np.ndarray, V: np.ndarray, dx: float) -> float:
+    """The length of the longest contour c = 1/2 of the Shepard-normalised
+    colour ``c = sum_j V_j 1[inside_j] W / sum_j V_j W`` (cubic spline, h =
+    1.5 dx, on a grid dx / 4) of 2D particles at ``x``: an interface's
+    perimeter. Measured on lattice particles inside a circle of radius 10
+    dx and an ellipse of semi-axes 12 and 8 dx: circularity 0.997 (exact 1)
+    and 0.970 (exact 0.970); with h = dx the contour follows the lattice's
+    staircase (0.974, 0.949), with h = 2 dx it rounds the shape (1.004)."""
+    h = 1.5 * dx
+    import contourpy
+    from scipy.spatial import cKDTree
+
+    from ..kernels import Kernel
+
+    W = Kernel("cubic", 2)
+    lo, hi = x[inside].min(0) - 3 * h, x[inside].max(0) + 3 * h
+    gx, gy = (np.arange(lo[d], hi[d], 0.25 * dx) for d in range(2))
+    X, Y = np.meshgrid(gx, gy)
+    pts = np.column_stack([X.ravel(), Y.ravel()])
+    pairs = cKDTree(pts).sparse_distance_matrix(cKDTree(x), W.kappa * h, output_type="coo_matrix")
+    w = W(pairs.data, h)[0] * V[pairs.col]
+    total = np.bincount(pairs.row, w, len(pts))
+    part = np.bincount(pairs.row, w * inside[pairs.col], len(pts))
+    c = np.where(total > 0, part / np.where(total > 0, total, 1.0), 0.0).reshape(X.shape)
+    lines = contourpy.contour_generator(X, Y, c).lines(0.5)
+    return max(
+        (float(np.linalg.norm(np.diff(ln, axis=0), axis=1).sum()) for ln in lines), default=0.0
+    )
+
+
+def rising_bubble(quick: bool, out: Path) -> list[Metric]:
+    """Hysing et al. (2009), test case 1 (:func:`bubble_scene`) to t = 3:
+    the bubble's centroid and mean rise velocity (volume-weighted over its
+    particles) every 0.01 s, its circularity (the perimeter of the circle of
+    its area over the perimeter of the c = 1/2 contour,
+    :func:`interface_perimeter`) every 0.05 s. Judged at the finest spacing
+    against the benchmark: the minimum circularity within 5 %, the largest
+    rise velocity within 3 %, the centroid's height at t = 3 within 2 %;
+    the times of the extremes and the coarser runs are reported."""
+    from .. import scene
+
+    rows, curves, nan = [], {}, float("nan")
+    spacings = BUBBLE_DX[quick]
+    for dx in spacings:
+        sim = scene.build(scene.load(bubble_scene(dx, 3.0), _scene_sets()))
+        samples = []
+
+        def sample(sim, samples=samples, dx=dx):
+            pa = sim.particles
+            b = pa.fluid & (pa.phase == 1)
+            V = pa.m / pa.rho
+            vb = V[b]
+            yc, vy = (vb * pa.x[b, 1]).sum() / vb.sum(), (vb * pa.v[b, 1]).sum() / vb.sum()
+            circ = nan
+            if len(samples) % 5 == 0:
+                f = pa.fluid
+                perimeter = interface_perimeter(pa.x[f], b[f], V[f], dx)
+                circ = 2 * np.sqrt(np.pi * vb.sum()) / perimeter if perimeter > 0 else nan
+            samples.append((sim.t, yc, vy, circ))
+
+        sim.add_callback(sample, 0.01, name="bubble")
+        wall = _timed(sim)
+        a = np.array(samples)
+        curves[dx] = a
+        judged = dx == spacings[-1]
+        ok = np.isfinite(a[:, 3])
+        k_c, k_v = np.flatnonzero(ok)[np.argmin(a[ok, 3])], int(np.argmax(a[:, 2]))
+        found = {
+            "circularity": (a[k_c, 3], a[k_c, 0]),
+            "rise velocity": (a[k_v, 2], a[k_v, 0]),
+            "centroid": (float(np.interp(3.0, a[:, 0], a[:, 1])), 3.0),
+        }
+        resl = f"R/dx={0.25 / dx:g}"
+        for key, (value, when) in found.items():
+            ref, t_ref = HYSING[key]
+            err = abs(value / ref - 1)
+            what = {"circularity": "minimum circularity", "rise velocity": "largest rise velocity"}
+            text = what.get(key, "centroid height at t = 3")
+            rows.append(
+                Metric(
+                    "rising_bubble",
+                    f"{text}: sim {value:.4g} at t = {when:.2f} vs {ref:.4g} at t = {t_ref:.2f} (relative error)",
+                    err,
+                    HYSING_TOL[key] if judged else nan,
+                    err <= HYSING_TOL[key] if judged else True,
+                    resl,
+                    wall,
+                )
+            )
+        rows.append(
+            Metric(
+                "rising_bubble", "particles (fluid + wall)", sim.particles.n, nan, True, resl, wall
+            )
+        )
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4), dpi=110)
+    for dx, a in curves.items():
+        ok = np.isfinite(a[:, 3])
+        for ax, col, sel in (
+            (axes[0], 1, slice(None)),
+            (axes[1], 2, slice(None)),
+            (axes[2], 3, ok),
+        ):
+            ax.plot(a[sel, 0], a[sel, col], lw=0.9, label=f"R/dx = {0.25 / dx:g}")
+    for ax, key, label in zip(
+        axes,
+        ("centroid", "rise velocity", "circularity"),
+        ("centroid y", "rise velocity", "circularity"),
+    ):
+        ref, t_ref = HYSING[key]
+        ax.plot([t_ref], [ref], "ko", mfc="none", label="Hysing et al. (TP2D)")
+        ax.set(xlabel="t", ylabel=label)
+        ax.legend(fontsize=7)
+    fig.suptitle("rising bubble, Hysing et al. (2009) test case 1")
+    fig.tight_layout()
+    save_figure(fig, out / "rising_bubble.png")
+    plt.close(fig)
+    return rows
+
+
 # ------------------------------------------------------- SPHERIC Test 2
 #: the MARIN tank (x, y, z up) [m], the water block's lower x, its height,
 #: the box (lo, hi), and the pressure sensors on its face x = 0.8245 that
@@ -2770,6 +2941,7 @@ CASES = {
     "buchner": buchner,
     "spheric_test2": spheric_test2,
     "static_drop": static_drop,
+    "rising_bubble": rising_bubble,
     "cavity": cavity,
 }
 
