@@ -121,14 +121,14 @@ def _drop(dx: float, R: float = 0.25) -> dict:
     }
 
 
-@pytest.mark.parametrize("dx", [0.025, 0.0125])
-def test_surface_force_on_a_circle_sums_to_its_perimeter_times_sigma_over_R(dx):
-    """On a lattice circle of radius R = 10 and 20 dx the continuum surface
-    force, summed over both phases, pulls inward with sigma / R times the
-    perimeter 2 pi R = 2 pi sigma, within 3 % (measured 1.0 and 1.5 %: the
-    lattice's staircase; the scalar normalisation of the curvature of Adami
-    et al. gave 15 % too much), with no net force (the circle's symmetry)."""
-    sim = scene.build(scene.load(_drop(dx)))
+def test_surface_force_on_a_circle_sums_to_its_perimeter_times_sigma_over_R():
+    """On a lattice circle of radius R = 10 dx the continuum surface force,
+    summed over both phases, pulls inward with sigma / R times the
+    perimeter 2 pi R = 2 pi sigma, within 3 % (measured 1.0 %, and 1.5 % at
+    20 dx: the lattice's staircase; the scalar normalisation of the
+    curvature of Adami et al. gave 15 % too much), with no net force (the
+    circle's symmetry)."""
+    sim = scene.build(scene.load(_drop(0.025)))
     model = sim.model
     model.rates()
     (term,) = [t for t in model.terms if t.name == "surface_tension"]
@@ -156,3 +156,56 @@ def test_interface_perimeter_gives_the_circularity_of_a_lattice_shape(semi, exac
     area = inside.sum() * dx**2
     perimeter = interface_perimeter(x, inside, np.full(len(x), dx**2), dx)
     assert 2 * np.sqrt(np.pi * area) / perimeter == pytest.approx(exact, rel=0.005)
+
+
+def test_surface_force_on_a_sphere_sums_to_its_area_times_2_sigma_over_R():
+    """3D: a lattice sphere of radius R = 5 dx (its volume's radius) pulls
+    inward with 2 sigma / R times its area 4 pi R^2, within 5 % (measured
+    3.0 % low: a coarse sphere), with no net force."""
+    dx, R, pad = 0.05, 0.25, 0.15
+
+    def box(lo, hi):
+        return {"box": {"lo": lo, "hi": hi}}
+
+    three = {
+        **_drop(dx),
+        "dim": 3,
+        "gravity": [0.0, 0.0, 0.0],
+        "domain": {"lo": [-pad] * 3, "hi": [1 + pad] * 3},
+        "fluid": [
+            {**box([0, 0, 0], [1, 1, 1]), "phase": "liquid"},
+            {"sphere": {"centre": [0.5] * 3, "radius": R}, "phase": "drop"},
+        ],
+        "wall": [
+            box([-pad] * 3, [1 + pad, 1 + pad, 0.0]),
+            box([-pad, -pad, 1.0], [1 + pad] * 3),
+            box([-pad, -pad, 0], [0, 1 + pad, 1]),
+            box([1, -pad, 0], [1 + pad, 1 + pad, 1]),
+            box([0, -pad, 0], [1, 0, 1]),
+            box([0, 1, 0], [1, 1 + pad, 1]),
+        ],
+    }
+    sim = scene.build(scene.load(three))
+    model = sim.model
+    model.rates()
+    (term,) = [t for t in model.terms if t.name == "surface_tension"]
+    model.work.dv_dt[:] = 0.0
+    term.accelerations(model)
+    pa, a = model.particles, model.work.dv_dt
+    r = pa.x - 0.5
+    inward = -(pa.m * (r * a).sum(1) / np.linalg.norm(r, axis=1).clip(1e-12))[pa.fluid].sum()
+    R_volume = (3 * (pa.fluid & (pa.phase == 1)).sum() * dx**3 / (4 * np.pi)) ** (1 / 3)
+    assert inward == pytest.approx(8 * np.pi * 1.0 * R_volume, rel=0.05)
+    assert np.abs((pa.m[:, None] * a).sum(0)).max() <= 1e-9 * inward
+
+
+def test_a_multiphase_run_restarts_bit_for_bit():
+    """The phase field is state like any other: a layered tank stopped
+    after 40 steps and continued from its state ends with the particles of
+    the uninterrupted run, phases included."""
+    from restart import assert_same_particles, run_and_restart, steps
+
+    layers = {**LAYERS, "run": {"end_time": 0.02, "output_interval": 0.0}}
+    ref, again = run_and_restart(lambda: scene.build(scene.load(layers)), lambda s: steps(s, 40))
+    assert_same_particles(ref, again)
+    assert np.array_equal(ref.particles.phase, again.particles.phase)

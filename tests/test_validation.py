@@ -19,8 +19,8 @@ SLOW = {
     "other tests; its parts are tested below",
     "taylor_green_3d": "16^3 particles to t = 1 and 0.1: 61 s beside the other runs; its "
     "spectral reference and its start are tested in test_analytic and test_cases",
-    "spheric_test2": "a 3D dam break of 18k particles to t = 1 s: 176 s beside a test run; it fails 4 of its "
-    "7 targets at the quick spacing (issue 17 open, docs/validation.md); its scene is tested "
+    "spheric_test2": "a 3D dam break of 18k particles to t = 1 s: 176 s beside a test run; it fails its "
+    "impact-time and first-peak targets (issue 17, docs/validation.md); its scene is tested "
     "in test_scene, its reference data in test_reference",
     "rising_bubble": "4k particles to t = 3 s: 160 s alone on one core; its circularity "
     "measure is tested in test_phases, its method (phases, surface tension) there and in "
