@@ -7,6 +7,8 @@ import pytest
 
 from smoothflow import scene
 from smoothflow.params import ConfigError
+from smoothflow.validation import suite
+from smoothflow.validation.suite import box
 
 #: water under air (density ratio 1000) in a closed 1 m box
 LAYERS = {
@@ -95,30 +97,30 @@ def test_water_under_air_stays_at_rest(tmp_path):
     assert [pa.m[pa.fluid & (pa.phase == k)].sum() for k in (0, 1)] == mass
 
 
-def _drop(dx: float, R: float = 0.25) -> dict:
-    """A circle of radius R of one liquid in another of the same density,
-    a closed unit box, surface tension 1 N/m."""
-    pad = 3 * dx
-    return {
-        "name": "drop",
-        "dim": 2,
-        "dx": dx,
-        "u_ref": 2.0,
-        "gravity": [0.0, 0.0],
-        "domain": {"lo": [-pad, -pad], "hi": [1 + pad, 1 + pad]},
-        "materials": {"liquid": {"rho0": 1.0, "mu": 0.05}, "drop": {"rho0": 1.0, "mu": 0.05}},
-        "material": {"viscosity": "morris", "surface_tension": 1.0},
-        "fluid": [
-            {"box": {"lo": [0.0, 0.0], "hi": [1.0, 1.0]}, "phase": "liquid"},
-            {"circle": {"centre": [0.5, 0.5], "radius": R}, "phase": "drop"},
-        ],
-        "wall": [
-            {"box": {"lo": [-pad, -pad], "hi": [1 + pad, 0.0]}},
-            {"box": {"lo": [-pad, 1.0], "hi": [1 + pad, 1 + pad]}},
-            {"box": {"lo": [-pad, 0.0], "hi": [0.0, 1.0]}},
-            {"box": {"lo": [1.0, 0.0], "hi": [1 + pad, 1.0]}},
-        ],
-    }
+def _drop(dx: float) -> dict:
+    """The static-drop scene with a circle of radius 0.25 instead of its
+    square."""
+    drop = suite.drop_scene(dx, 1.0)
+    drop["fluid"][1] = {"circle": {"centre": [0.5, 0.5], "radius": 0.25}, "phase": "drop"}
+    return drop
+
+
+def _inward_surface_force(data: dict) -> tuple[float, float, float]:
+    """The surface force on the scene's start, summed over the fluid:
+    inward (towards the box's centre), net, and the radius of the drop's
+    volume."""
+    sim = scene.build(scene.load(data))
+    model = sim.model
+    model.rates()
+    (term,) = [t for t in model.terms if t.name == "surface_tension"]
+    model.work.dv_dt[:] = 0.0
+    term.accelerations(model)
+    pa, a, dim = model.particles, model.work.dv_dt, data["dim"]
+    r = pa.x - 0.5
+    inward = -(pa.m * (r * a).sum(1) / np.linalg.norm(r, axis=1).clip(1e-12))[pa.fluid].sum()
+    volume = (pa.fluid & (pa.phase == 1)).sum() * data["dx"] ** dim
+    radius = np.sqrt(volume / np.pi) if dim == 2 else (3 * volume / (4 * np.pi)) ** (1 / 3)
+    return inward, np.abs((pa.m[:, None] * a).sum(0)).max(), radius
 
 
 def test_surface_force_on_a_circle_sums_to_its_perimeter_times_sigma_over_R():
@@ -128,17 +130,9 @@ def test_surface_force_on_a_circle_sums_to_its_perimeter_times_sigma_over_R():
     20 dx: the lattice's staircase; the scalar normalisation of the
     curvature of Adami et al. gave 15 % too much), with no net force (the
     circle's symmetry)."""
-    sim = scene.build(scene.load(_drop(0.025)))
-    model = sim.model
-    model.rates()
-    (term,) = [t for t in model.terms if t.name == "surface_tension"]
-    model.work.dv_dt[:] = 0.0
-    term.accelerations(model)
-    pa, a = model.particles, model.work.dv_dt
-    r = pa.x - 0.5
-    inward = -(pa.m * (r * a).sum(1) / np.linalg.norm(r, axis=1).clip(1e-12))[pa.fluid].sum()
+    inward, net, _ = _inward_surface_force(_drop(0.025))
     assert inward == pytest.approx(2 * np.pi * 1.0, rel=0.03)
-    assert np.abs((pa.m[:, None] * a).sum(0)).max() <= 1e-9 * inward
+    assert net <= 1e-9 * inward
 
 
 @pytest.mark.parametrize("semi, exact", [((0.25, 0.25), 1.0), ((0.3, 0.2), 0.97007)])
@@ -162,11 +156,7 @@ def test_surface_force_on_a_sphere_sums_to_its_area_times_2_sigma_over_R():
     """3D: a lattice sphere of radius R = 5 dx (its volume's radius) pulls
     inward with 2 sigma / R times its area 4 pi R^2, within 5 % (measured
     3.0 % low: a coarse sphere), with no net force."""
-    dx, R, pad = 0.05, 0.25, 0.15
-
-    def box(lo, hi):
-        return {"box": {"lo": lo, "hi": hi}}
-
+    dx, pad = 0.05, 0.15
     three = {
         **_drop(dx),
         "dim": 3,
@@ -174,7 +164,7 @@ def test_surface_force_on_a_sphere_sums_to_its_area_times_2_sigma_over_R():
         "domain": {"lo": [-pad] * 3, "hi": [1 + pad] * 3},
         "fluid": [
             {**box([0, 0, 0], [1, 1, 1]), "phase": "liquid"},
-            {"sphere": {"centre": [0.5] * 3, "radius": R}, "phase": "drop"},
+            {"sphere": {"centre": [0.5] * 3, "radius": 0.25}, "phase": "drop"},
         ],
         "wall": [
             box([-pad] * 3, [1 + pad, 1 + pad, 0.0]),
@@ -185,18 +175,9 @@ def test_surface_force_on_a_sphere_sums_to_its_area_times_2_sigma_over_R():
             box([0, 1, 0], [1, 1 + pad, 1]),
         ],
     }
-    sim = scene.build(scene.load(three))
-    model = sim.model
-    model.rates()
-    (term,) = [t for t in model.terms if t.name == "surface_tension"]
-    model.work.dv_dt[:] = 0.0
-    term.accelerations(model)
-    pa, a = model.particles, model.work.dv_dt
-    r = pa.x - 0.5
-    inward = -(pa.m * (r * a).sum(1) / np.linalg.norm(r, axis=1).clip(1e-12))[pa.fluid].sum()
-    R_volume = (3 * (pa.fluid & (pa.phase == 1)).sum() * dx**3 / (4 * np.pi)) ** (1 / 3)
-    assert inward == pytest.approx(8 * np.pi * 1.0 * R_volume, rel=0.05)
-    assert np.abs((pa.m[:, None] * a).sum(0)).max() <= 1e-9 * inward
+    inward, net, radius = _inward_surface_force(three)
+    assert inward == pytest.approx(8 * np.pi * 1.0 * radius, rel=0.05)
+    assert net <= 1e-9 * inward
 
 
 def test_a_multiphase_run_restarts_bit_for_bit():

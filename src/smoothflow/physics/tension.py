@@ -53,6 +53,15 @@ from .term import Term
 NORMAL_EPS = 0.1
 
 
+@nb.njit(cache=True, inline="always", fastmath=FAST)
+def _norm(a, i, dim):
+    """|a_i| of a row of an (N, dim) array."""
+    s = 0.0
+    for d in range(dim):
+        s += a[i, d] * a[i, d]
+    return np.sqrt(s)
+
+
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
 def colour_gradient(x, m, rho, kind, phase, nbr_start, nbr_j, h, hv, kid, sigma_k, n_c):
     """``n_i = - sum_j V_j grad_i W_ij`` over the neighbours j of particle
@@ -98,10 +107,7 @@ def surface_force(
     for i in nb.prange(n):
         if kind[i] != FLUID:
             continue
-        a = 0.0
-        for d in range(dim):
-            a += n_c[i, d] ** 2
-        a = np.sqrt(a)
+        a = _norm(n_c, i, dim)
         if a <= eps:
             continue
         G = np.zeros((dim, dim))
@@ -110,10 +116,7 @@ def surface_force(
             j = nbr_j[k]
             if kind[j] != FLUID:
                 continue
-            b = 0.0
-            for d in range(dim):
-                b += n_c[j, d] ** 2
-            b = np.sqrt(b)
+            b = _norm(n_c, j, dim)
             if b <= eps:
                 continue
             sign = -1.0 if multi and phase[j] != phase[i] else 1.0

@@ -105,6 +105,11 @@ def _scene_sets() -> list[str]:
     return [f"{k}={v}" for k, v in _method.items()]
 
 
+def box(lo, hi) -> dict:
+    """A scene's box shape table."""
+    return {"box": {"lo": lo, "hi": hi}}
+
+
 def _build(case: str, **kw):
     """The registered case with parameters ``kw``: (simulation, params)."""
     module, cls = RUN_CASES[case]
@@ -944,9 +949,6 @@ def _towed_tank(ppd: int, tank, travel: float, zones=(), time_levels: int = 0) -
     dx = D / ppd * 2**levels
     L, H, pad = tank[0] * D, tank[1] * D, 3 * dx
     x0, y0 = 2 * D, tank[1] * D / 2
-
-    def box(lo, hi):
-        return {"box": {"lo": lo, "hi": hi}}
 
     return {
         "dim": 2,
@@ -2343,9 +2345,6 @@ def drop_scene(dx: float, end: float) -> dict:
     the background pressure DROP_PB = 0.7 rho c0^2 / gamma."""
     half, pad = DROP_R * np.sqrt(np.pi) / 2, 3 * dx
 
-    def box(lo, hi):
-        return {"box": {"lo": lo, "hi": hi}}
-
     return {
         "name": "static drop",
         "dim": 2,
@@ -2473,9 +2472,6 @@ def bubble_scene(dx: float, end: float) -> dict:
     (the same Tait stiffness rho0 c0^2 / gamma: at the common sound speed the
     hydrostatic pressure squeezes the light bubble by 9 %)."""
     pad = 3 * dx
-
-    def box(lo, hi):
-        return {"box": {"lo": lo, "hi": hi}}
 
     c_liquid = 10 * BUBBLE_UREF
     return {
@@ -2645,9 +2641,6 @@ def spheric_scene(dx: float, end: float) -> dict:
     scheme, the density guard at 30 % (the default 10 % stops the run at
     dx = 0.04 in the splash behind the box, issue 17's trial)."""
     (L, W, H), (x0, h0), pad = SPHERIC_TANK, SPHERIC_WATER, 3 * dx
-
-    def box(lo, hi):
-        return {"box": {"lo": lo, "hi": hi}}
 
     return {
         "name": "SPHERIC Test 2",
