@@ -33,9 +33,6 @@ NO_CLOCK = Stopwatch()
 NO_T = np.zeros(0)
 #: the time levels passed to the core when every particle takes every step
 NO_TAU = np.zeros(0)
-#: the phases and per-phase diffusion constants passed to the core with one phase
-NO_PHASE = np.zeros(0, np.int8)
-NO_PTAB = np.zeros((0, 2))
 #: no body force (the time levels' extra pair terms)
 ZERO3 = np.zeros(3)
 
@@ -48,7 +45,7 @@ VISCOSITY = {
     "implicit": core.VISC_NONE,
     "none": core.VISC_NONE,
 }
-DIFFUSION = {"none": core.DIFF_NONE, "molteni": core.DIFF_MOLTENI, "fourtakas": core.DIFF_FOURTAKAS}
+DIFFUSION = ("none", "molteni", "fourtakas")
 WALLS = ("adami", "dynamic")
 #: what the artificial viscosity sees of a wall neighbour
 WALL_AV = {"auto": None, "wall_velocity": core.WALL_AV_VELOCITY, "mirror": core.WALL_AV_MIRROR}
@@ -264,10 +261,13 @@ class Scheme:
 
     @cached_property
     def diffusion_table(self) -> np.ndarray:
-        """Per phase: Fourtakas' hydrostatic factor ``rho0 / c0^2`` and the
-        diffusion coefficient ``delta h c0`` (the velocity-gradient pass's
-        ``ptab``)."""
-        rho0, c0 = self.phase_table[:, 0], self.phase_table[:, 1]
+        """Per phase (one row with one phase): Fourtakas' hydrostatic factor
+        ``rho0 / c0^2`` and the diffusion coefficient ``delta h c0`` (the
+        velocity-gradient pass's ``ptab``)."""
+        if self.multiphase:
+            rho0, c0 = self.phase_table[:, 0], self.phase_table[:, 1]
+        else:
+            rho0, c0 = np.array([self.rho0]), np.array([self.c0])
         fourtakas = self.diffusion == "fourtakas"
         on = self.diffusion != "none"
         return np.column_stack(
@@ -348,15 +348,11 @@ class Scheme:
             visc=int(VISCOSITY[self.viscosity]),
             mu=float(self.mu),
             lam=float(self.lam_value),
-            diff=int(DIFFUSION[self.diffusion]),
-            delta=float(self.delta),
             c0=float(self.c0),
-            rho0=float(self.rho0),
             alpha=float(self.alpha),
             beta=float(self.beta),
             wall_continuity=self.wall == "dynamic",
             wall_av=WALL_AV[self.wall_av_used],
-            multiphase=self.multiphase,
             p_background=float(self.p_background),
         )
 
@@ -441,6 +437,11 @@ class Scheme:
         else:
             work.v_visc[:] = pa.v if v is None else v
 
+    def _phase(self, pa: Particles, nbrs) -> np.ndarray | None:
+        """The phases of the rows a pair pass reads (images included), or
+        None with one phase (the passes are then compiled without one)."""
+        return nbrs.halo.extended(pa, "phase")[0] if self.multiphase else None
+
     @property
     def wall_eos(self) -> tuple[float, float, float]:
         """``rho0, c0, gamma`` of a wall particle's density from its pressure
@@ -496,11 +497,8 @@ class Scheme:
                 self.hydrostatic_g(period),
                 self.pair_params,
                 nbrs.halo.append("tau", tau) if tau.size else tau,
-                *(
-                    (nbrs.halo.extended(pa, "phase")[0], self.diffusion_table)
-                    if self.multiphase
-                    else (NO_PHASE, NO_PTAB)
-                ),
+                self._phase(pa, nbrs),
+                self.diffusion_table,
                 work.grad_v,
                 work.sigma,
                 work.drho_dt,
@@ -556,8 +554,23 @@ class Scheme:
         (:class:`~smoothflow.measure.Forces`)."""
         x, v, m, rho, p, kind = nbrs.halo.extended(pa, "x", "v", "m", "rho", "p", "kind")
         v_visc, sigma, mu = nbrs.halo.extended(work, "v_visc", "sigma", "mu")
+        phase = self._phase(pa, nbrs)
         PASSES[self.dim].momentum(
-            x, v, v_visc, m, rho, p, sigma, kind, *lists, nbrs.h, mu, g, self.pair_params, out
+            x,
+            v,
+            v_visc,
+            m,
+            rho,
+            p,
+            sigma,
+            kind,
+            phase,
+            *lists,
+            nbrs.h,
+            mu,
+            g,
+            self.pair_params,
+            out,
         )
         if self.tension == "bulk":
             kernel_args = self.pair_lists(nbrs)[2:]

@@ -51,15 +51,11 @@ class PairParams(NamedTuple):
     visc: int  # VISC_*
     mu: float  # dynamic viscosity of the stress form [Pa s]
     lam: float  # second viscosity [Pa s]
-    diff: int  # DIFF_*
-    delta: float  # density diffusion coefficient
     c0: float  # sound speed [m/s]
-    rho0: float  # reference density [kg/m^3]
     alpha: float  # Monaghan artificial viscosity
     beta: float
     wall_continuity: bool  # walls get a continuity rate (dynamic boundary particles)
     wall_av: int  # WALL_AV_*: what the artificial viscosity sees of a wall neighbour
-    multiphase: bool  # the pair forms of several phases (Colagrossi & Landrini 2003)
     p_background: float  # background pressure of the multiphase momentum form [Pa]
 
 
@@ -67,7 +63,6 @@ TAIT, LINEAR = 0, 1
 VISC_NONE, VISC_STRESS, VISC_MORRIS = 0, 1, 2
 NEWTONIAN, POWER_LAW, CROSS, CARREAU, BINGHAM, HERSCHEL_BULKLEY, MENDES_DUTRA = 0, 1, 2, 3, 4, 5, 6
 PAPANASTASIOU, CAP = 0, 1
-DIFF_NONE, DIFF_MOLTENI, DIFF_FOURTAKAS = 0, 1, 2
 WALL_AV_VELOCITY, WALL_AV_MIRROR = 0, 1
 
 
@@ -170,6 +165,46 @@ def momentum_factors(rho, p, sigma, multiphase):
                 q[i, c] = sigma[i, a, b] * ir2
                 c += 1
     return q
+
+
+@nb.njit(cache=True, inline="always")
+def phase_of(phase, i):
+    """Particle i's phase: 0 with ``phase`` None (one phase; numba then
+    compiles the one-phase passes without a phase array)."""
+    if phase is None:
+        return 0
+    return phase[i]
+
+
+@nb.njit(cache=True, inline="always")
+def same_phase(phase, k, j):
+    """Whether particle j is of phase k (always with ``phase`` None)."""
+    if phase is None:
+        return True
+    return phase[j] == k
+
+
+@nb.njit(cache=True, inline="always", fastmath=FAST)
+def pressure_pair(phase, m, rho, q, mu, i, j, fluid_j, p_b, v_i, mu2_i):
+    """The pair's pressure factor ``s`` (the pair term is ``m_j s grad_i
+    W_ij``) and its Morris factor (times ``u_ij r^2 / (r^2 + eta^2)``), from
+    the factors ``q`` of :func:`momentum_factors`, ``v_i = m_i / rho_i`` and
+    ``mu2_i = 2 mu_i / rho_i``. One phase (``phase`` None)::
+
+        s = -(p_i / rho_i^2 + p_j / rho_j^2),   2 mu_i / (rho_i rho_j)
+
+    several, Hu & Adams (2006) with the harmonic-mean viscosity::
+
+        s = -(V_i^2 + V_j^2) / (m_i m_j) ((rho_j p_i + rho_i p_j) / (rho_i + rho_j) + p_b)
+
+    and ``mu_ij (V_i^2 + V_j^2) / (m_i m_j)``."""
+    if phase is None:
+        return -(q[i, 1] + q[j, 1]), mu2_i * q[j, 0]
+    v_j = m[j] * q[j, 0]
+    k = (v_i * v_i + v_j * v_j) / (m[i] * m[j])
+    s = -k * ((rho[j] * q[i, 1] + rho[i] * q[j, 1]) / (rho[i] + rho[j]) + p_b)
+    visc = harmonic_viscosity(mu, i, j) if fluid_j else mu2_i * rho[i]
+    return s, 0.5 * k * visc
 
 
 @nb.njit(cache=True, inline="always", fastmath=FAST)

@@ -18,15 +18,15 @@ import numpy as np
 from ._fast import FAST
 from .kernels import kernel, pair_eta2, pair_h
 from .physics import (
-    DIFF_FOURTAKAS,
-    DIFF_NONE,
     FLUID,
     VISC_MORRIS,
     VISC_NONE,
     VISC_STRESS,
     WALL_AV_MIRROR,
-    harmonic_viscosity,
     momentum_factors,
+    phase_of,
+    pressure_pair,
+    same_phase,
 )
 
 
@@ -90,24 +90,22 @@ def velocity_gradient(
 
     The scalars come in ``prm``, a :class:`.physics.PairParams`; ``hv``
     are the per-particle smoothing lengths of a variable-resolution run (pairs
-    at h_ij, also in ``delta h_ij c0``), or None. With several phases,
-    ``phase`` is each row's phase and ``ptab[k] = (rho0_k / c0_k^2, delta h
-    c0_k)`` (Fourtakas' hydrostatic factor and the diffusion coefficient of
-    phase k): the density is diffused between particles of one phase only
-    (a density jump across an interface is no error); with one, both are
-    empty. The continuity sum ``rho_i sum_j V_j u_ij . grad W`` is the form
+    at h_ij, also in ``delta h_ij c0``), or None. ``ptab[k] = (rho0_k / c0_k^2,
+    delta h c0_k)`` are Fourtakas' hydrostatic factor and the diffusion
+    coefficient of phase k (one row with one phase); with several phases
+    ``phase`` is each row's phase and the density is diffused between
+    particles of one phase only (a density jump across an interface is no
+    error); with one it is None and numba compiles the pass without it
+    (:func:`.physics.phase_of`, :func:`.physics.same_phase`: a phase test per
+    pair cost 1.8 x in this pass, measured). The continuity sum ``rho_i sum_j V_j u_ij . grad W`` is the form
     that holds across a density jump (Colagrossi & Landrini 2003).
     """
     h, kid, sigma_k, visc, mu, lam = prm.h, prm.kid, prm.sigma_k, prm.visc, prm.mu, prm.lam
-    diff, delta, c0, rho0 = prm.diff, prm.delta, prm.c0, prm.rho0
     wall_continuity = prm.wall_continuity
     n = nbr_start.shape[0] - 1  # the owned rows (images follow them)
-    hydro = rho0 / (c0 * c0) if diff == DIFF_FOURTAKAS else 0.0
-    diffusion = delta * h * c0 if diff != DIFF_NONE else 0.0
     eta2 = 0.01 * h * h  # at uniform h (kernels.pair_eta2)
     stress = visc == VISC_STRESS
     levelled = tau.shape[0] > 0
-    multi = phase.shape[0] > 0
     for i in nb.prange(n):
         if levelled and tau[i] == 0.0:
             continue  # a particle between its kicks (time levels): nothing is written
@@ -116,9 +114,8 @@ def velocity_gradient(
             drho_dt[i] = 0.0
             continue
         fluid_i = 1.0 if is_fluid else 0.0
-        ph = phase[i] if multi else 0
-        hyd = ptab[ph, 0] if multi else hydro
-        dif = ptab[ph, 1] if multi else diffusion
+        ph = phase_of(phase, i)
+        hyd, dif = ptab[ph, 0], ptab[ph, 1]  # Fourtakas' rho0 / c0^2, delta h c0
         xi0, xi1 = x[i, 0], x[i, 1]
         vi0, vi1 = v[i, 0], v[i, 1]
         ui0, ui1 = v_visc[i, 0], v_visc[i, 1]
@@ -141,7 +138,7 @@ def velocity_gradient(
             g10 += u1 * w0
             g11 += u1 * w1
             # density diffusion over fluid-fluid pairs; Fourtakas: minus rho0 g . x_ji / c0^2
-            pair = fluid_i if kind[j] == FLUID and (not multi or phase[j] == ph) else 0.0
+            pair = fluid_i if kind[j] == FLUID and same_phase(phase, ph, j) else 0.0
             drho = rho[j] - rhoi + hyd * (g[0] * d0 + g[1] * d1)
             e2 = pair_eta2(eta2, hv, hij)
             dd -= (1.0 if hv is None else hij / h) * pair * 2.0 * drho * f * r2 / (r2 + e2) * vj
@@ -158,7 +155,7 @@ def velocity_gradient(
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, hv, mu, g, prm, dv_dt):
+def momentum(x, v, v_visc, m, rho, p, sigma, kind, phase, nbr_start, nbr_j, hv, mu, g, prm, dv_dt):
     """Acceleration of fluid particles, seed eq. (16) in symmetric form::
 
         du_i/dt = - sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad_i W_ij
@@ -200,7 +197,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, hv, mu, g, 
     :func:`.physics.wall_pairs_without_tension` then takes the negative
     pressures out of the fluid-wall pairs.
 
-    With several phases (``prm.multiphase``) the pressure term takes the
+    With several phases (``phase`` not None) the pressure term takes the
     form of Hu & Adams (2006), with the volumes ``V = m / rho`` of the
     continuity equation and the inter-particle pressure weighted by the
     other particle's density::
@@ -240,9 +237,9 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, hv, mu, g, 
     morris_fluid = 1.0 if visc == VISC_MORRIS else 0.0  # Morris term weight, fluid neighbour
     morris_wall = 1.0 if visc != VISC_NONE else 0.0  # Morris term weight, wall neighbour
     wall_av = 0.0 if prm.wall_av == WALL_AV_MIRROR else 1.0  # the mirror: mirror_wall_viscosity
-    multi = prm.multiphase
-    pb = prm.p_background
-    q = momentum_factors(rho, p, sigma, multi)  # 1/rho, p/rho^2, sigma/rho^2: xx, xy, yy
+    q = momentum_factors(
+        rho, p, sigma, phase is not None
+    )  # 1/rho, p/rho^2, sigma/rho^2: xx, xy, yy
     for i in nb.prange(n):
         if kind[i] != FLUID:
             dv_dt[i, 0] = 0.0
@@ -252,7 +249,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, hv, mu, g, 
         vi0, vi1 = v[i, 0], v[i, 1]
         ui0, ui1 = v_visc[i, 0], v_visc[i, 1]
         rhoi = rho[i]
-        pi_, s00, s01, s11 = q[i, 1], q[i, 2], q[i, 3], q[i, 4]
+        s00, s01, s11 = q[i, 2], q[i, 3], q[i, 4]
         mui2 = 2.0 * mu[i] * q[i, 0]  # 2 mu_i / rho_i
         vi = m[i] * q[i, 0]  # V_i = m_i / rho_i
         a0 = a1 = 0.0
@@ -269,15 +266,8 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, hv, mu, g, 
             mu_ij = hij * min(vx, 0.0) * ire
             w_av = 1.0 if fluid_j else wall_av
             wm = morris_fluid if fluid_j else morris_wall
-            if multi:  # Hu & Adams: -(V_i^2 + V_j^2) p~_ij / (m_i m_j), harmonic-mean viscosity
-                vj = m[j] * q[j, 0]
-                kij = (vi * vi + vj * vj) / (m[i] * m[j])
-                sp = -kij * ((rho[j] * pi_ + rhoi * q[j, 1]) / (rhoi + rho[j]) + pb)
-                cm = wm * (harmonic_viscosity(mu, i, j) if fluid_j else mui2 * rhoi) * 0.5 * kij
-            else:
-                sp = -(pi_ + q[j, 1])
-                cm = wm * mui2 * q[j, 0]
-            cm *= r2 * ire
+            sp, cm = pressure_pair(phase, m, rho, q, mu, i, j, fluid_j, prm.p_background, vi, mui2)
+            cm *= wm * r2 * ire
             s = sp - w_av * (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (0.5 * (rhoi + rho[j]))
             ws = on_fluid if fluid_j else 0.0
             # (sigma_i/rho_i^2 + sigma_j/rho_j^2) . grad_i W_ij, and the Morris term

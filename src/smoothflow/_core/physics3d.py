@@ -10,15 +10,15 @@ import numpy as np
 from ._fast import FAST
 from .kernels import kernel, pair_eta2, pair_h
 from .physics import (
-    DIFF_FOURTAKAS,
-    DIFF_NONE,
     FLUID,
     VISC_MORRIS,
     VISC_NONE,
     VISC_STRESS,
     WALL_AV_MIRROR,
-    harmonic_viscosity,
     momentum_factors,
+    phase_of,
+    pressure_pair,
+    same_phase,
 )
 
 
@@ -53,15 +53,11 @@ def velocity_gradient(
 ):
     """:func:`.physics2d.velocity_gradient` for ``dim = 3``."""
     h, kid, sigma_k, visc, mu, lam = prm.h, prm.kid, prm.sigma_k, prm.visc, prm.mu, prm.lam
-    diff, delta, c0, rho0 = prm.diff, prm.delta, prm.c0, prm.rho0
     wall_continuity = prm.wall_continuity
     n = nbr_start.shape[0] - 1  # the owned rows (images follow them)
-    hydro = rho0 / (c0 * c0) if diff == DIFF_FOURTAKAS else 0.0
-    diffusion = delta * h * c0 if diff != DIFF_NONE else 0.0
     eta2 = 0.01 * h * h  # at uniform h (kernels.pair_eta2)
     stress = visc == VISC_STRESS
     levelled = tau.shape[0] > 0
-    multi = phase.shape[0] > 0
     for i in nb.prange(n):
         if levelled and tau[i] == 0.0:
             continue  # a particle between its kicks (time levels): nothing is written
@@ -70,9 +66,8 @@ def velocity_gradient(
             drho_dt[i] = 0.0
             continue
         fluid_i = 1.0 if is_fluid else 0.0
-        ph = phase[i] if multi else 0
-        hyd = ptab[ph, 0] if multi else hydro
-        dif = ptab[ph, 1] if multi else diffusion
+        ph = phase_of(phase, i)
+        hyd, dif = ptab[ph, 0], ptab[ph, 1]  # Fourtakas' rho0 / c0^2, delta h c0
         xi0, xi1, xi2 = x[i, 0], x[i, 1], x[i, 2]
         vi0, vi1, vi2 = v[i, 0], v[i, 1], v[i, 2]
         ui0, ui1, ui2 = v_visc[i, 0], v_visc[i, 1], v_visc[i, 2]
@@ -101,7 +96,7 @@ def velocity_gradient(
             g20 += u2 * w0
             g21 += u2 * w1
             g22 += u2 * w2
-            pair = fluid_i if kind[j] == FLUID and (not multi or phase[j] == ph) else 0.0
+            pair = fluid_i if kind[j] == FLUID and same_phase(phase, ph, j) else 0.0
             drho = rho[j] - rhoi + hyd * (g[0] * d0 + g[1] * d1 + g[2] * d2)
             e2 = pair_eta2(eta2, hv, hij)
             dd -= (1.0 if hv is None else hij / h) * pair * 2.0 * drho * f * r2 / (r2 + e2) * vj
@@ -126,7 +121,7 @@ def velocity_gradient(
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, hv, mu, g, prm, dv_dt):
+def momentum(x, v, v_visc, m, rho, p, sigma, kind, phase, nbr_start, nbr_j, hv, mu, g, prm, dv_dt):
     """:func:`.physics2d.momentum` for ``dim = 3`` (term choices as in
     :func:`.physics2d.momentum`).
     """
@@ -138,11 +133,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, hv, mu, g, 
     morris_fluid = 1.0 if visc == VISC_MORRIS else 0.0
     morris_wall = 1.0 if visc != VISC_NONE else 0.0
     wall_av = 0.0 if prm.wall_av == WALL_AV_MIRROR else 1.0  # the mirror: mirror_wall_viscosity
-    multi = prm.multiphase
-    pb = prm.p_background
-    q = momentum_factors(
-        rho, p, sigma, multi
-    )  # 1/rho, p/rho^2, sigma/rho^2: xx, xy, xz, yy, yz, zz
+    q = momentum_factors(rho, p, sigma, phase is not None)  # 1/rho, p/rho^2, sigma/rho^2: xx, ...
     for i in nb.prange(n):
         if kind[i] != FLUID:
             dv_dt[i, 0] = 0.0
@@ -153,7 +144,6 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, hv, mu, g, 
         vi0, vi1, vi2 = v[i, 0], v[i, 1], v[i, 2]
         ui0, ui1, ui2 = v_visc[i, 0], v_visc[i, 1], v_visc[i, 2]
         rhoi = rho[i]
-        pi_ = q[i, 1]
         s00, s01, s02, s11, s12, s22 = q[i, 2], q[i, 3], q[i, 4], q[i, 5], q[i, 6], q[i, 7]
         mui2 = 2.0 * mu[i] * q[i, 0]  # 2 mu_i / rho_i
         vi = m[i] * q[i, 0]  # V_i = m_i / rho_i
@@ -170,15 +160,8 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, nbr_start, nbr_j, hv, mu, g, 
             mu_ij = hij * min(vx, 0.0) * ire
             w_av = 1.0 if fluid_j else wall_av
             wm = morris_fluid if fluid_j else morris_wall
-            if multi:  # Hu & Adams: -(V_i^2 + V_j^2) p~_ij / (m_i m_j), harmonic-mean viscosity
-                vj = m[j] * q[j, 0]
-                kij = (vi * vi + vj * vj) / (m[i] * m[j])
-                sp = -kij * ((rho[j] * pi_ + rhoi * q[j, 1]) / (rhoi + rho[j]) + pb)
-                cm = wm * (harmonic_viscosity(mu, i, j) if fluid_j else mui2 * rhoi) * 0.5 * kij
-            else:
-                sp = -(pi_ + q[j, 1])
-                cm = wm * mui2 * q[j, 0]
-            cm *= r2 * ire
+            sp, cm = pressure_pair(phase, m, rho, q, mu, i, j, fluid_j, prm.p_background, vi, mui2)
+            cm *= wm * r2 * ire
             s = sp - w_av * (-alpha * c0 * mu_ij + beta * mu_ij * mu_ij) / (0.5 * (rhoi + rho[j]))
             ws = on_fluid if fluid_j else 0.0
             S00 = s00 + q[j, 2]
