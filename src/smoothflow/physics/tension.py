@@ -140,7 +140,9 @@ def surface_force(
 class SurfaceTension(Term):
     """``surface_tension = sigma`` [N/m] (> 0): the continuum surface force
     at every interface between phases and at free surfaces (module
-    docstring), after the momentum pass of each evaluation, and the
+    docstring; validated between phases, the static drop; at a free surface
+    the force on a circle is 14 % low at R = 10 dx and 9 % high at 20 dx,
+    not validated yet), after the momentum pass of each evaluation, and the
     capillary limit of the time step (Brackbill et al. 1992)::
 
         dt <= sqrt(rho_min h^3 / (2 pi sigma))
