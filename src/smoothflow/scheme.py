@@ -268,11 +268,8 @@ class Scheme:
             rho0, c0 = self.phase_table[:, 0], self.phase_table[:, 1]
         else:
             rho0, c0 = np.array([self.rho0]), np.array([self.c0])
-        fourtakas = self.diffusion == "fourtakas"
-        on = self.diffusion != "none"
-        return np.column_stack(
-            [rho0 / c0**2 if fourtakas else 0.0 * c0, self.delta * self.h * c0 if on else 0.0 * c0]
-        )
+        fourtakas, on = self.diffusion == "fourtakas", self.diffusion != "none"
+        return np.column_stack([fourtakas * rho0 / c0**2, on * self.delta * self.h * c0])
 
     def reference_density(self, pa: Particles) -> np.ndarray | float:
         """Each particle's rho0 (its phase's), or the scheme's one."""
@@ -437,7 +434,7 @@ class Scheme:
         else:
             work.v_visc[:] = pa.v if v is None else v
 
-    def _phase(self, pa: Particles, nbrs) -> np.ndarray | None:
+    def phase_rows(self, pa: Particles, nbrs) -> np.ndarray | None:
         """The phases of the rows a pair pass reads (images included), or
         None with one phase (the passes are then compiled without one)."""
         return nbrs.halo.extended(pa, "phase")[0] if self.multiphase else None
@@ -497,7 +494,7 @@ class Scheme:
                 self.hydrostatic_g(period),
                 self.pair_params,
                 nbrs.halo.append("tau", tau) if tau.size else tau,
-                self._phase(pa, nbrs),
+                self.phase_rows(pa, nbrs),
                 self.diffusion_table,
                 work.grad_v,
                 work.sigma,
@@ -554,7 +551,7 @@ class Scheme:
         (:class:`~smoothflow.measure.Forces`)."""
         x, v, m, rho, p, kind = nbrs.halo.extended(pa, "x", "v", "m", "rho", "p", "kind")
         v_visc, sigma, mu = nbrs.halo.extended(work, "v_visc", "sigma", "mu")
-        phase = self._phase(pa, nbrs)
+        phase = self.phase_rows(pa, nbrs)
         PASSES[self.dim].momentum(
             x,
             v,

@@ -82,20 +82,24 @@ def mesh_3d(x: np.ndarray, dx: float, rho0: float = 1000.0):
     return poly
 
 
-def colour_field(x: np.ndarray, points: np.ndarray, dx: float) -> np.ndarray:
-    """c(p) = sum_j V_j W(p - x_j, h), V_j = dx^2, cubic spline with h =
-    SMOOTHING dx / 2, at ``points`` (M, 2) from particles at ``x`` (N, 2)."""
+def colour_field(
+    x: np.ndarray, points: np.ndarray, dx: float, V=None, h: float | None = None
+) -> np.ndarray:
+    """c(p) = sum_j V_j W(p - x_j, h), cubic spline, at ``points`` (M, 2)
+    from particles at ``x`` (N, 2) with volumes ``V`` (default dx^2) and
+    smoothing length ``h`` (default SMOOTHING dx / 2)."""
     from scipy.spatial import cKDTree
 
     from .kernels import Kernel
 
     kernel = Kernel("cubic", 2)
-    h = 0.5 * SMOOTHING * dx
+    h = 0.5 * SMOOTHING * dx if h is None else h
     pairs = cKDTree(points).sparse_distance_matrix(
         cKDTree(x), kernel.kappa * h, output_type="coo_matrix"
     )
     w, _ = kernel(pairs.data, h)
-    return np.bincount(pairs.row, weights=w * dx**2, minlength=len(points))
+    V = dx**2 if V is None else np.asarray(V)[pairs.col]
+    return np.bincount(pairs.row, weights=w * V, minlength=len(points))
 
 
 def lines_2d(x: np.ndarray, dx: float):

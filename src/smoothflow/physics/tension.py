@@ -43,7 +43,7 @@ import numpy as np
 
 from .._core._fast import FAST
 from .._core.kernels import kernel, pair_h
-from .._core.physics import FLUID, separation
+from .._core.physics import FLUID, phase_of, same_phase, separation
 from .term import Term
 
 #: the colour gradient, times h, from which a particle has an interface
@@ -67,15 +67,15 @@ def colour_gradient(x, m, rho, kind, phase, nbr_start, nbr_j, h, hv, kid, sigma_
     """``n_i = - sum_j V_j grad_i W_ij`` over the neighbours j of particle
     i's own phase and the walls (``V = m / rho``): the gradient of the
     colour ``1 - c_i`` that is 0 in i's phase and 1 elsewhere (in another
-    phase, in the void); zero on wall rows. ``phase`` empty: one phase."""
+    phase, in the void); zero on wall rows. ``phase`` None: one phase."""
     n, dim = nbr_start.shape[0] - 1, x.shape[1]
-    multi = phase.shape[0] > 0
     for i in nb.prange(n):
         s0 = s1 = s2 = 0.0
         if kind[i] == FLUID:
+            ph = phase_of(phase, i)
             for k in range(nbr_start[i], nbr_start[i + 1]):
                 j = nbr_j[k]
-                if multi and kind[j] == FLUID and phase[j] != phase[i]:
+                if kind[j] == FLUID and not same_phase(phase, ph, j):
                     continue
                 d0, d1, d2, r2 = separation(x, i, j)
                 _, f = kernel(np.sqrt(r2), pair_h(h, hv, i, j), kid, dim, sigma_k)
@@ -103,7 +103,6 @@ def surface_force(
     normalisation ``dim tr G / tr M`` of Adami et al. (2010) then weighs
     the tangential curvature dim times)."""
     n, dim = nbr_start.shape[0] - 1, x.shape[1]
-    multi = phase.shape[0] > 0
     for i in nb.prange(n):
         if kind[i] != FLUID:
             continue
@@ -119,7 +118,7 @@ def surface_force(
             b = _norm(n_c, j, dim)
             if b <= eps:
                 continue
-            sign = -1.0 if multi and phase[j] != phase[i] else 1.0
+            sign = 1.0 if same_phase(phase, phase_of(phase, i), j) else -1.0
             d0, d1, d2, r2 = separation(x, i, j)
             _, f = kernel(np.sqrt(r2), pair_h(h, hv, i, j), kid, dim, sigma_k)
             g = (d0, d1, d2)
@@ -174,7 +173,7 @@ class SurfaceTension(Term):
         if self.n_c is None or self.n_c.shape != pa.x.shape:
             self.n_c = np.zeros_like(pa.x)
         x, m, rho, kind = model.extended(pa, "x", "m", "rho", "kind")
-        phase = model.extended(pa, "phase")[0] if sc.multiphase else np.zeros(0, np.int8)
+        phase = sc.phase_rows(pa, model.neighbours)
         lists = model.pair_lists()
         colour_gradient(x, m, rho, kind, phase, *lists, self.n_c)
         n_c = model.neighbours.halo.append("n_colour", self.n_c)

@@ -2458,6 +2458,11 @@ def static_drop(quick: bool, out: Path) -> list[Metric]:
 #: README): (value, time) of the minimum circularity and of the largest rise
 #: velocity, the centroid's height at t = 3, and the issue's tolerances
 HYSING = {"circularity": (0.9013, 1.90), "rise velocity": (0.2417, 0.92), "centroid": (1.0813, 3.0)}
+HYSING_LABEL = {
+    "circularity": "minimum circularity",
+    "rise velocity": "largest rise velocity",
+    "centroid": "centroid height at t = 3",
+}
 HYSING_TOL = {"circularity": 0.05, "rise velocity": 0.03, "centroid": 0.02}
 #: spacings by ``quick`` (R / dx = 10; 10, 15, 20), background pressure, u_ref
 BUBBLE_DX = {True: (0.025,), False: (0.025, 1 / 60, 0.0125)}
@@ -2511,19 +2516,15 @@ def interface_perimeter(x: np.ndarray, inside: np.ndarray, V: np.ndarray, dx: fl
     staircase (0.974, 0.949), with h = 2 dx it rounds the shape (1.004)."""
     h = 1.5 * dx
     import contourpy
-    from scipy.spatial import cKDTree
 
-    from ..kernels import Kernel
+    from ..surface import colour_field
 
-    W = Kernel("cubic", 2)
     lo, hi = x[inside].min(0) - 3 * h, x[inside].max(0) + 3 * h
     gx, gy = (np.arange(lo[d], hi[d], 0.25 * dx) for d in range(2))
     X, Y = np.meshgrid(gx, gy)
     pts = np.column_stack([X.ravel(), Y.ravel()])
-    pairs = cKDTree(pts).sparse_distance_matrix(cKDTree(x), W.kappa * h, output_type="coo_matrix")
-    w = W(pairs.data, h)[0] * V[pairs.col]
-    total = np.bincount(pairs.row, w, len(pts))
-    part = np.bincount(pairs.row, w * inside[pairs.col], len(pts))
+    total = colour_field(x, pts, dx, V, h)
+    part = colour_field(x[inside], pts, dx, V[inside], h)
     c = np.where(total > 0, part / np.where(total > 0, total, 1.0), 0.0).reshape(X.shape)
     lines = contourpy.contour_generator(X, Y, c).lines(0.5)
     return max(
@@ -2577,12 +2578,10 @@ def rising_bubble(quick: bool, out: Path) -> list[Metric]:
         for key, (value, when) in found.items():
             ref, t_ref = HYSING[key]
             err = abs(value / ref - 1)
-            what = {"circularity": "minimum circularity", "rise velocity": "largest rise velocity"}
-            text = what.get(key, "centroid height at t = 3")
             rows.append(
                 Metric(
                     "rising_bubble",
-                    f"{text}: sim {value:.4g} at t = {when:.2f} vs {ref:.4g} at t = {t_ref:.2f} (relative error)",
+                    f"{HYSING_LABEL[key]}: sim {value:.4g} at t = {when:.2f} vs {ref:.4g} at t = {t_ref:.2f} (relative error)",
                     err,
                     HYSING_TOL[key] if judged else nan,
                     err <= HYSING_TOL[key] if judged else True,
