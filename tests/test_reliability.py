@@ -234,6 +234,11 @@ def test_interrupt_then_restart_is_bit_identical(tmp_path, sig):
     resume; ``--restart`` then ends with every output equal to an
     uninterrupted run's."""
     ref, cut = tmp_path / "ref", tmp_path / "cut"
+    # numba's freshly compiled parallel fastmath code and the same code loaded
+    # from its cache differ in the last bits (measured: the density rate, 1e-16
+    # relative): a short run first puts every kernel these runs call in the cache
+    warm = [a if a != "end_time=0.6" else "end_time=0.005" for a in SMALL]
+    subprocess.run(_cli(*warm, out=tmp_path / "warm"), check=True, capture_output=True)
     subprocess.run(_cli(*SMALL, out=ref), check=True, capture_output=True)
     proc = subprocess.Popen(
         _cli(*SMALL, out=cut), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
