@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 
 from smoothflow import scene
+from smoothflow.guard import BlowUp
 from smoothflow.params import ConfigError
 from smoothflow.validation import suite
+from smoothflow.validation.analytic import layered_couette
 from smoothflow.validation.suite import box
 
 #: water under air (density ratio 1000) in a closed 1 m box
@@ -46,6 +48,9 @@ def _with(**changes) -> dict:
         ({"fluid": [{"box": {"lo": [0, 0], "hi": [1, 1]}}]}, "fluid[0].phase = ''"),
         ({"materials": {"water": {"rho0": -1.0}}}, "materials.water.rho0 = -1.0"),
         ({"materials": {"water": {"density": 1.0}}}, "materials.water.density"),
+        ({"materials": {"water": {"rheology": "bingham"}}}, "materials.water: K = 0.0"),
+        ({"materials": {"water": {"tau0": -1.0}}}, "materials.water: tau0 = -1.0"),
+        ({"materials": {"water": {"rheology": "mud"}}}, "materials.water: rheology = 'mud'"),
     ],
 )
 def test_materials_are_checked_naming_the_key(changes, named):
@@ -190,3 +195,107 @@ def test_a_multiphase_run_restarts_bit_for_bit():
     ref, again = run_and_restart(lambda: scene.build(scene.load(layers)), lambda s: steps(s, 40))
     assert_same_particles(ref, again)
     assert np.array_equal(ref.particles.phase, again.particles.phase)
+
+
+#: two layers sheared between a wall at rest (y = 0) and one moving at V (y = 1)
+COUETTE_V, COUETTE_END = 1.0, 1.0
+
+
+def _couette(lower: dict, dx: float = 0.1) -> dict:
+    pad, w = 3 * dx, 10 * dx  # periodic along x, 10 columns
+    return {
+        "name": "two-layer Couette",
+        "dim": 2,
+        "dx": dx,
+        "u_ref": COUETTE_V,
+        "gravity": [0.0, 0.0],
+        "domain": {"lo": [0.0, -pad], "hi": [w, 1.0 + pad], "periodic": [True, False]},
+        "materials": {"lower": {"rho0": 1.0, **lower}, "upper": {"rho0": 1.0, "mu": 0.5}},
+        "material": {"viscosity": "morris"},
+        "run": {"end_time": COUETTE_END, "output_interval": 0.0},
+        "fluid": [
+            {**box([0.0, 0.0], [w, 0.5]), "phase": "lower"},
+            {**box([0.0, 0.5], [w, 1.0]), "phase": "upper"},
+        ],
+        "wall": [
+            box([0.0, -pad], [w, 0.0]),
+            {**box([0.0, 1.0], [w, 1.0 + pad]), "velocity": [COUETTE_V, 0.0]},
+        ],
+    }
+
+
+BINGHAM = {"rheology": "bingham", "K": 1.0, "tau0": 0.2, "m_reg": 100.0, "mu_max": 4.0}
+
+
+@pytest.mark.parametrize(
+    "lower", [{"mu": 2.0}, BINGHAM], ids=["newtonian 4:1", "bingham under newtonian"]
+)
+def test_two_layer_couette_matches_the_piecewise_linear_profile(lower):
+    """Each phase's own viscosity model, across the interface by the harmonic
+    mean: the steady profile of two layers (Newtonian mu 2 under 0.5, or a
+    Bingham plastic, mu_p 1 and tau0 0.2, under the same) is the analytic
+    one (:func:`.analytic.layered_couette`: interface speed 0.2 V or
+    0.267 V). At 10 layers (dx = 0.1) within 1 % of V: measured 0.20 % and
+    0.53 % at 1 s, the same at 2 s (steady), 0.10 % and 0.30 % at 20 layers
+    (the harmonic mean across the interface row is first order in dx)."""
+    sim = scene.build(scene.load(_couette(lower)))
+    phase = sim.scheme.phases[0]
+    sim.run()
+    pa = sim.particles
+    y, u = pa.x[pa.fluid, 1], pa.v[pa.fluid, 0]
+    exact, _ = layered_couette(
+        y, COUETTE_V, [(0.5, phase.rheology if lower is BINGHAM else 2.0), (0.5, 0.5)]
+    )
+    assert np.abs(u - exact).max() < 0.01 * COUETTE_V
+
+
+def _rates(data: dict):
+    """``id -> (dv_dt, drho_dt)`` of the fluid rows at the scene's start, and
+    the particles."""
+    sim = scene.build(scene.load(data))
+    sim.model.rates()
+    pa, work = sim.particles, sim.model.work
+    rows = zip(pa.id, work.dv_dt.copy(), work.drho_dt.copy(), pa.fluid)
+    return {i: (a, r) for i, a, r, f in rows if f}, pa
+
+
+def _stirred(water_v, air_v, **changes) -> dict:
+    water, air = LAYERS["fluid"]
+    return {
+        **LAYERS,
+        "fluid": [{**water, "velocity": water_v}, {**air, "velocity": air_v}],
+        **changes,
+    }
+
+
+@pytest.mark.parametrize("ratio, felt", [(100.0, False), (0.0, True)])
+def test_a_heavy_phase_leaves_a_light_one_out_of_its_continuity_from_the_one_way_ratio(ratio, felt):
+    """With ``one_way_ratio = 100`` the water (1000 x the air's density)
+    leaves the air out of its continuity sum: the density rates of the water
+    away from the walls (whose ghost velocities average the air's too) are
+    bit for bit the same whatever the air's velocity, while the air's
+    change with the water's; the water's accelerations still feel the air.
+    Two-way (ratio 0) the water's first rows' density rates feel the air."""
+    method = {"method": {"one_way_ratio": ratio}}
+    base, pa = _rates(_stirred([0.3, -0.2], [-0.5, 0.4], **method))
+    air_moved, _ = _rates(_stirred([0.3, -0.2], [0.6, 0.1], **method))
+    water_moved, _ = _rates(_stirred([-0.1, 0.2], [-0.5, 0.4], **method))
+    x, y = pa.x[:, 0], pa.x[:, 1]
+    inner = (np.abs(x - 0.5) < 0.2) & (y > 0.25)  # beyond the walls' support (3 h = 0.195 m)
+    water = [i for i, k, f, c in zip(pa.id, pa.phase, pa.fluid, inner) if f and c and k == 0]
+    air = [i for i, k, f, c in zip(pa.id, pa.phase, pa.fluid, inner) if f and c and k == 1]
+    assert all(base[i][1] == air_moved[i][1] for i in water) != felt
+    assert not all(np.array_equal(base[i][0], air_moved[i][0]) for i in water)
+    assert not all(base[i][1] == water_moved[i][1] for i in air)
+
+
+def test_a_phase_s_own_guard_density_judges_its_particles():
+    """``guard_density`` in ``[materials.air]`` replaces the run's for the air:
+    a bound no particle can meet stops the run at once, naming the phase
+    (the water's bound, the run's 10 %, is met)."""
+    tight = {"rho0": 1.0, "mu": 1e-5, "guard_density": 1e-12}
+    run = {"end_time": 0.005, "output_interval": 0.0}
+    sim = scene.build(scene.load(_with(materials={**LAYERS["materials"], "air": tight}, run=run)))
+    with pytest.raises(BlowUp, match="> 1e-12 \\(phase 'air'\\)"):
+        sim.run()
+    assert sim.scheme.phases[1].guard_density == 1e-12

@@ -25,6 +25,10 @@ SLOW = {
     "rising_bubble": "4k particles to t = 3 s: 160 s alone on one core; its circularity "
     "measure is tested in test_phases, its method (phases, surface tension) there and in "
     "test_physics",
+    "rayleigh_taylor": "5.4k particles to t = 5: 67 s on one core beside another run; it "
+    "judges nothing (no digitised reference); its method is tested in test_phases",
+    "air_water_dam_break": "7.2k particles to t = 0.8 s and the single-phase run: 45 s alone "
+    "on 2 cores; its one-way continuity and per-phase guard are tested in test_phases",
 }
 GUARDED = [c for c in suite.CASES if c not in SLOW]
 

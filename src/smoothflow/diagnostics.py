@@ -9,10 +9,11 @@ from .kernels import Kernel
 from .particles import FLUID
 
 
-def front_position(pa, nbrs, min_neighbours: int = 3) -> float:
-    """Largest x of fluid particles with at least ``min_neighbours`` fluid
+def front_position(pa, nbrs, min_neighbours: int = 3, liquid=None) -> float:
+    """Largest x of the liquid's particles (default: the fluid's; a mask
+    with several phases) with at least ``min_neighbours`` liquid
     neighbours, so that isolated droplets ahead of the front do not count."""
-    fluid = pa.kind == FLUID
+    fluid = pa.kind == FLUID if liquid is None else liquid
     counts = np.diff(np.concatenate([[0], np.cumsum(fluid[nbrs.nbr_j])])[nbrs.nbr_start])
     attached = fluid & (counts >= min_neighbours)
     return float(pa.x[attached, 0].max()) if attached.any() else float("nan")

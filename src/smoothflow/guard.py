@@ -70,7 +70,8 @@ class Guard:
     density : float
         Largest allowed ``|rho / rho0 - 1|`` over the fluid (with the
         scheme's ``tension = bulk``, expansions in the bulk only: the
-        free-surface particles then carry no pressure).
+        free-surface particles then carry no pressure); a phase's own
+        ``guard_density`` replaces it for its particles.
     energy_jump : float
         Largest allowed kinetic-energy gain in one step, as a fraction of
         ``max(E_k, E_ref)`` with ``E_ref = M (c0 / 10)^2 / 2``, the energy of
@@ -89,20 +90,26 @@ class Guard:
         ``err`` is ``max |rho/rho0 - 1|`` and ``ke``, ``ke_before`` the kinetic
         energy now and one step before."""
         pa = sim.particles
-        if self.density > 0 and err > self.density:
+        limits = [ph.guard_density or self.density for ph in sim.scheme.phases]
+        if self.density > 0 and err > min([self.density, *limits]):
             e = sim.model.extremes_rows[:, 2]
-            where = (
-                " (expansion in the bulk only: tension = bulk)"
-                if sim.scheme.tension == "bulk"
-                else ""
-            )
-            raise sim.blow_up(
-                "density",
-                f"|rho/rho0 - 1| = {err:.3g} > {self.density:g}{where}",
-                pa.fluid & (e > self.density),
-                e,
-                "|rho/rho0 - 1|",
-            )
+            limit = np.array(limits)[pa.phase] if limits else self.density
+            over = pa.fluid & (e > limit)
+            if over.any():
+                worst = int(np.argmax(np.where(over, e, -1.0)))
+                bound = np.broadcast_to(limit, e.shape)[worst]
+                where = " (expansion in the bulk only: tension = bulk)" * (
+                    sim.scheme.tension == "bulk"
+                )
+                if limits:
+                    where = f" (phase {sim.scheme.phases[pa.phase[worst]].name!r})"
+                raise sim.blow_up(
+                    "density",
+                    f"|rho/rho0 - 1| = {e[worst]:.3g} > {bound:g}{where}",
+                    over,
+                    e,
+                    "|rho/rho0 - 1|",
+                )
         gain = ke - ke_before
         if self.energy_jump <= 0 or sim.step_count == 0 or gain <= self.energy_jump * ke_before:
             return

@@ -244,6 +244,13 @@ class MethodParams:
         "Pa",
         lo=0.0,
     )
+    one_way_ratio: float = param(
+        0.0,
+        "density ratio from which a heavy phase leaves a light one out of its continuity sum"
+        " (its density then evolves as at a free surface; both still feel each other's"
+        " pressure; 0: none does)",
+        lo=0.0,
+    )
     wall_layers: int = param(3, "layers of wall particles", lo=1, hi=8)
     restitution: float = param(
         0.0, "restitution coefficient of particle-wall collisions", lo=0.0, hi=1.0

@@ -10,6 +10,11 @@ with an optional background pressure ``p_b``, density diffusion between
 particles of the same phase only, and the harmonic mean of the viscosities
 across an interface (Hu & Adams 2006).
 
+Each phase has its own viscosity model (:class:`~smoothflow.rheology.Rheology`:
+Newtonian, or a generalised Newtonian fluid such as a Bingham plastic): its
+particles' viscosity comes from their own shear rate, and the Morris term
+takes the pair's harmonic mean, so a Bingham drop can fall through water.
+
 The equation of state of phase k is Tait's (seed eq. 14) with its own
 constants, ``p = rho0_k c0_k^2 / gamma_k ((rho / rho0_k)^gamma_k - 1)``. All
 phases take the same sound speed unless a phase sets its own (as in the
@@ -29,6 +34,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .rheology import Rheology
+
 
 @dataclass(frozen=True)
 class Phase:
@@ -45,7 +52,14 @@ class Phase:
     gamma : float
         Tait exponent.
     mu : float
-        Dynamic viscosity [Pa s].
+        Dynamic viscosity [Pa s] (with a non-Newtonian ``rheology``: a floor
+        of the viscous time-step limit, as the scheme's ``mu``).
+    rheology : Rheology
+        Its viscosity model (default Newtonian, ``mu``).
+    guard_density : float
+        The largest ``|rho / rho0 - 1|`` the blow-up guard allows its
+        particles (0: the run's ``guard_density``): a light phase that a
+        heavy one squeezes may be given more room.
     """
 
     name: str
@@ -53,6 +67,8 @@ class Phase:
     c0: float
     gamma: float = 7.0
     mu: float = 1e-3
+    rheology: Rheology = Rheology()
+    guard_density: float = 0.0
 
     def problems(self) -> list[str]:
         """What is wrong with it (empty: nothing)."""
@@ -61,9 +77,15 @@ class Phase:
             ("c0", self.c0 >= 0.0, ">= 0"),
             ("gamma", self.gamma >= 1.0, ">= 1"),
             ("mu", self.mu >= 0.0, ">= 0"),
+            ("guard_density", self.guard_density >= 0.0, ">= 0"),
         )
         return [
             f"materials.{self.name}.{key} = {getattr(self, key)!r}; allowed: {allowed}"
             for key, ok, allowed in checks
             if not ok
-        ]
+        ] + [f"materials.{self.name}: {q}" for q in self.rheology.problems()]
+
+    @property
+    def variable_mu(self) -> bool:
+        """Whether its viscosity depends on the shear rate."""
+        return self.rheology.model != "newtonian"

@@ -20,10 +20,10 @@ domain, so that no fluid particle overlaps a wall particle::
     mu = 1e-3                      # surface_tension, ...
 
     [materials.water]              # optional: several fluids (phases), each its own table of
-    rho0 = 1000.0                  # rho0, mu, c0, gamma ([material]'s where not given; c0 = 0:
-    [materials.air]                # the common sound speed); the first is phase 0, whose rho0
-    rho0 = 1.0                     # the walls take; every [[fluid]] then names its phase
-    mu = 1.8e-5
+    rho0 = 1000.0                  # rho0, mu, c0, gamma, guard_density and rheology keys (rheology,
+    [materials.air]                # K, tau0, ...; [material]'s where not given; c0 = 0: the common
+    rho0 = 1.0                     # sound speed); the first is phase 0, whose rho0 the walls take;
+    mu = 1.8e-5                    # every [[fluid]] then names its phase
 
     [method]                       # kernel, h_factor, alpha, diffusion, wall, cfl, xsph, ...
     alpha = 0.02
@@ -131,7 +131,7 @@ from .cases.common import density_from_pressure, scheme_for, simulation_for
 from .domain import Domain
 from .geometry import lattice, refine
 from .measure import Forces, Gauges, Probes
-from .params import TABLES, ConfigError, NumericsParams, make, table_of
+from .params import TABLES, ConfigError, MaterialParams, NumericsParams, make, table_of
 from .particles import FLUID, WALL, Particles
 from .phases import Phase
 from .refinement import Vorticity, Zone, graded_h, relax
@@ -430,8 +430,37 @@ def _shape(
     return Shape(kind, spec, velocity, moving is True, temperature, name, phase)
 
 
-#: the keys of a ``[materials.NAME]`` table (a phase's own constants)
-PHASE_KEYS = ("rho0", "mu", "c0", "gamma")
+#: the viscosity-model keys of ``[material]`` that a ``[materials.NAME]`` table may set too
+RHEOLOGY_KEYS = (
+    "rheology",
+    "K",
+    "n_index",
+    "mu0",
+    "jump_number",
+    "mu_inf",
+    "tau0",
+    "m_reg",
+    "lambda_t",
+    "mu_max",
+    "regularisation",
+)
+#: the number keys of a ``[materials.NAME]`` table, its own constants (then its rheology's)
+PHASE_NUMBERS = ("rho0", "mu", "c0", "gamma", "guard_density")
+PHASE_KEYS = (*PHASE_NUMBERS, *RHEOLOGY_KEYS)
+
+
+def _phase_rheology(check: _Check, key: str, t: dict, params):
+    """A phase's viscosity model: ``[material]``'s, with the keys its table
+    gives instead (checked as ``[material]``'s are); None if one is wrong."""
+    given = {k: t[k] for k in RHEOLOGY_KEYS if k in t}
+    if not given:
+        return params.rheology_model()
+    try:
+        own = make(MaterialParams, {**{k: getattr(params, k) for k in RHEOLOGY_KEYS}, **given})
+    except ConfigError as exc:
+        check.problems += [f"{key}: {p}" for p in exc.problems]
+        return None
+    return own.rheology_model()
 
 
 def _phases(check: _Check, data: dict, params, fluid: list) -> tuple[Phase, ...]:
@@ -450,8 +479,11 @@ def _phases(check: _Check, data: dict, params, fluid: list) -> tuple[Phase, ...]
             check.bad(key, t, "expected a table of " + ", ".join(PHASE_KEYS))
             continue
         check.keys(key, t, PHASE_KEYS)
-        values = {k: check.number(f"{key}.{k}", t[k]) for k in PHASE_KEYS if k in t}
+        values = {k: check.number(f"{key}.{k}", t[k]) for k in PHASE_NUMBERS if k in t}
         if params is None or None in values.values():
+            continue
+        rheology = _phase_rheology(check, key, t, params)
+        if rheology is None:
             continue
         ph = Phase(
             name,
@@ -459,6 +491,8 @@ def _phases(check: _Check, data: dict, params, fluid: list) -> tuple[Phase, ...]
             values.get("c0", params.c0),
             values.get("gamma", params.gamma),
             values.get("mu", params.mu),
+            rheology,
+            values.get("guard_density", 0.0),
         )
         check.problems += ph.problems()
         phases.append(ph)

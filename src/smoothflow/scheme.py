@@ -156,6 +156,9 @@ class Scheme:
         the largest (the time step's), ``mu`` unused. Empty: one fluid.
     p_background : float
         Background pressure of the multiphase momentum form [Pa].
+    one_way_ratio : float
+        With phases: a phase at least this many times denser than another
+        leaves it out of its continuity sum (:attr:`coupling`); 0: none does.
     """
 
     dim: int
@@ -186,6 +189,7 @@ class Scheme:
     heat: Heat | None = None
     phases: tuple[Phase, ...] = ()
     p_background: float = 0.0
+    one_way_ratio: float = 0.0
 
     def __post_init__(self):
         for key, value, allowed in (
@@ -209,7 +213,11 @@ class Scheme:
         problems = self.rheology.problems()
         if problems:
             raise ValueError("; ".join(problems))
-        if self.variable_mu and self.viscosity not in ("stress", "implicit"):
+        if (
+            self.variable_mu
+            and not self.multiphase
+            and self.viscosity not in ("stress", "implicit")
+        ):
             what = (
                 f"rheology {self.rheology.model!r}"
                 if self.rheology.model != "newtonian"
@@ -236,13 +244,20 @@ class Scheme:
             ("viscosity", self.viscosity, ("morris", "none")),
             ("wall", self.wall, ("adami",)),
             ("tension", self.tension, ("full",)),
-            ("rheology", self.rheology.model, ("newtonian",)),
+            ("rheology (each phase has its own)", self.rheology.model, ("newtonian",)),
             ("eos", self.eos, ("tait",)),
         ):
             if value not in allowed:
                 problems.append(
                     f"{key} = {value!r}: with several phases allowed {', '.join(allowed)}"
                 )
+        if self.heat is not None and self.heat.beta_T != 0.0:
+            problems.append(
+                f"beta_T = {self.heat.beta_T!r}: a temperature-dependent viscosity and several "
+                "phases do not go together yet; allowed: 0"
+            )
+        if not self.one_way_ratio >= 0.0:
+            problems.append(f"one_way_ratio = {self.one_way_ratio!r}; allowed: >= 0")
         if not self.p_background >= 0.0:
             problems.append(f"p_background = {self.p_background!r}; allowed: >= 0")
         if problems:
@@ -263,13 +278,38 @@ class Scheme:
     def diffusion_table(self) -> np.ndarray:
         """Per phase (one row with one phase): Fourtakas' hydrostatic factor
         ``rho0 / c0^2`` and the diffusion coefficient ``delta h c0`` (the
-        velocity-gradient pass's ``ptab``)."""
+        first columns of :attr:`pass_table`)."""
         if self.multiphase:
             rho0, c0 = self.phase_table[:, 0], self.phase_table[:, 1]
         else:
             rho0, c0 = np.array([self.rho0]), np.array([self.c0])
         fourtakas, on = self.diffusion == "fourtakas", self.diffusion != "none"
         return np.column_stack([fourtakas * rho0 / c0**2, on * self.delta * self.h * c0])
+
+    @cached_property
+    def coupling(self) -> np.ndarray:
+        """``w[k, l]``: 1.0 if the continuity (and velocity-gradient) sums of
+        phase k take phase l's particles, 0.0 if they leave them out
+        (``rho0_k >= one_way_ratio rho0_l``). With water and air (ratio 1000)
+        and ``one_way_ratio`` up to 1000 the water's density then evolves as
+        at a free surface, as in SPHinXsys's two-phase dam break (Rezavand et
+        al. 2020), whose water's density and pressure relaxation run over its
+        own neighbours and the walls. The momentum terms keep both phases
+        (the water feels the air's pressure: trapped air pushes back, and
+        momentum is conserved). Two-way, the air's fast velocity differences
+        in the water's continuity sum pull its first rows apart (the dam
+        break stopped on the density guard, measured). One phase: ``[[1.0]]``."""
+        if not self.multiphase:
+            return np.ones((1, 1))
+        rho0 = self.phase_table[:, 0]
+        ratio = rho0[:, None] / rho0[None, :]
+        return np.where((self.one_way_ratio > 0) & (ratio >= self.one_way_ratio), 0.0, 1.0)
+
+    @cached_property
+    def pass_table(self) -> np.ndarray:
+        """The pair passes' ``ptab``: per phase, :attr:`diffusion_table`'s
+        two columns and the row of :attr:`coupling`."""
+        return np.column_stack([self.diffusion_table, self.coupling])
 
     def reference_density(self, pa: Particles) -> np.ndarray | float:
         """Each particle's rho0 (its phase's), or the scheme's one."""
@@ -279,6 +319,8 @@ class Scheme:
     def variable_mu(self) -> bool:
         """Whether the viscosity differs between particles (a non-Newtonian
         fluid, or one whose viscosity depends on the temperature)."""
+        if any(ph.variable_mu for ph in self.phases):
+            return True
         return self.rheology.model != "newtonian" or (
             self.heat is not None and self.heat.beta_T != 0.0
         )
@@ -495,7 +537,7 @@ class Scheme:
                 self.pair_params,
                 nbrs.halo.append("tau", tau) if tau.size else tau,
                 self.phase_rows(pa, nbrs),
-                self.diffusion_table,
+                self.pass_table,
                 work.grad_v,
                 work.sigma,
                 work.drho_dt,
@@ -503,19 +545,29 @@ class Scheme:
             if self.multiphase:  # each phase's viscosity (the Morris term's)
                 work.mu[:] = self.phase_table[pa.phase, 3]
                 work.mu_value = None
+                for k, ph in enumerate(self.phases):
+                    if ph.variable_mu:  # from the shear rates (sigma: scratch, Morris reads none)
+                        mu = work.mu.copy()
+                        self._apparent_viscosity(pa, work, ph.rheology, mu)
+                        np.copyto(work.mu, mu, where=pa.phase == k)
             elif self.variable_mu:
                 rheology = (
                     self.rheology if self.rheology.model != "newtonian" else Rheology(mu0=self.mu)
                 )
-                T, beta_T, T_ref = (
-                    (pa.T, self.heat.beta_T, self.heat.T_ref) if self.heat else (NO_T, 0.0, 0.0)
-                )
-                core.generalised_stress(
-                    work.grad_v, pa.kind, *rheology.args(), T, beta_T, T_ref, work.sigma, work.mu
-                )
+                self._apparent_viscosity(pa, work, rheology, work.mu)
             elif work.mu_value != self.mu:
                 work.mu[:] = self.mu
                 work.mu_value = self.mu
+
+    def _apparent_viscosity(self, pa: Particles, work: Workspace, rheology, mu) -> None:
+        """``mu`` of the fluid rows from their shear rates (and temperatures)
+        and the stress ``work.sigma`` (:func:`.physics.generalised_stress`)."""
+        T, beta_T, T_ref = (
+            (pa.T, self.heat.beta_T, self.heat.T_ref) if self.heat else (NO_T, 0.0, 0.0)
+        )
+        core.generalised_stress(
+            work.grad_v, pa.kind, *rheology.args(), T, beta_T, T_ref, work.sigma, mu
+        )
 
     def acceleration(
         self,

@@ -184,6 +184,16 @@ def same_phase(phase, k, j):
     return phase[j] == k
 
 
+@nb.njit(cache=True, inline="always")
+def felt(phase, ptab, k, j, fluid_j):
+    """1.0 if the velocity-gradient and continuity sums of a particle of
+    phase k take fluid neighbour j, 0.0 if they leave it out (``ptab[k, 2 +
+    l]``; always 1.0 with ``phase`` None, and for wall neighbours)."""
+    if phase is None or not fluid_j:
+        return 1.0
+    return ptab[k, 2 + phase[j]]
+
+
 @nb.njit(cache=True, inline="always", fastmath=FAST)
 def pressure_pair(phase, m, rho, q, mu, i, j, fluid_j, p_b, v_i, mu2_i):
     """The pair's pressure factor ``s`` (the pair term is ``m_j s grad_i

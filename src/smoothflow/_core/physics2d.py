@@ -23,6 +23,7 @@ from .physics import (
     VISC_NONE,
     VISC_STRESS,
     WALL_AV_MIRROR,
+    felt,
     momentum_factors,
     phase_of,
     pressure_pair,
@@ -91,14 +92,17 @@ def velocity_gradient(
     The scalars come in ``prm``, a :class:`.physics.PairParams`; ``hv``
     are the per-particle smoothing lengths of a variable-resolution run (pairs
     at h_ij, also in ``delta h_ij c0``), or None. ``ptab[k] = (rho0_k / c0_k^2,
-    delta h c0_k)`` are Fourtakas' hydrostatic factor and the diffusion
-    coefficient of phase k (one row with one phase); with several phases
-    ``phase`` is each row's phase and the density is diffused between
-    particles of one phase only (a density jump across an interface is no
-    error); with one it is None and numba compiles the pass without it
-    (:func:`.physics.phase_of`, :func:`.physics.same_phase`: a phase test per
-    pair cost 1.8 x in this pass, measured). The continuity sum ``rho_i sum_j V_j u_ij . grad W`` is the form
-    that holds across a density jump (Colagrossi & Landrini 2003).
+    delta h c0_k, w_k0, w_k1, ...)`` are Fourtakas' hydrostatic factor and the
+    diffusion coefficient of phase k (one row with one phase) and whether its
+    sums take phase l's particles (``w_kl`` 1 or 0: :func:`.physics.felt`; a
+    heavy phase may leave a far lighter one out: its density then evolves
+    as at a free surface); with several phases ``phase`` is each row's phase and the
+    density is diffused between particles of one phase only (a density jump
+    across an interface is no error); with one it is None and numba compiles
+    the pass without it (:func:`.physics.phase_of`, :func:`.physics.same_phase`:
+    a phase test per pair cost 1.8 x in this pass, measured). The continuity
+    sum ``rho_i sum_j V_j u_ij . grad W`` is the form that holds across a
+    density jump (Colagrossi & Landrini 2003).
     """
     h, kid, sigma_k, visc, mu, lam = prm.h, prm.kid, prm.sigma_k, prm.visc, prm.mu, prm.lam
     wall_continuity = prm.wall_continuity
@@ -127,7 +131,7 @@ def velocity_gradient(
             d0, d1, r2 = _separation(x, j, xi0, xi1)
             hij = pair_h(h, hv, i, j)
             _, f = kernel(np.sqrt(r2), hij, kid, 2, sigma_k)
-            vj = m[j] / rho[j]
+            vj = felt(phase, ptab, ph, j, kind[j] == FLUID) * m[j] / rho[j]
             w0 = d0 * f
             w1 = d1 * f
             div += vj * ((v[j, 0] - vi0) * w0 + (v[j, 1] - vi1) * w1)
@@ -212,6 +216,7 @@ def momentum(x, v, v_visc, m, rho, p, sigma, kind, phase, nbr_start, nbr_j, hv, 
     measured), and ``p_b = prm.p_background`` a confined flow's background
     pressure. The viscous term is Morris's with the same factor and the
     harmonic mean of the two viscosities (:func:`.physics.harmonic_viscosity`;
+    each phase's own, also a generalised Newtonian one's from its shear rate;
     the stress form is not offered with phases). Still antisymmetric in
     (i, j): momentum is conserved across interfaces.
 

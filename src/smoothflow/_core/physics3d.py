@@ -15,6 +15,7 @@ from .physics import (
     VISC_NONE,
     VISC_STRESS,
     WALL_AV_MIRROR,
+    felt,
     momentum_factors,
     phase_of,
     pressure_pair,
@@ -79,7 +80,7 @@ def velocity_gradient(
             d0, d1, d2, r2 = _separation(x, j, xi0, xi1, xi2)
             hij = pair_h(h, hv, i, j)
             _, f = kernel(np.sqrt(r2), hij, kid, 3, sigma_k)
-            vj = m[j] / rho[j]
+            vj = felt(phase, ptab, ph, j, kind[j] == FLUID) * m[j] / rho[j]
             w0 = d0 * f
             w1 = d1 * f
             w2 = d2 * f

@@ -13,6 +13,7 @@ from ..model import Model
 from ..params import NumericsParams, default, param
 from ..particles import FLUID, WALL, Particles
 from ..physics import MovingWalls, Refine, from_params
+from ..rheology import Rheology
 from ..schedules import AnyOf, IterationInterval, WallTimeInterval
 from ..scheme import SHIFT_MACH, Scheme
 from ..simulation import Simulation
@@ -52,10 +53,12 @@ def scheme_for(
     c0 the largest."""
     c0 = sound_speed(params, u_ref)
     phases = tuple(replace(ph, c0=ph.c0 or c0) for ph in phases)
+    # with several phases each has its own viscosity model, the scheme none
+    rheology = Rheology() if phases else params.rheology_model()
     if len(phases) == 1:  # one named material: the scheme's own constants
         (ph,) = phases
         params = replace(params, rho0=ph.rho0, mu=ph.mu, gamma=ph.gamma)
-        c0, phases = ph.c0, ()
+        c0, phases, rheology = ph.c0, (), ph.rheology
     return Scheme(
         dim=params.dim,
         h=params.h_factor * dx,
@@ -81,10 +84,11 @@ def scheme_for(
         dx=dx,
         u_ref=u_ref,
         h_slope=params.h_slope,
-        rheology=params.rheology_model(),
+        rheology=rheology,
         heat=params.heat_model(),
         phases=phases,
         p_background=params.p_background,
+        one_way_ratio=params.one_way_ratio,
     )
 
 

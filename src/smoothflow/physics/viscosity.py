@@ -37,14 +37,16 @@ class ViscousLimit(Term):
         if scheme.viscosity not in ("stress", "morris"):
             return None
         if scheme.multiphase:  # the largest kinematic viscosity of the phases
-            return cls(float((scheme.phase_table[:, 3] / scheme.phase_table[:, 0]).max()), False)
+            nu = float((scheme.phase_table[:, 3] / scheme.phase_table[:, 0]).max())
+            return cls(nu, scheme.variable_mu)
         return cls(scheme.mu / scheme.rho0, scheme.variable_mu)
 
     def limits(self, model) -> dict[str, float]:
         nu = self.nu
-        if self.variable and model.particles.fluid.any():
-            mu = model.work.mu[model.particles.fluid]
-            nu = max(nu, float(mu.max()) / model.scheme.rho0)
+        pa = model.particles
+        if self.variable and pa.fluid.any():
+            nu_i = model.work.mu / model.scheme.reference_density(pa)
+            nu = max(nu, float(nu_i[pa.fluid].max()))
         return {"viscous": 0.125 * model.h_min**2 / nu if nu > 0 else np.inf}
 
 

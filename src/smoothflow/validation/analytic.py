@@ -91,6 +91,49 @@ def bingham_poiseuille(y, G: float, mu_p: float, tau0: float, L: float):
     return G / (2.0 * mu_p) * ((b - y0) ** 2 - np.clip(s - y0, 0.0, None) ** 2)
 
 
+def layered_couette(y, V: float, layers, iterations: int = 200):
+    """Steady plane Couette flow of stacked layers of fluid, the wall at
+    y = 0 at rest and the one on top of the last layer moving at ``V``.
+
+    The shear stress ``tau`` is the same in every layer (no pressure
+    gradient), so each layer k shears at the constant rate ``gamma_k`` with
+    ``mu_k(gamma_k) gamma_k = tau`` and the profile is piecewise linear::
+
+        u(y) = sum_k gamma_k (length of layer k below y),   sum_k h_k gamma_k = V
+
+    ``layers`` are ``(h_k, mu_k)`` from the bottom, ``mu_k(gamma_dot)`` a
+    viscosity (a number or a :class:`~smoothflow.rheology.Rheology`); tau and
+    each gamma_k are found by bisection (each ``mu(gamma) gamma`` increasing).
+    Returns u(y) and tau.
+
+    References
+    ----------
+    Bird, Stewart & Lightfoot, Transport Phenomena (2002), problem 2B.7 (two
+    immiscible fluids between plates).
+    """
+
+    def bisect(f, target, hi):
+        lo = 0.0
+        while f(hi) < target:
+            hi *= 2.0
+        for _ in range(iterations):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if f(mid) < target else (lo, mid)
+        return 0.5 * (lo + hi)
+
+    mus = [mu if callable(mu) else (lambda gd, mu=mu: mu) for _, mu in layers]
+    h = np.array([hk for hk, _ in layers], float)
+
+    def rates(tau):
+        return np.array([bisect(lambda g, m=m: m(g) * g, tau, 1.0) for m in mus])
+
+    tau = bisect(lambda t: float(h @ rates(t)), V, 1.0)
+    gamma = rates(tau)
+    y = np.asarray(y, float)
+    below = np.clip(y[..., None] - np.concatenate([[0.0], np.cumsum(h)[:-1]]), 0.0, h)
+    return below @ gamma, tau
+
+
 def channel_fd(
     viscosity, G: float, rho: float, L: float, t: float, cells: int = 100, steps: int = 0
 ):

@@ -110,6 +110,16 @@ def box(lo, hi) -> dict:
     return {"box": {"lo": lo, "hi": hi}}
 
 
+def closed_walls(width: float, height: float, pad: float) -> list[dict]:
+    """The walls, ``pad`` thick, of a closed box [0, width] x [0, height]."""
+    return [
+        box([-pad, -pad], [width + pad, 0.0]),
+        box([-pad, height], [width + pad, height + pad]),
+        box([-pad, 0.0], [0.0, height]),
+        box([width, 0.0], [width + pad, height]),
+    ]
+
+
 def _build(case: str, **kw):
     """The registered case with parameters ``kw``: (simulation, params)."""
     module, cls = RUN_CASES[case]
@@ -968,10 +978,7 @@ def _towed_tank(ppd: int, tank, travel: float, zones=(), time_levels: int = 0) -
         "measure": {"interval": 0.02 * D / U},
         "fluid": [box([0.0, 0.0], [L, H])],
         "wall": [
-            box([-pad, -pad], [L + pad, 0.0]),
-            box([-pad, H], [L + pad, H + pad]),
-            box([-pad, 0.0], [0.0, H]),
-            box([L, 0.0], [L + pad, H]),
+            *closed_walls(L, H, pad),
             {
                 "circle": {"centre": [x0, y0], "radius": D / 2},
                 "velocity": [U, 0.0],
@@ -2363,12 +2370,7 @@ def drop_scene(dx: float, end: float) -> dict:
             {**box([0.0, 0.0], [1.0, 1.0]), "phase": "liquid"},
             {**box([0.5 - half, 0.5 - half], [0.5 + half, 0.5 + half]), "phase": "drop"},
         ],
-        "wall": [
-            box([-pad, -pad], [1 + pad, 0.0]),
-            box([-pad, 1.0], [1 + pad, 1 + pad]),
-            box([-pad, 0.0], [0.0, 1.0]),
-            box([1.0, 0.0], [1 + pad, 1.0]),
-        ],
+        "wall": closed_walls(1.0, 1.0, pad),
     }
 
 
@@ -2497,12 +2499,7 @@ def bubble_scene(dx: float, end: float) -> dict:
             {**box([0, 0], [1, 2]), "phase": "liquid"},
             {"circle": {"centre": [0.5, 0.5], "radius": 0.25}, "phase": "bubble"},
         ],
-        "wall": [
-            box([-pad, -pad], [1 + pad, 0]),
-            box([-pad, 2], [1 + pad, 2 + pad]),
-            box([-pad, 0], [0, 2]),
-            box([1, 0], [1 + pad, 2]),
-        ],
+        "wall": closed_walls(1.0, 2.0, pad),
     }
 
 
@@ -2617,6 +2614,284 @@ def rising_bubble(quick: bool, out: Path) -> list[Metric]:
     fig.tight_layout()
     save_figure(fig, out / "rising_bubble.png")
     plt.close(fig)
+    return rows
+
+
+# ------------------------------------------------------ Rayleigh-Taylor
+#: particles across the box's width (quick, full); the times of the interface
+#: figure (Grenier et al. 2009, fig. 9)
+RT_RES = {True: (50,), False: (50, 100, 200)}
+RT_TIMES = (1.0, 3.0, 5.0)
+#: Grenier et al.'s Reynolds number V L / nu with L = 2 (the box height) and
+#: V = sqrt(g L / 2), and the density ratio
+RT_RE, RT_RATIO = 420.0, 1.8
+
+
+def rayleigh_taylor_scene(res: int, end: float) -> dict:
+    """Grenier et al. (2009)'s Rayleigh-Taylor instability: a 1 x 2 box, the
+    heavy fluid (rho 1.8) above ``y = 1 - 0.15 sin(2 pi x)``, the light one
+    (rho 1) below, g = 1, both of kinematic viscosity nu = V L / 420; no-slip
+    walls, c0 = 10 V for both, a background pressure of 0.7 rho c0^2 / gamma
+    (a confined flow, as the static drop's)."""
+    dx, pad = 1.0 / res, 3.0 / res
+    nu = np.sqrt(1.0 * 2.0 / 2.0) * 2.0 / RT_RE
+    x = np.linspace(0.0, 1.0, 4 * res + 1)
+    curve = np.column_stack([x, 1.0 - 0.15 * np.sin(2 * np.pi * x)])
+    heavy = [*curve.tolist(), [1.0, 2.0], [0.0, 2.0]]
+    return {
+        "name": "Rayleigh-Taylor instability (Grenier et al. 2009)",
+        "dim": 2,
+        "dx": dx,
+        "u_ref": 1.0,
+        "domain": {"lo": [-pad, -pad], "hi": [1 + pad, 2 + pad]},
+        "materials": {
+            "light": {"rho0": 1.0, "mu": nu},
+            "heavy": {"rho0": RT_RATIO, "mu": RT_RATIO * nu},
+        },
+        "material": {"viscosity": "morris"},
+        "method": {"p_background": 0.7 * RT_RATIO * 10.0**2 / 7.0},
+        "run": {"end_time": end, "output_interval": 0.0, "g": 1.0},
+        "fluid": [{**box([0, 0], [1, 2]), "phase": "light"}, {"polygon": heavy, "phase": "heavy"}],
+        "wall": closed_walls(1.0, 2.0, pad),
+    }
+
+
+def rayleigh_taylor(quick: bool, out: Path) -> list[Metric]:
+    """The Rayleigh-Taylor instability of :func:`rayleigh_taylor_scene` to
+    t = 5: the heavy fluid's spike (its lowest particle) and the light
+    fluid's bubble (its highest particle) every 0.05, the interface at t =
+    1, 3, 5 in a figure. Reported, not judged: the repository holds no
+    digitised data of Grenier et al.'s level-set interfaces (their fig. 9),
+    so the figure is to be compared with the paper's by eye; the mass of
+    each phase is exact by construction."""
+    from .. import scene
+
+    rows, nan = [], float("nan")
+    plt = pyplot()
+    resolutions = RT_RES[quick]
+    fig, axes = plt.subplots(
+        len(resolutions),
+        len(RT_TIMES) + 1,
+        figsize=(12, 4.2 * len(resolutions)),
+        dpi=110,
+        squeeze=False,
+    )
+    for r, res in enumerate(resolutions):
+        sim = scene.build(scene.load(rayleigh_taylor_scene(res, RT_TIMES[-1]), _scene_sets()))
+        tips, frames = [], {}
+
+        def sample(sim, tips=tips, frames=frames):
+            pa = sim.particles
+            heavy, light = pa.fluid & (pa.phase == 1), pa.fluid & (pa.phase == 0)
+            tips.append((sim.t, pa.x[heavy, 1].min(), pa.x[light, 1].max()))
+            for t in RT_TIMES:
+                if abs(sim.t - t) < 1e-9:
+                    frames[t] = (pa.x[heavy].copy(), pa.x[light].copy())
+
+        sim.add_callback(sample, 0.05, name="tips")
+        wall = _timed(sim)
+        a = np.array(tips)
+        resl = f"W/dx={res}"
+        for t in RT_TIMES:
+            k = int(np.argmin(np.abs(a[:, 0] - t)))
+            for col, what in (
+                (1, "spike tip (lowest heavy particle) y"),
+                (2, "bubble tip (highest light particle) y"),
+            ):
+                rows.append(
+                    Metric(
+                        "rayleigh_taylor",
+                        f"{what} at t = {t:g}",
+                        float(a[k, col]),
+                        nan,
+                        True,
+                        resl,
+                        wall,
+                    )
+                )
+        for c, t in enumerate(RT_TIMES):
+            ax = axes[r, c]
+            if t in frames:
+                for xs, colour in zip(frames[t], ("tab:red", "tab:blue")):
+                    ax.plot(xs[:, 0], xs[:, 1], ".", ms=1.0, color=colour)
+            ax.set(xlim=(0, 1), ylim=(0, 2), aspect="equal", title=f"t = {t:g}, W/dx = {res}")
+        ax = axes[r, -1]
+        ax.plot(a[:, 0], a[:, 1], label="spike tip (heavy)")
+        ax.plot(a[:, 0], a[:, 2], label="bubble tip (light)")
+        ax.set(xlabel="t", ylabel="y", title="tips")
+        ax.legend(fontsize=7)
+    fig.suptitle("Rayleigh-Taylor, density ratio 1.8, Re = 420 (heavy red, light blue)")
+    fig.tight_layout()
+    save_figure(fig, out / "rayleigh_taylor.png")
+    plt.close(fig)
+    return rows
+
+
+# ------------------------------------------------------ air-water dam break
+#: a / dx of the air-water dam break (quick, full) and its end [s]: the front
+#: meets the far wall (x = 4 a) at about 0.7 s and the water runs up it
+AIR_WATER_RES = {True: (25,), False: (25, 50, 100)}
+AIR_WATER_END = 0.8
+#: the air's guard_density: the air trapped in the impact corner is squeezed
+#: by 40 % at a/dx = 25 (measured) before it escapes up the wall
+AIR_GUARD = 0.5
+#: the water front against the single-phase run's, mean ``|Z_2 - Z_1| / Z_1`` over
+#: T in [0.5, 2.5]: the air (1/1000 of the water's density, left out of the
+#: water's continuity by ``one_way_ratio``) must not change it by more than this
+AIR_WATER_TOL = 0.02
+
+
+def air_water_scene(res: int, end: float) -> dict:
+    """The dam break of :mod:`smoothflow.cases.dam_break` (a = 1 m, a column
+    a x 2a in a tank 4a long) with air (rho 1 kg/m^3, mu 1.8e-5 Pa s) filling
+    the tank, closed at 2.5 a; both phases at the water's sound speed, the
+    Morris viscosity, no background pressure (the water's surface is free),
+    ``one_way_ratio = 100`` (the water's continuity leaves the air out), the
+    air's guard at :data:`AIR_GUARD`."""
+    dx, pad = 1.0 / res, 3.0 / res
+    return {
+        "name": "air-water dam break",
+        "dim": 2,
+        "dx": dx,
+        "u_ref": float(np.sqrt(2 * 9.81 * 2.0)),
+        "domain": {"lo": [-pad, -pad], "hi": [4 + pad, 2.5 + pad]},
+        "materials": {
+            "water": {"rho0": 1000.0, "mu": 1e-3},
+            "air": {"rho0": 1.0, "mu": 1.8e-5, "guard_density": AIR_GUARD},
+        },
+        "material": {"viscosity": "morris"},
+        "method": {"one_way_ratio": 100.0},
+        "run": {"end_time": end, "output_interval": 0.0},
+        # the later shape takes the lattice points it shares with the earlier one
+        "fluid": [
+            {**box([0, 0], [4, 2.5]), "phase": "air"},
+            {**box([0, 0], [1, 2]), "phase": "water"},
+        ],
+        "wall": closed_walls(4.0, 2.5, pad),
+    }
+
+
+def air_water_dam_break(quick: bool, out: Path) -> list[Metric]:
+    """The dam break with air, density ratio 1000 (:func:`air_water_scene`),
+    to t = 0.8 s, past the front's arrival at the far wall. Judged at every
+    spacing: the run ends without a guard stop. At the finest: the water
+    front (its particles with 3 water neighbours) against Martin & Moyce
+    within 5 % shifted by :data:`~smoothflow.cases.dam_break.TIME_SHIFT` (the
+    single-phase case's target) and against the single-phase run at the same
+    spacing within :data:`AIR_WATER_TOL`. Reported: the unshifted errors,
+    each phase's largest density error, wall time."""
+    from .. import scene
+    from ..cases.dam_break import TIME_SHIFT, front_error
+    from ..diagnostics import front_position
+    from ..guard import BlowUp
+    from ..neighbours import CellList
+    from ..reference import martin_moyce
+
+    rows, curves, nan = [], {}, float("nan")
+    scale = np.sqrt(2 * 9.81)  # T = t sqrt(2 g / a), a = 1 m
+    resolutions = AIR_WATER_RES[quick]
+    for res in resolutions:
+        resl, judged = f"a/dx={res}", res == resolutions[-1]
+        sim = scene.build(scene.load(air_water_scene(res, AIR_WATER_END), _scene_sets()))
+        fronts, errors = [], np.zeros(2)
+
+        def sample(sim, fronts=fronts, errors=errors):
+            pa = sim.particles
+            nbrs = CellList(sim.domain, sim.scheme.support)
+            nbrs.update(pa.x)
+            for k in (0, 1):
+                f = pa.fluid & (pa.phase == k)
+                errors[k] = max(errors[k], np.abs(pa.rho[f] / sim.scheme.phases[k].rho0 - 1).max())
+            fronts.append(
+                (sim.t * scale, front_position(pa, nbrs, liquid=pa.fluid & (pa.phase == 0)))
+            )
+
+        sim.add_callback(sample, 0.01, name="front")
+        try:
+            wall, stopped = _timed(sim), None
+        except BlowUp as exc:
+            wall, stopped = nan, exc
+        done = 1.0 if stopped is None else stopped.t / AIR_WATER_END
+        what = (
+            f"ran to t = {AIR_WATER_END:g} s"
+            if stopped is None
+            else f"stopped by the {stopped.check} check"
+        )
+        rows.append(
+            Metric(
+                "air_water_dam_break",
+                f"{what}: fraction of the run done",
+                done,
+                1.0,
+                done == 1.0,
+                resl,
+                wall,
+            )
+        )
+        TZ = np.array(fronts)
+        single, _, _ = _run("dam_break", resolution=res, end_time=(2.5 + TIME_SHIFT) / scale + 0.02)
+        one = single.recorder.TZ()
+        curves[res] = TZ, one
+        sel = (one[:, 0] >= 0.5) & (one[:, 0] <= 2.5)
+        diff = float(np.mean(np.abs(np.interp(one[sel, 0], TZ[:, 0], TZ[:, 1]) / one[sel, 1] - 1)))
+        rows.append(
+            Metric(
+                "air_water_dam_break",
+                "water front vs the single-phase run, mean |Z2-Z1|/Z1 for T in [0.5, 2.5]",
+                diff,
+                AIR_WATER_TOL if judged else nan,
+                diff <= AIR_WATER_TOL if judged else True,
+                resl,
+                wall,
+            )
+        )
+        for which in ("pysph", "lethe"):
+            for shift in (0.0, TIME_SHIFT):
+                e = float(front_error(TZ, which, shift=shift).mean())
+                ok_judged = judged and shift > 0
+                rows.append(
+                    Metric(
+                        "air_water_dam_break",
+                        f"mean |Z-Z_exp|/Z_exp ({which}, time shift {shift:g})",
+                        e,
+                        0.05 if ok_judged else nan,
+                        e <= 0.05 if ok_judged else True,
+                        resl,
+                        wall,
+                    )
+                )
+        for k, name in enumerate(("water", "air")):
+            rows.append(
+                Metric(
+                    "air_water_dam_break",
+                    f"largest |rho/rho0 - 1| of the {name} (samples every 0.01 s)",
+                    float(errors[k]),
+                    nan,
+                    True,
+                    resl,
+                    wall,
+                )
+            )
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6, 4.5), dpi=110)
+    for res, (TZ, one) in curves.items():
+        (line,) = ax.plot(TZ[:, 0], TZ[:, 1], "-", label=f"with air, a/dx = {res}")
+        ax.plot(
+            one[:, 0], one[:, 1], ":", color=line.get_color(), label=f"water alone, a/dx = {res}"
+        )
+    for which, mk in (("pysph", "o"), ("lethe", "s")):
+        ref = martin_moyce(which)
+        ax.plot(ref[:, 0], ref[:, 1], mk, mfc="none", label=f"Martin & Moyce ({which})")
+    ax.set_xlim(0, 3.2)
+    ax.set_ylim(1, 4.2)
+    _save(
+        fig,
+        ax,
+        out / "air_water_dam_break.png",
+        "T = t sqrt(2g/a)",
+        "Z = x/a",
+        "Dam break with air (unshifted)",
+    )
     return rows
 
 
@@ -2934,6 +3209,8 @@ CASES = {
     "spheric_test2": spheric_test2,
     "static_drop": static_drop,
     "rising_bubble": rising_bubble,
+    "rayleigh_taylor": rayleigh_taylor,
+    "air_water_dam_break": air_water_dam_break,
     "cavity": cavity,
 }
 
