@@ -236,7 +236,7 @@ def test_two_layer_couette_matches_the_piecewise_linear_profile(lower):
     Bingham plastic, mu_p 1 and tau0 0.2, under the same) is the analytic
     one (:func:`.analytic.layered_couette`: interface speed 0.2 V or
     0.267 V). At 10 layers (dx = 0.1) within 1 % of V: measured 0.20 % and
-    0.53 % at 1 s, the same at 2 s (steady), 0.10 % and 0.30 % at 20 layers
+    0.53 % at 1 s, 0.20 % and 0.56 % at 2 s (steady), 0.10 % and 0.30 % at 20 layers
     (the harmonic mean across the interface row is first order in dx)."""
     sim = scene.build(scene.load(_couette(lower)))
     phase = sim.scheme.phases[0]

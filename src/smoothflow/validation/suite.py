@@ -2815,7 +2815,7 @@ def air_water_dam_break(quick: bool, out: Path) -> list[Metric]:
         what = (
             f"ran to t = {AIR_WATER_END:g} s"
             if stopped is None
-            else f"stopped by the {stopped.check} check"
+            else f"stopped at t = {stopped.t:.3f} s ({str(stopped).splitlines()[0]})"
         )
         rows.append(
             Metric(
