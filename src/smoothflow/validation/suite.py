@@ -2384,6 +2384,7 @@ def static_drop(quick: bool, out: Path) -> list[Metric]:
     number mu u / sigma; the mass of each phase (particles carry their mass:
     exact by construction); wall time."""
     from .. import scene
+    from ..guard import BlowUp
 
     rows, profiles, nan = [], {}, float("nan")
     spacings, end = DROP_RUN[quick]
@@ -2391,7 +2392,15 @@ def static_drop(quick: bool, out: Path) -> list[Metric]:
         sim = scene.build(scene.load(drop_scene(dx, end), _scene_sets()))
         pa = sim.particles
         mass = [float(pa.m[pa.fluid & (pa.phase == k)].sum()) for k in (0, 1)]
-        wall = _timed(sim)
+        try:
+            wall = _timed(sim)
+        except BlowUp as exc:
+            diagnosis = str(exc).splitlines()[0]
+            text = f"stopped at t = {exc.t:.3g} s ({diagnosis}): fraction of the run done"
+            rows.append(
+                Metric("static_drop", text, exc.t / end, 1.0, False, f"R/dx={DROP_R / dx:g}", nan)
+            )
+            continue
         pa = sim.particles
         drop, liquid = pa.fluid & (pa.phase == 1), pa.fluid & (pa.phase == 0)
         R = float(np.sqrt((pa.m[drop] / pa.rho[drop]).sum() / np.pi))
@@ -2428,12 +2437,15 @@ def static_drop(quick: bool, out: Path) -> list[Metric]:
             rows.append(Metric("static_drop", text, value, nan, True, resl, wall))
         band = np.abs(pa.x[:, 1] - 0.5) < dx
         profiles[dx] = (pa.x[pa.fluid & band, 0], pa.p[pa.fluid & band], pa.x[drop], R, p_far)
+    if not profiles:
+        return rows
     plt = pyplot()
     fig, (ax, ax_p) = plt.subplots(1, 2, figsize=(10, 4.5), dpi=110)
     for dx, (xs, ps, *_) in profiles.items():
         order = np.argsort(xs)
         ax_p.plot(xs[order], ps[order], ".-", ms=3, lw=0.7, label=f"R/dx = {DROP_R / dx:g}")
-    dx, (_, _, xd, R, p_far) = spacings[-1], profiles[spacings[-1]]
+    dx = min(profiles)  # the finest that ran
+    _, _, xd, R, p_far = profiles[dx]
     ax.plot(xd[:, 0], xd[:, 1], ".", ms=2)
     t = np.linspace(0, 2 * np.pi, 200)
     ax.plot(0.5 + R * np.cos(t), 0.5 + R * np.sin(t), "k-", lw=0.8, label="circle of the same area")
