@@ -110,6 +110,14 @@ def box(lo, hi) -> dict:
     return {"box": {"lo": lo, "hi": hi}}
 
 
+def _save_panels(fig, title: str, path: Path) -> None:
+    """Title a figure of several panels, save it and close it."""
+    fig.suptitle(title)
+    fig.tight_layout()
+    save_figure(fig, path)
+    pyplot().close(fig)
+
+
 def closed_walls(width: float, height: float, pad: float) -> list[dict]:
     """The walls, ``pad`` thick, of a closed box [0, width] x [0, height]."""
     return [
@@ -2622,10 +2630,7 @@ def rising_bubble(quick: bool, out: Path) -> list[Metric]:
         ax.plot([t_ref], [ref], "ko", mfc="none", label="Hysing et al. (TP2D)")
         ax.set(xlabel="t", ylabel=label)
         ax.legend(fontsize=7)
-    fig.suptitle("rising bubble, Hysing et al. (2009) test case 1")
-    fig.tight_layout()
-    save_figure(fig, out / "rising_bubble.png")
-    plt.close(fig)
+    _save_panels(fig, "rising bubble, Hysing et al. (2009) test case 1", out / "rising_bubble.png")
     return rows
 
 
@@ -2732,10 +2737,11 @@ def rayleigh_taylor(quick: bool, out: Path) -> list[Metric]:
         ax.plot(a[:, 0], a[:, 2], label="bubble tip (light)")
         ax.set(xlabel="t", ylabel="y", title="tips")
         ax.legend(fontsize=7)
-    fig.suptitle("Rayleigh-Taylor, density ratio 1.8, Re = 420 (heavy red, light blue)")
-    fig.tight_layout()
-    save_figure(fig, out / "rayleigh_taylor.png")
-    plt.close(fig)
+    _save_panels(
+        fig,
+        "Rayleigh-Taylor, density ratio 1.8, Re = 420 (heavy red, light blue)",
+        out / "rayleigh_taylor.png",
+    )
     return rows
 
 
