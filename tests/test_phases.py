@@ -299,3 +299,28 @@ def test_a_phase_s_own_guard_density_judges_its_particles():
     with pytest.raises(BlowUp, match="> 1e-12 \\(phase 'air'\\)"):
         sim.run()
     assert sim.scheme.phases[1].guard_density == 1e-12
+
+
+def test_the_acoustic_step_takes_a_squeezed_phase_s_own_sound_speed():
+    """With several phases the acoustic limit is ``h / (c + |u|)`` with ``c``
+    the largest of ``c0`` and the particles' ``c0 (rho / rho0)^((gamma -
+    1) / 2)`` (the Tait law's ``sqrt(dp / drho)``): one air particle at 2
+    rho0 (gamma 7: ``c = 8 c0``) shortens it 8 times, exactly; a rarefied
+    one (0.5 rho0) leaves ``c0``; with one phase ``c0`` always."""
+    sim = scene.build(scene.load(LAYERS))
+    pa, sc = sim.particles, sim.scheme
+    pa.rho[:] = sc.reference_density(pa)  # not the hydrostatic start's: its c is 1.007 c0
+    at_rest = sim.step_limits(0.0, 0.0)["acoustic"]
+    assert at_rest == pytest.approx(sc.h / sc.c0, rel=1e-14)
+    (air,) = np.flatnonzero(pa.fluid & (pa.phase == 1))[:1]
+    pa.rho[air] = 0.5
+    assert sim.step_limits(0.0, 0.0)["acoustic"] == at_rest
+    pa.rho[air] = 2.0
+    assert sim.step_limits(0.0, 0.0)["acoustic"] == pytest.approx(at_rest / 8, rel=1e-12)
+    one = {k: v for k, v in LAYERS.items() if k != "materials"}
+    one["fluid"] = [{"box": {"lo": [0.0, 0.0], "hi": [1.0, 0.5]}}]
+    single = scene.build(scene.load(one))
+    single.particles.rho[0] *= 2.0
+    assert single.step_limits(0.0, 0.0)["acoustic"] == pytest.approx(
+        single.scheme.h / single.scheme.c0
+    )

@@ -59,6 +59,7 @@ def measure(
     import numba
 
     from .cases import CASES
+    from .parallel import distribute, launched, world
     from .params import make
 
     if threads:
@@ -69,7 +70,10 @@ def measure(
     base_rss = _rss_bytes()
     sim = module.build(make(cls, dict(resolution=resolution, output_interval=0.0, end_time=1e9)))
     pa = sim.particles
-    n = pa.n
+    n, fluid = pa.n, int(pa.fluid.sum())
+    comm = world() if launched() > 1 else None
+    if comm is not None:  # over several processes (bench --processes)
+        distribute(sim, comm)
     sim.step()
     first_step_s = time.time() - t_spawn
     for _ in range(WARMUP - 1):
@@ -78,21 +82,36 @@ def measure(
     sim.clock.reset()
     builds0, pairs = sim.model.neighbours.builds, 0
     start = time.perf_counter()
+    images = 0
     for _ in range(steps):
         sim.step()
         pairs += sim.model.neighbours.nbr_j.size
+        images += sim.model.neighbours.halo.n_images
     wall = time.perf_counter() - start
     ms = {k: 1e3 * v / steps for k, v in sim.clock.seconds.items()}
     per_step = ms.pop("step")
     stages = {k: round(ms.get(k, 0.0), 4) for k in STAGES}
     stages["integration_and_python"] = round(per_step - sum(stages.values()), 4)
     peak = _rss_bytes()
+    extra = {}
+    if comm is not None:  # the slowest process's wall time, all processes' pairs
+        wall, pairs = comm.allreduce(wall, op=_mpi_max()), comm.allreduce(pairs)
+        extra = dict(
+            processes=comm.Get_size(),
+            # exchanges of image rows and particles between processes, inside the stages
+            halo_ms_per_step=round(ms.get("halo", 0.0), 4),
+            migrate_ms_per_step=round(ms.get("migrate", 0.0), 4),
+            images_per_process=round(comm.allreduce(images) / steps / comm.Get_size()),
+            migrations_per_step=sim.model.parallel.migrations / steps,
+        )
+        if comm.Get_rank() != 0:
+            return {}
     return dict(
         case=case,
         dim=pa.dim,
         resolution=resolution,
         particles=n,
-        fluid=int(pa.fluid.sum()),
+        fluid=fluid,
         steps=steps,
         wall_s=wall,
         particle_steps_per_s=n * steps / wall,
@@ -107,12 +126,30 @@ def measure(
         threads=numba.get_num_threads(),
         threading_layer=numba.threading_layer(),
         first_step_after_spawn_s=round(first_step_s, 2),
+        **extra,
     )
 
 
-def _spawn(case: str, resolution: int, steps, threads, env=None) -> dict:
-    """:func:`measure` in a fresh interpreter; its JSON line back."""
+def _mpi_max():
+    from mpi4py import MPI
+
+    return MPI.MAX
+
+
+def _spawn(case: str, resolution: int, steps, threads, env=None, processes=1) -> dict:
+    """:func:`measure` in a fresh interpreter (``processes`` > 1: under
+    mpiexec, each with ``threads`` or one thread); its JSON line back."""
+    launch = []
+    if processes > 1:
+        import shutil
+
+        mpiexec = shutil.which("mpiexec", path=os.path.dirname(sys.executable))
+        if mpiexec is None:
+            raise RuntimeError("--processes needs mpiexec: pip install 'smoothflow[mpi]'")
+        launch = [mpiexec, "-n", str(processes)]
+        threads = threads or 1
     args = [
+        *launch,
         sys.executable,
         "-m",
         "smoothflow.bench",
@@ -150,6 +187,7 @@ def run(
     json_path=None,
     start_up=True,
     echo=print,
+    processes=1,
 ) -> list[dict]:
     """Every requested workload (and, with ``start_up``, the start-up
     times: a compilation from an empty cache, some 40 s); prints a table."""
@@ -171,7 +209,7 @@ def run(
     for dim in dims:
         for size in sizes:
             case, res, _ = WORKLOADS[(dim, size)]
-            r = _spawn(case, res, steps, threads)
+            r = _spawn(case, res, steps, threads, processes=processes)
             r.update(starts, workload=f"{dim}D {size}", load_avg=os.getloadavg()[0])
             rows.append(r)
             echo(
@@ -184,6 +222,13 @@ def run(
                 "    ms/step by stage: "
                 + ", ".join(f"{k} {v:.2f}" for k, v in r["stages_ms"].items())
             )
+            if processes > 1:
+                echo(
+                    f"    {processes} processes: exchanges {r['halo_ms_per_step']:.2f} ms/step "
+                    f"(within the stages), migration {r['migrate_ms_per_step']:.2f} ms/step, "
+                    f"{r['images_per_process']} image rows per process, "
+                    f"{r['migrations_per_step']:.2f} migrations per step"
+                )
     if any(r["dim"] == 3 for r in rows):
         big = max((r for r in rows if r["dim"] == 3), key=lambda r: r["particles"])
         per = big["bytes_per_particle"]
@@ -200,4 +245,5 @@ def run(
 if __name__ == "__main__":  # the worker: case resolution steps threads t_spawn
     case, res, steps, threads, t_spawn = sys.argv[1:6]
     out = measure(case, int(res), int(steps) or None, int(threads) or None, float(t_spawn))
-    print(json.dumps(out))
+    if out:  # over several processes only the first reports
+        print(json.dumps(out))

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 
-from . import checkpoint, scene
+from . import checkpoint, parallel, scene
 from .cases import CASES
 from .cases.common import gravity
 from .checkpoint import CheckpointError
@@ -142,6 +142,14 @@ def cmd_run(args) -> int:
         return 0
     if problem := _threads_problem(args.threads):
         return _bad_config([problem])
+    comm = None
+    if parallel.launched() > 1:  # under mpiexec: one slab of the run per process
+        try:
+            comm = parallel.world()
+        except ImportError as exc:
+            return _bad_config([str(exc)])
+    first = comm is None or comm.Get_rank() == 0
+    say = print if first else (lambda *a, **k: None)
     sets = (
         (args.set or [])
         + ([f"on_blowup={args.on_blowup}"] if args.on_blowup else [])
@@ -164,15 +172,21 @@ def cmd_run(args) -> int:
                 if args.out
                 else Path("runs") / f"{label}_{time.strftime('%Y%m%d-%H%M%S')}"
             )
+            out = out if comm is None else comm.bcast(out)  # the first process's clock
     except (ConfigError, CheckpointError) as exc:
         return _bad_config(exc.problems if isinstance(exc, ConfigError) else [str(exc)])
-    problem = writable_folder(out)
+    problem = writable_folder(out) if first else None
+    if comm is not None:
+        problem = comm.bcast(problem)
     if problem:
         return _bad_config([problem])
-    if args.threads:
+    if args.threads or comm is not None:
         import numba
 
-        numba.set_num_threads(args.threads)
+        # over several processes the cores are shared out among them
+        numba.set_num_threads(
+            args.threads or max(1, numba.config.NUMBA_NUM_THREADS // comm.Get_size())
+        )
     if case == "scene":  # the body force as resolved from up or gravity, written out
         config = tomli_w.dumps({"case": case, **params.data, "gravity": params.gravity.tolist()})
     else:
@@ -180,8 +194,9 @@ def cmd_run(args) -> int:
             f"# gravity = {list(gravity(params))} m/s^2: the built-in cases have y up\n"
             + tomli_w.dumps({"case": case, **as_dict(params)})
         )
-    with atomic(out / "config.toml") as f:
-        f.write(config)
+    if first:
+        with atomic(out / "config.toml") as f:
+            f.write(config)
     try:
         sim = (
             scene.build(params, out=out)
@@ -191,6 +206,8 @@ def cmd_run(args) -> int:
         sim.config = config
         if saved is not None:
             sim.restore(*saved)
+        if comm is not None:
+            parallel.distribute(sim, comm)
     except (
         ValueError,
         CheckpointError,
@@ -199,40 +216,44 @@ def cmd_run(args) -> int:
     problems = output_problems(sim)
     if problems:
         return _bad_config(problems)
-    for warning in warnings(sim):
+    for warning in warnings(sim) if first else ():
         print(f"smoothflow: warning: {warning}", file=sys.stderr)
-    n = sim.particles.n
-    fluid = int(sim.particles.fluid.sum())
-    print(
-        f"smoothflow: {sim.name if case == 'scene' else case}, {fluid} fluid + {sim.particles.n - fluid} "
+    n, fluid = sim.particles.n, int(sim.particles.fluid.sum())
+    if comm is not None:
+        n, fluid = comm.allreduce(n), comm.allreduce(fluid)
+    on = "" if comm is None else f" on {comm.Get_size()} processes"
+    say(
+        f"smoothflow: {sim.name if case == 'scene' else case}, {fluid} fluid + {n - fluid} "
         f"wall particles, to t = {sim.t_end:g} s, gravity [{', '.join(f'{c:g}' for c in sim.scheme.g)}] "
-        f"m/s^2; writing to {out}"
+        f"m/s^2; writing to {out}{on}"
     )
     try:
         stats = sim.run(progress=not args.quiet)
     except BlowUp as exc:
-        print(f"smoothflow: the run went unstable.\n{exc}", file=sys.stderr)
-        print(f"outputs written so far are in {out.resolve()}", file=sys.stderr)
+        if first:
+            print(f"smoothflow: the run went unstable.\n{exc}", file=sys.stderr)
+            print(f"outputs written so far are in {out.resolve()}", file=sys.stderr)
         return EXIT_BLOWUP
+    collisions = stats.collisions if comm is None else comm.allreduce(stats.collisions)
     for r in sim.rollbacks:
         dt = f", dt = {r['dt_fixed']:.3g} s" if r["dt_fixed"] else ""
-        print(
+        say(
             f"rollback: {r['check']} at t = {r['t']:.6g} s (step {r['step']}); went back to t = "
             f"{r['back_to']:.6g} s with cfl = {r['cfl']:.4g}{dt}"
         )
     if sim.interrupted:
-        print(
+        say(
             f"interrupted at t = {sim.t:.6g} s (step {sim.step_count}); a checkpoint and a snapshot of the state "
             f"reached are in {out.resolve()}\nresume with: smoothflow run --restart {out}"
         )
-    print(
+    say(
         f"done: {stats.session_steps} steps in {stats.wall_s:.1f} s ({stats.particle_steps_per_s(n) / 1e6:.2f} M "
         f"particle-steps/s), dt {stats.dt_min:.2e}..{stats.dt_max:.2e} s, "
-        f"max |rho/rho0 - 1| = {stats.max_density_error:.2%}, wall collisions = {stats.collisions}"
+        f"max |rho/rho0 - 1| = {stats.max_density_error:.2%}, wall collisions = {collisions}"
     )
     limits = ", ".join(f"{k} {v / stats.steps:.0%}" for k, v in sorted(stats.limit_counts.items()))
-    print(f"time step limited by: {limits}; {stats.rhs_evaluations} right-hand-side evaluations")
-    print(f"results: {out.resolve()}")
+    say(f"time step limited by: {limits}; {stats.rhs_evaluations} right-hand-side evaluations")
+    say(f"results: {out.resolve()}")
     return EXIT_INTERRUPTED if sim.interrupted else 0
 
 
@@ -323,6 +344,8 @@ def cmd_bench(args) -> int:
         return _bad_config([problem])
     if args.steps is not None and args.steps < 1:
         return _bad_config([f"--steps {args.steps}: must be at least 1"])
+    if args.processes < 1:
+        return _bad_config([f"--processes {args.processes}: must be at least 1"])
     run(
         sizes=args.size or ("S", "M"),
         dims=args.dim or (2, 3),
@@ -330,6 +353,7 @@ def cmd_bench(args) -> int:
         steps=args.steps,
         json_path=args.json,
         start_up=not args.no_start_up,
+        processes=args.processes,
     )
     return 0
 
@@ -452,6 +476,13 @@ def main(argv=None) -> int:
         "--steps", type=int, help="timed steps per workload (default: 2e7 particle-steps)"
     )
     bench.add_argument("--json", metavar="FILE", help="also write the results as a JSON list")
+    bench.add_argument(
+        "--processes",
+        type=int,
+        default=1,
+        help="run each workload over this many MPI processes (mpiexec; one thread each "
+        "unless --threads)",
+    )
     bench.add_argument(
         "--no-start-up",
         action="store_true",

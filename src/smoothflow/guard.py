@@ -113,7 +113,9 @@ class Guard:
         gain = ke - ke_before
         if self.energy_jump <= 0 or sim.step_count == 0 or gain <= self.energy_jump * ke_before:
             return
-        e_ref = 0.5 * pa.m[pa.fluid].sum() * (0.1 * sim.scheme.c0) ** 2  # only now: it costs a pass
+        mass = pa.m[pa.fluid].sum()  # only now: it costs a pass
+        par = sim.model.parallel
+        e_ref = 0.5 * (mass if par is None else par.sum(mass)) * (0.1 * sim.scheme.c0) ** 2
         if gain > self.energy_jump * max(ke_before, e_ref):
             speed = np.linalg.norm(pa.v, axis=1)
             fast = _largest(speed, pa.fluid)

@@ -73,6 +73,14 @@ class Halo:
             out.append(buf)
         return tuple(out)
 
+    def _check_rows(self, name: str, a: np.ndarray, n: int) -> None:
+        """Raise ValueError unless ``a`` has the ``n`` owned rows and the images."""
+        if a.shape[0] != n + self.n_images:
+            raise ValueError(
+                f"field {name!r} has {a.shape[0]} rows; the halo serves {n} owned particles "
+                f"and {self.n_images} images"
+            )
+
     def append(self, name: str, a: np.ndarray) -> np.ndarray:
         """``a`` (N rows) with its image rows, in a new array (``a`` itself
         when there are none): for neighbour builds and one-off searches."""
@@ -150,11 +158,7 @@ class PeriodicImages(Halo):
 
     def fill(self, name: str, a: np.ndarray) -> None:
         n = self._n
-        if a.shape[0] != n + self.n_images:
-            raise ValueError(
-                f"field {name!r} has {a.shape[0]} rows; the halo serves {n} owned particles "
-                f"and {self.n_images} images"
-            )
+        self._check_rows(name, a, n)
         a[n:] = a[self._src]
         if name == "x":
             a[n:] += self._shift

@@ -150,6 +150,9 @@ class Model:
         self.clock = Stopwatch()
         self.stats = Stats()
         self.steps = 0
+        #: the :class:`~smoothflow.parallel.Distributed` of a run over several
+        #: processes (None: one)
+        self.parallel = None
         self._forget_levels()
         #: the last levels made: (neighbour build, levels before the limiter, after)
         self._levels = None
@@ -204,7 +207,8 @@ class Model:
         """
         pa = self.particles
         if "drho_dt" in names:
-            if not np.isfinite(pa.x).all():
+            finite = np.isfinite(pa.x).all()
+            if not (finite if self.parallel is None else self.parallel.all(finite)):
                 raise Unstable("non-finite", "non-finite positions", ~np.isfinite(pa.x).all(1))
             self.update_neighbours()
             self.scheme.density_rate(pa, self.neighbours, self.period, self.work, self.clock, tau)
@@ -265,7 +269,8 @@ class Model:
         particles (so the lists stay valid across a periodic face)."""
         pa = self.particles
         with self.clock("neighbours"):
-            if self.neighbours.valid(pa.x):
+            valid = self.neighbours.valid(pa.x)
+            if valid if self.parallel is None else self.parallel.all(valid):
                 return
             if any(self.domain.periodic):
                 wrap_periodic(pa.x, self._lo_wrap, self.period)
@@ -342,11 +347,13 @@ class Model:
     def step_limits(self, u_max: float, a_max: float) -> dict[str, float]:
         """Every time-step limit by name [s], before the safety factor: the
         scheme's (acoustic, force) and the terms' (viscous, thermal, ...),
-        at the smallest smoothing length :attr:`h_min`."""
-        limits = self.scheme.step_limits(u_max, a_max, self.h_min)
+        at the smallest smoothing length :attr:`h_min`; the acoustic one at
+        the particles' largest sound speed (:meth:`Scheme.sound_speed`)."""
+        sc = self.scheme
+        limits = sc.step_limits(u_max, a_max, self.h_min, sc.sound_speed(self.particles))
         for term in self._hooks["limits"]:
             limits.update(term.limits(self))
-        return limits
+        return limits if self.parallel is None else self.parallel.min_each(limits)
 
     def check_levels(self, levels: int) -> None:
         """Raise ValueError, naming what stands in the way, unless this
@@ -432,7 +439,7 @@ class Model:
         pa = self.particles
         self.rates()
         rho0 = self.scheme.reference_density(pa)  # per particle with several phases
-        return fluid_extremes(
+        found = fluid_extremes(
             pa.x,
             pa.v,
             self.work.dv_dt,
@@ -446,6 +453,7 @@ class Model:
             self._hi_box,
             self.extremes_rows,
         )
+        return found if self.parallel is None else self.parallel.extremes(found)
 
     def step(self, dt: float, tau: np.ndarray | None = None, wake=None) -> float:
         """Advance by ``dt``: the integrator's step, the terms' after-step
@@ -459,6 +467,8 @@ class Model:
         (:attr:`~smoothflow.physics.term.Term.drifts`) act after each.
         Returns the time advanced."""
         after = self._hooks["after_step"]
+        if self.parallel is not None:
+            self.parallel.before_step(dt)
         if tau is None:
             self.integrator.step(self.particles, self.rhs, self.constrain, dt)
             self._tau_rates = None  # the kept rates have no dv_level now
@@ -531,7 +541,22 @@ class Model:
         """A copy of what the model needs to go on bit for bit: groups of
         arrays (``particles``, the kept rates and viscosities ``rates``, the
         neighbour list's reference positions, each term's ``term_<name>``)
-        and the step count."""
+        and the step count. Over several processes the whole state, every
+        process's rows by id (:meth:`~smoothflow.parallel.Distributed.gather`):
+        what a run on any number of processes restarts from."""
+        groups, attrs = self.own_state()
+        return (groups if self.parallel is None else self.parallel.gather(groups)), attrs
+
+    def restore(self, groups: dict, attrs: dict) -> None:
+        """Continue from a :meth:`state` (over several processes each takes
+        the rows of its slab); raises ValueError if it is of another
+        dimension."""
+        if self.parallel is not None:
+            groups = self.parallel.share(groups)
+        self.restore_own(groups, attrs)
+
+    def own_state(self) -> tuple[dict, dict]:
+        """:meth:`state` of this process's rows."""
         groups = {
             "particles": {k: a.copy() for k, a in self.particles.arrays("checkpoint").items()},
             "neighbours": self.neighbours.state(),
@@ -546,9 +571,8 @@ class Model:
                 groups[f"term_{term.name}"] = term.state()
         return groups, {"step": self.steps}
 
-    def restore(self, groups: dict, attrs: dict) -> None:
-        """Continue from a :meth:`state`; raises ValueError if it is of
-        another dimension."""
+    def restore_own(self, groups: dict, attrs: dict) -> None:
+        """Continue from an :meth:`own_state`."""
         pa = Particles(**{k: np.array(a) for k, a in groups["particles"].items()})
         if pa.dim != self.domain.dim:
             raise ValueError(f"the saved state is {pa.dim}D and this model {self.domain.dim}D")

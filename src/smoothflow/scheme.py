@@ -268,6 +268,23 @@ class Scheme:
         """Whether the run has several phases (:mod:`smoothflow.phases`)."""
         return len(self.phases) > 1
 
+    def sound_speed(self, pa: Particles) -> float:
+        """The sound speed of the acoustic step limit: ``c0`` with one phase;
+        with several, the largest of ``c0`` and every fluid particle's own at
+        its density (:func:`~smoothflow._core.physics.sound_speed_max`). A
+        weakly compressible phase keeps ``c`` within ``1.1^3 c0`` under the
+        10 % guard, which the safety factor covers; a light phase that a
+        heavy one squeezes (the air of an impact corner, compressed to 1.63
+        rho0 at the air-water dam break's impact, ``c = 4.3 c0``) does not:
+        with ``c0`` alone the step was 4 times too long there and the air's
+        compression grew without bound (a/dx = 50: 3.05 rho0 at t = 0.748 s);
+        with its own sound speed the run passes the impact (the air back
+        within 9 % of rho0 by t = 0.77 s)."""
+        if not self.multiphase:
+            return self.c0
+        c = core.sound_speed_max(pa.rho, pa.phase, pa.fluid, self.phase_table)
+        return max(self.c0, float(c))
+
     @cached_property
     def phase_table(self) -> np.ndarray:
         """Per phase: ``rho0, c0, gamma, mu`` (the EOS's constants, then the
@@ -395,15 +412,19 @@ class Scheme:
             p_background=float(self.p_background),
         )
 
-    def step_limits(self, u_max: float, a_max: float, h: float | None = None) -> dict[str, float]:
+    def step_limits(
+        self, u_max: float, a_max: float, h: float | None = None, c_max: float | None = None
+    ) -> dict[str, float]:
         """The core's time-step limits [s], before the safety factor C: the
-        acoustic (CFL) limit ``h / (c0 + |u|max)`` of Monaghan (1992) and the
-        force limit ``sqrt(h / |a|max)``, at ``h`` (default the scheme's;
-        the finest level's at variable resolution); the terms add theirs
+        acoustic (CFL) limit ``h / (c + |u|max)`` of Monaghan (1992), with
+        ``c = c_max`` (default ``c0``; :meth:`sound_speed`), and the force
+        limit ``sqrt(h / |a|max)``, at ``h`` (default the scheme's; the
+        finest level's at variable resolution); the terms add theirs
         (:mod:`smoothflow.physics`)."""
         h = self.h if h is None else h
+        c = self.c0 if c_max is None else c_max
         return {
-            "acoustic": h / (self.c0 + u_max),
+            "acoustic": h / (c + u_max),
             "force": np.sqrt(h / a_max) if a_max > 0 else np.inf,
         }
 

@@ -222,10 +222,26 @@ class Simulation:
                 c.fn(self)
 
     # ---------------------------------------------------------------- output
+    @property
+    def writes(self) -> bool:
+        """Whether this process writes the outputs (over several processes
+        the first; :mod:`smoothflow.parallel`)."""
+        par = self.model.parallel
+        return par is None or par.rank == 0
+
+    def whole(self) -> Particles:
+        """Every particle, with positions in the box (over several
+        processes gathered from all, sorted by id: every process calls it)."""
+        par = self.model.parallel
+        return self.model.in_box() if par is None else par.whole_particles()
+
     def write_snapshot(self, sim=None) -> None:
         if self.out is None:
             return
-        pa = self.model.in_box()
+        pa = self.whole()
+        if not self.writes:
+            self.snapshots += 1
+            return
         self.vtu.write(pa, self.t)
         sc = self.scheme
         write_h5(
@@ -248,7 +264,9 @@ class Simulation:
         self.snapshots += 1
 
     def _final_outputs(self, sim=None) -> None:
-        plot_state(self.out / "final_state.png", self.model.in_box(), self.t, self.name)
+        pa = self.whole()
+        if self.writes:
+            plot_state(self.out / "final_state.png", pa, self.t, self.name)
 
     # ------------------------------------------------------------- state
     def state(self) -> tuple[dict, dict]:
@@ -333,11 +351,14 @@ class Simulation:
             self._last_checkpoint = self.state()
             return
         folder = self.out / "checkpoints"
-        folder.mkdir(exist_ok=True)
-        self._last_checkpoint = checkpoint.write(
-            checkpoint.path_for(folder, self.step_count), *self.state()
-        )
-        checkpoint.prune(folder, KEEP_CHECKPOINTS)
+        state, path = self.state(), checkpoint.path_for(folder, self.step_count)
+        if self.writes:
+            folder.mkdir(exist_ok=True)
+            checkpoint.write(path, *state)
+            checkpoint.prune(folder, KEEP_CHECKPOINTS)
+        if self.model.parallel is not None:
+            self.model.parallel.comm.Barrier()  # written before any process reads it back
+        self._last_checkpoint = path
 
     def _checkpoint_state(self) -> tuple[dict, dict]:
         """The last checkpoint's content."""
@@ -360,7 +381,12 @@ class Simulation:
     def diagnose(self) -> tuple[float, float]:
         """``|u|max`` and ``|a|max`` over fluid, after the blow-up checks: raises
         :class:`BlowUp` if a value is not finite, a fluid particle has left
-        the domain, or a check of :attr:`guard` fails."""
+        the domain, or a check of :attr:`guard` fails (over several
+        processes: on every one, if one fails)."""
+        par = self.model.parallel
+        return self._diagnose() if par is None else par.agree(self._diagnose)
+
+    def _diagnose(self) -> tuple[float, float]:
         pa = self.particles
         with self._unstable_is_blow_up():
             u, a, err, ke, finite, outside = self.model.extremes()
@@ -402,12 +428,15 @@ class Simulation:
         state also becomes the newest checkpoint (a restart begins there)."""
         if self.out is None:
             return
+        failed = self.whole()
+        groups, attrs = self._backup or self._checkpoint_state()
+        if not self.writes:
+            return
         folder = self.out / "blowup"
         folder.mkdir(exist_ok=True)
-        groups, attrs = self._backup or self._checkpoint_state()
         good = Particles(**groups["particles"])
         files = [
-            write_vtu(folder / f"failed_step{self.step_count}.vtu", self.particles),
+            write_vtu(folder / f"failed_step{self.step_count}.vtu", failed),
             write_vtu(folder / f"last_good_step{attrs['step']}.vtu", good),
         ]
         files.append(folder / f"last_good_step{attrs['step']}.h5")
@@ -525,7 +554,8 @@ class Simulation:
             for sig in (signal.SIGINT, signal.SIGTERM):
                 handlers[sig] = signal.signal(sig, lambda *_: stop.append(True))
         bar = None
-        if progress:
+        par = self.model.parallel
+        if progress and self.writes:
             from tqdm import tqdm
 
             bar = tqdm(
@@ -542,9 +572,11 @@ class Simulation:
             self._run_due()
             if self._last_checkpoint is None:
                 self.checkpoint()
+            stopping = False
             while True:
                 try:
-                    if self.t >= self.t_end - eps or stop:
+                    stopping = bool(stop) if par is None else par.any(bool(stop))
+                    if self.t >= self.t_end - eps or stopping:
                         self.diagnose()  # the state reached passes the checks too
                         break
                     self.step()
@@ -561,7 +593,7 @@ class Simulation:
                         refresh=False,
                     )
                     bar.refresh()
-            self.interrupted = bool(stop)
+            self.interrupted = stopping
             self.checkpoint()
         finally:
             self.stats.wall_s += time.perf_counter() - start

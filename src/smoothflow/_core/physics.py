@@ -143,6 +143,22 @@ def pressure_phases(rho, phase, table, eos, p):
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
+def sound_speed_max(rho, phase, fluid, table):
+    """The largest sound speed of the fluid rows at their densities, the
+    Tait equation's (seed eq. 14) ``c_i^2 = dp/drho = c0_k^2 (rho_i /
+    rho0_k)^(gamma_k - 1)`` with the constants of particle i's phase k
+    (``table[k] = rho0, c0, gamma``); 0 without fluid rows. A light phase
+    squeezed to twice its density (air trapped under an impact) carries
+    sound 2^3 = 8 times faster than at rest when gamma = 7."""
+    c = 0.0
+    for i in nb.prange(rho.shape[0]):
+        if fluid[i]:
+            k = phase[i]
+            c = max(c, table[k, 1] * (rho[i] / table[k, 0]) ** (0.5 * (table[k, 2] - 1.0)))
+    return c
+
+
+@nb.njit(cache=True, parallel=True, fastmath=FAST)
 def momentum_factors(rho, p, sigma, multiphase):
     """The per-particle factors of the momentum pass, once per particle
     instead of once per pair: columns ``1/rho``, ``p/rho^2`` and the upper

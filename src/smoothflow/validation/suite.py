@@ -2350,15 +2350,37 @@ def buchner(quick: bool, out: Path) -> list[Metric]:
 #: 2 s agrees to 0.01 %)
 DROP_R, DROP_SIGMA, DROP_MU, DROP_PB = 0.25, 1.0, 0.05, 40.0
 DROP_RUN = {True: ((0.025,), 1.0), False: ((0.025, 0.0125, 0.00625), 2.0)}
+#: the radius of the square's rounded corners, as a fraction of R. With
+#: sharp corners the curvature there is about 1 / dx and so is the capillary
+#: force's: at R/dx = 40 the corners were squeezed past the 10 % guard at step
+#: 31 (t = 0.88 ms, the capillary speed at the grid's scale above c0); with
+#: corners of radius R / 4 the largest density error is 3.5 % there (to t =
+#: 0.02 s, measured), the same curvature at every spacing
+DROP_CORNER = 0.25
+
+
+def rounded_square(centre, area: float, rc: float, n: int = 32) -> list:
+    """The corners of a polygon: a square of the given area whose corners are
+    quarter circles of radius ``rc`` (``n`` segments each); its half side
+    ``a`` from ``4 a^2 - (4 - pi) rc^2 = area``."""
+    a = np.sqrt((area + (4 - np.pi) * rc * rc) / 4)
+    pts = []
+    for k, (sx, sy) in enumerate(((1, 1), (-1, 1), (-1, -1), (1, -1))):
+        c = np.asarray(centre, float) + (a - rc) * np.array([sx, sy])
+        th = np.linspace(k * np.pi / 2, (k + 1) * np.pi / 2, n + 1)
+        pts += (c + rc * np.column_stack([np.cos(th), np.sin(th)])).tolist()
+    return pts
 
 
 def drop_scene(dx: float, end: float) -> dict:
-    """A square of liquid (side sqrt(pi) R, the area of a circle of radius
-    R) in a liquid of the same density in a closed unit box, no gravity:
-    surface tension DROP_SIGMA, viscosity DROP_MU in both, c0 = 10 u_ref
-    with u_ref = 2 m/s (about the capillary speed sqrt(sigma / (rho R))),
-    the background pressure DROP_PB = 0.7 rho c0^2 / gamma."""
-    half, pad = DROP_R * np.sqrt(np.pi) / 2, 3 * dx
+    """A square of liquid with rounded corners (:data:`DROP_CORNER`; the
+    area of a circle of radius R) in a liquid of the same density in a
+    closed unit box, no gravity: surface tension DROP_SIGMA, viscosity
+    DROP_MU in both, c0 = 10 u_ref with u_ref = 2 m/s (about the capillary
+    speed sqrt(sigma / (rho R))), the background pressure DROP_PB = 0.7 rho
+    c0^2 / gamma."""
+    pad = 3 * dx
+    square = rounded_square([0.5, 0.5], np.pi * DROP_R**2, DROP_CORNER * DROP_R)
 
     return {
         "name": "static drop",
@@ -2376,7 +2398,7 @@ def drop_scene(dx: float, end: float) -> dict:
         "run": {"end_time": end, "output_interval": 0.0},
         "fluid": [
             {**box([0.0, 0.0], [1.0, 1.0]), "phase": "liquid"},
-            {**box([0.5 - half, 0.5 - half], [0.5 + half, 0.5 + half]), "phase": "drop"},
+            {"polygon": square, "phase": "drop"},
         ],
         "wall": closed_walls(1.0, 1.0, pad),
     }
@@ -2750,9 +2772,11 @@ def rayleigh_taylor(quick: bool, out: Path) -> list[Metric]:
 #: meets the far wall (x = 4 a) at about 0.7 s and the water runs up it
 AIR_WATER_RES = {True: (25,), False: (25, 50, 100)}
 AIR_WATER_END = 0.8
-#: the air's guard_density: the air trapped in the impact corner is squeezed
-#: by 40 % at a/dx = 25 (measured) before it escapes up the wall
-AIR_GUARD = 0.5
+#: the air's guard_density: air trapped by the water at the impact must take
+#: the water's pressure there, about 1e5 Pa, which this air (B = rho0 c0^2 / 7
+#: = 562 Pa) reaches at (1 + 1e5 / B)^(1/7) = 2.1 rho0; the guard allows 3
+#: rho0. Measured at a/dx = 50: 1.63 rho0 at t = 0.74 s, then the air escapes
+AIR_GUARD = 2.0
 #: the water front against the single-phase run's, mean ``|Z_2 - Z_1| / Z_1`` over
 #: T in [0.5, 2.5]: the air (1/1000 of the water's density, left out of the
 #: water's continuity by ``one_way_ratio``) must not change it by more than this

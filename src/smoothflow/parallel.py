@@ -1,0 +1,409 @@
+"""Domain decomposition over MPI: each process owns the particles of one slab
+of the box and sees its neighbours' particles near the cuts as image rows.
+
+The flow of a serial step stays as it is (:mod:`smoothflow.model`); what a
+process does not own reaches it through the halo (:mod:`smoothflow.halo`):
+
+- the box is cut along its longest axis into one slab per process, the cuts
+  at quantiles of the particle count (:class:`Slabs`), moved again when the
+  largest slab holds :data:`REBALANCE` times the mean;
+- :class:`MPIHalo` makes the image rows: at each neighbour build a process
+  sends every other one the rows within reach (support plus Verlet skin) of
+  that one's slab, and before each pass that reads a field of the
+  neighbours the values of those rows (:meth:`MPIHalo.fill`);
+- particles change process only at neighbour builds, which all processes
+  make together at the start of a step (:meth:`Distributed.before_step`):
+  when some particle could otherwise move past half the skin during it;
+  a particle then goes to the owner of its slab with every array of its
+  state and its kept rates (:meth:`Distributed.migrate`);
+- the extremes, the time-step limits and the guard's verdict are reduced
+  over all processes, so every one takes the same step and a blow-up on
+  one stops all with the same diagnosis (:meth:`Distributed.agree`).
+
+A pair sum then adds the same terms as the serial run's in another order:
+the states agree to round-off (tested over hundreds of steps).
+
+References
+----------
+PySPH's ``pysph/parallel`` (Zoltan); S. Plimpton, "Fast parallel algorithms
+for short-range molecular dynamics", J. Comput. Phys. 117 (1995) 1.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+
+import numpy as np
+
+from ._core.neighbours import max_displacement2
+from ._core.update import wrap_periodic
+from .guard import BlowUp
+from .halo import Halo, PeriodicImages
+from .timing import Stopwatch
+
+#: the physics terms that keep a state of their own or solve over image values
+STATEFUL = ("refine", "implicit_viscosity")
+#: the groups of a model's state with one row per particle
+ROW_GROUPS = ("particles", "rates")
+#: rebalance the slabs at a neighbour build when the largest holds this many
+#: times the mean count
+REBALANCE = 1.1
+#: the bins per support radius of the count histogram the cuts come from
+BINS_PER_SUPPORT = 4
+
+
+#: environment variables in which MPI launchers pass the process count:
+#: MPICH's hydra (and ``srun --mpi=pmi2``), Open MPI's mpirun
+SIZE_VARIABLES = ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE")
+
+
+def launched() -> int:
+    """The process count an MPI launcher started this process among (1
+    without one), from its environment; mpi4py is not imported."""
+    for name in SIZE_VARIABLES:
+        if os.environ.get(name, "").isdigit():
+            return int(os.environ[name])
+    return 1
+
+
+def world():
+    """``MPI.COMM_WORLD`` (raises ImportError naming the extra to install
+    where mpi4py is missing)."""
+    try:
+        from mpi4py import MPI
+    except ImportError:
+        raise ImportError(
+            "several processes need mpi4py and an MPI library: pip install 'smoothflow[mpi]'"
+        ) from None
+    return MPI.COMM_WORLD
+
+
+class Slabs:
+    """Slab ``r`` of ``size`` owns the positions with ``cuts[r] <= x[axis] <
+    cuts[r + 1]`` (``cuts[0] = -inf``, ``cuts[size] = inf``)."""
+
+    def __init__(self, axis: int, cuts: np.ndarray):
+        self.axis = int(axis)
+        self.cuts = np.asarray(cuts, float)
+
+    @classmethod
+    def balanced(cls, comm, x: np.ndarray, lo: float, hi: float, axis: int, bin_width: float):
+        """Cuts at the quantiles ``r / size`` of the count of all processes'
+        positions ``x`` along ``axis`` over ``[lo, hi]``, from a histogram of
+        bins ``bin_width`` wide (summed over the processes)."""
+        size = comm.Get_size()
+        nbins = max(int(np.ceil((hi - lo) / bin_width)), 1)
+        edges = np.linspace(lo, hi, nbins + 1)
+        count = np.histogram(np.clip(x[:, axis], lo, hi), bins=edges)[0].astype(np.int64)
+        total = np.cumsum(comm.allreduce(count))
+        share = np.searchsorted(total, total[-1] * np.arange(1, size) / size, side="left")
+        inner = edges[np.minimum(share + 1, nbins)]
+        return cls(axis, np.concatenate([[-np.inf], inner, [np.inf]]))
+
+    def owner(self, x: np.ndarray) -> np.ndarray:
+        """The process owning each position (N,)."""
+        return np.searchsorted(self.cuts, x[:, self.axis], side="right") - 1
+
+
+class MPIHalo(Halo):
+    """Image rows from every process (itself included across periodic
+    faces): the rows, and on periodic axes their images shifted by the box
+    length (:class:`~smoothflow.halo.PeriodicImages`), that lie within
+    ``width`` of the receiving process's slab; in process order."""
+
+    def __init__(self, comm, slabs: Slabs, width: float, domain):
+        super().__init__()
+        self.comm = comm
+        self.slabs = slabs
+        self.width = float(width)
+        self.periodic = PeriodicImages(domain, width) if any(domain.periodic) else None
+        #: a :class:`~smoothflow.timing.Stopwatch` timing the exchanges (``halo``)
+        self.clock = Stopwatch()
+        self._send: list[np.ndarray] = []
+        self._src = np.zeros(0, np.int64)
+        self._shift = np.zeros((0, domain.dim))
+        self._n = 0
+        self._m = 0
+
+    @property
+    def n_images(self) -> int:
+        return self._m
+
+    @property
+    def sources(self) -> np.ndarray:
+        raise NotImplementedError("a solve over image values needs local images (one process)")
+
+    def select(self, x: np.ndarray) -> None:
+        comm, s = self.comm, self.slabs
+        rank, size = comm.Get_rank(), comm.Get_size()
+        n, dim = x.shape
+        self._src, self._shift = np.arange(n), np.zeros((n, dim))
+        if self.periodic is not None:  # the candidates: own rows and their periodic images
+            self.periodic.select(x)
+            self._src = np.concatenate([self._src, self.periodic._src])
+            self._shift = np.concatenate([self._shift, self.periodic._shift])
+        xa = x[self._src, s.axis] + self._shift[:, s.axis]
+        own = np.arange(self._src.shape[0]) < n
+        self._send = [
+            np.flatnonzero(
+                (xa >= s.cuts[q] - self.width)
+                & (xa < s.cuts[q + 1] + self.width)
+                & ~(own & (q == rank))
+            )
+            for q in range(size)
+        ]
+        self._n = n
+        with self.clock("halo"):
+            self._m = int(sum(comm.alltoall([k.size for k in self._send])))
+
+    def fill(self, name: str, a: np.ndarray) -> None:
+        n = self._n
+        self._check_rows(name, a, n)
+        shifted = name == "x"
+        sent = [
+            a[self._src[k]] + self._shift[k] if shifted else a[self._src[k]] for k in self._send
+        ]
+        with self.clock("halo"):
+            got = self.comm.alltoall(sent)
+        if self._m:
+            a[n:] = np.concatenate([g for g in got if g.shape[0]])
+
+
+class Distributed:
+    """A model's particles spread over the processes of ``comm``
+    (:func:`distribute` makes it)."""
+
+    def __init__(self, comm, model, slabs: Slabs):
+        self.comm = comm
+        self.slabs = slabs
+        self.model = model
+        self.migrations = 0
+        self.rebalances = 0
+        self._bin = model.scheme.support / BINS_PER_SUPPORT
+        self.rank = comm.Get_rank()
+        from mpi4py import MPI
+
+        self._mpi = MPI
+
+    # ------------------------------------------------------------ reductions
+    def _reduce(self, values, op: str) -> np.ndarray:
+        """The element-wise ``op`` (``MAX``, ``MIN``, ``SUM``) of ``values``
+        over the processes, as floats."""
+        mine = np.asarray(values, float)
+        out = np.empty_like(mine)
+        self.comm.Allreduce(mine, out, op=getattr(self._mpi, op))
+        return out
+
+    def sum(self, value):
+        return self.comm.allreduce(value)
+
+    def any(self, flag: bool) -> bool:
+        return bool(self._reduce([flag], "MAX")[0])
+
+    def all(self, flag: bool) -> bool:
+        return bool(self._reduce([flag], "MIN")[0])
+
+    def min_each(self, limits: dict[str, float]) -> dict[str, float]:
+        """Each time-step limit, the smallest over the processes (one
+        reduction)."""
+        return dict(zip(limits, self._reduce(list(limits.values()), "MIN").tolist()))
+
+    def extremes(self, local: tuple) -> tuple:
+        """:meth:`Model.extremes` over all processes (two reductions)."""
+        u, a, err, ke, finite, outside = local
+        u, a, err, broken = self._reduce([u, a, err, not finite], "MAX").tolist()
+        ke, outside = self._reduce([ke, outside], "SUM").tolist()
+        return u, a, err, ke, not broken, int(outside)
+
+    def agree(self, fn):
+        """``fn()``, with a :class:`~smoothflow.guard.BlowUp` on any process
+        raised on every one: the diagnosis of the first that failed."""
+        try:
+            out, failed = fn(), None
+        except BlowUp as exc:
+            out, failed = None, exc
+        seen = self.comm.allgather(
+            None
+            if failed is None
+            else (str(failed), failed.check, failed.t, failed.step, failed.ids)
+        )
+        for rank, f in enumerate(seen):
+            if f is not None:
+                text, check, t, step, ids = f
+                raise BlowUp(f"{text}\n(on process {rank} of {len(seen)})", check, t, step, ids)
+        return out
+
+    # ------------------------------------------------------------- migration
+    def before_step(self, dt: float) -> None:
+        """Build the neighbour lists anew on every process, moving particles
+        to their slabs' owners first, unless every list stays valid through
+        a step of ``dt`` (the drift moves a particle at most ``dt (|u| + dt
+        |a|)``, taken twice as a margin for wall collisions)."""
+        model = self.model
+        nbrs, pa = model.neighbours, model.particles
+        rows = model.extremes_rows  # |u|^2, |a|^2 of this state (the step's diagnosis)
+        drift = dt * (
+            np.sqrt(rows[:, 0].max(initial=0.0)) + dt * np.sqrt(rows[:, 1].max(initial=0.0))
+        )
+        x0 = nbrs._x0
+        moved = (
+            np.sqrt(max_displacement2(pa.x, x0))
+            if x0 is not None and x0.shape == pa.x.shape
+            else np.inf
+        )
+        if self.all(moved + 2.0 * drift < 0.5 * nbrs.skin):
+            return
+        with model.clock("migrate"):
+            self.migrate()
+        model.update_neighbours()
+
+    def migrate(self) -> None:
+        """Send every particle outside this process's slab, with its kept
+        rates, to the owner of its slab (the slabs balanced anew first when
+        the counts are :data:`REBALANCE` apart); the model goes on from the
+        rows it then owns (:meth:`Model.restore`)."""
+        model, comm = self.model, self.comm
+        counts = comm.allgather(model.particles.n)
+        if max(counts) > REBALANCE * np.mean(counts):
+            self.rebalance()
+        if any(model.domain.periodic):  # owned by the slab of the position in the box
+            wrap_periodic(model.particles.x, model._lo_wrap, model.period)
+        groups, attrs = model.own_state()
+        owner = self.slabs.owner(groups["particles"]["x"])
+        size = comm.Get_size()
+        moved = {
+            g: {
+                name: np.concatenate(comm.alltoall([a[owner == q] for q in range(size)]))
+                for name, a in groups[g].items()
+            }
+            for g in ROW_GROUPS
+            if g in groups
+        }
+        model.restore_own(moved, attrs)
+        self.migrations += 1
+
+    def rebalance(self) -> None:
+        d, a = self.model.domain, self.slabs.axis
+        self.slabs.cuts[:] = Slabs.balanced(
+            self.comm, self.model.particles.x, d.lo[a], d.hi[a], a, self._bin
+        ).cuts
+        self.rebalances += 1
+
+    # ----------------------------------------------------------- whole state
+    def gather(self, groups: dict) -> dict:
+        """The whole state from every process's :meth:`Model.own_state`
+        ``groups``, on every process: the per-particle groups joined and
+        sorted by id (the order of a run on one process; no neighbour list,
+        which each process builds for its own rows)."""
+        ids = np.concatenate(self.comm.allgather(groups["particles"]["id"]))
+        order = np.argsort(ids, kind="stable")
+        out = {
+            g: {k: np.concatenate(self.comm.allgather(a))[order] for k, a in groups[g].items()}
+            for g in ROW_GROUPS
+            if g in groups
+        }
+        return {**{g: a for g, a in groups.items() if g.startswith("term_")}, **out}
+
+    def whole_particles(self):
+        """Every process's particles (their snapshot fields), sorted by id."""
+        from .particles import Particles
+
+        own = {"particles": self.model.particles.arrays("snapshot")}
+        return Particles(**self.gather(own)["particles"])
+
+    def view(self, sim) -> WholeView:
+        """What a measurement sees of ``sim`` (every process calls it)."""
+        pa = self.model.particles
+        own = {"particles": {"id": pa.id, "w_sum": self.model.work.w_sum}}
+        w_sum = self.gather(own)["particles"]["w_sum"]
+        return WholeView(sim, self.whole_particles(), w_sum, self.sum(sim.stats.collisions))
+
+    def on_first(self, fn):
+        """``fn(sim)`` made a callback that every process calls and the
+        first runs, with the :meth:`view` of the whole run."""
+
+        def call(sim):
+            seen = self.view(sim)
+            if self.rank == 0:
+                fn(seen)
+
+        return call
+
+    def share(self, groups: dict) -> dict:
+        """This process's rows (its slab's) of a whole state ``groups``."""
+        x = np.array(groups["particles"]["x"], float)
+        if any(self.model.domain.periodic):
+            wrap_periodic(x, self.model._lo_wrap, self.model.period)
+        mine = self.slabs.owner(x) == self.comm.Get_rank()
+        return {
+            g: {k: np.asarray(a)[mine] for k, a in groups[g].items()}
+            for g in ROW_GROUPS
+            if g in groups
+        }
+
+
+class WholeView:
+    """A simulation as a measurement sees it over several processes: every
+    particle (sorted by id), their kernel sums and the collisions of all;
+    anything else is the simulation's own."""
+
+    def __init__(self, sim, particles, w_sum, collisions: int):
+        self._sim = sim
+        self.particles = particles
+        self.model = copy.copy(sim.model)
+        self.model.particles = particles
+        self.model.work = copy.copy(sim.model.work)
+        self.model.work.w_sum = w_sum
+        self.stats = copy.copy(sim.stats)
+        self.stats.collisions = collisions
+
+    def __getattr__(self, name):
+        return getattr(self._sim, name)
+
+
+def refusals(sim) -> list[str]:
+    """What a run over several processes does not do yet, found in ``sim``."""
+    from .measure import Forces
+
+    model = sim.model
+    why = []
+    if model.neighbours.skin <= 0:
+        why.append("skin = 0 (particles change process at neighbour builds of a Verlet list)")
+    if "refine" in model.particles.groups:
+        why.append("variable resolution")
+    if sim.policy.levels:
+        why.append("time levels")
+    why += [f"the physics term {t.name!r}" for t in model.terms if t.name in STATEFUL]
+    why += [f"the wall forces {k!r}" for k, m in sim.measures.items() if isinstance(m, Forces)]
+    return why
+
+
+def distribute(sim, comm):
+    """Spread a simulation built alike on every process of ``comm`` (the same
+    case and parameters) over them: each keeps the particles of its slab
+    (:class:`Slabs`, along the box's longest axis, balanced by count) and
+    sees the others' through an :class:`MPIHalo`; the measurements sample
+    every particle and the first process writes them, the snapshots and
+    the checkpoints (as a run on one process would). Returns ``sim``.
+    Raises ValueError naming what a distributed run does not do yet."""
+    if why := refusals(sim):
+        raise ValueError("with several processes: not yet with " + "; ".join(why))
+    model, size, rank = sim.model, comm.Get_size(), comm.Get_rank()
+    d, pa = model.domain, model.particles
+    axis = int(np.argmax(np.asarray(d.hi) - np.asarray(d.lo)))
+    bin_width = model.scheme.support / BINS_PER_SUPPORT
+    # every process holds every particle here: each counts its share once
+    slabs = Slabs.balanced(
+        comm, pa.x[pa.id % size == rank], d.lo[axis], d.hi[axis], axis, bin_width
+    )
+    groups, attrs = model.state()
+    model.neighbours.halo = MPIHalo(comm, slabs, model.neighbours.radius, d)
+    model.neighbours.halo.clock = model.clock
+    par = model.parallel = Distributed(comm, model, slabs)
+    model.restore(groups, attrs)
+    for name, m in sim.measures.items():  # sampled over every particle, written by the first
+        sim.callbacks[name].fn = par.on_first(sim.callbacks[name].fn)
+        if rank != 0:
+            m.path = None
+    return sim

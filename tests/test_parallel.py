@@ -1,0 +1,241 @@
+"""Runs over several processes (MPI, :mod:`smoothflow.parallel`) against the
+same runs on one: the outputs, restarts across process counts, more
+processes than cores, a blow-up on one process, what is refused.
+
+Every comparison allows round-off only. A process's pair sums add the same
+terms as one process's in another order (its images after its own rows), a
+relative difference of about 1e-16 per sum, which the flow then amplifies:
+measured on the dam break at a/dx = 20 after 300 steps, positions 9e-16 m,
+speeds 3e-14 m/s, densities 5e-13 kg/m^3 apart (1,500 steps: 4e-14, 1e-12,
+5e-12). A halo 30 % too narrow (pairs missed near the cut) gives speeds 1e-4
+m/s apart. The tolerances, 1e-10 m, 1e-8 m/s and 1e-7 kg/m^3, sit four
+orders above the round-off and four below a missed pair.
+"""
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from smoothflow.cli import main
+
+pytest.importorskip("mpi4py", reason="no MPI installed: pip install 'smoothflow[mpi]'")
+MPIEXEC = shutil.which("mpiexec", path=str(Path(sys.executable).parent)) or shutil.which("mpiexec")
+pytestmark = pytest.mark.skipif(MPIEXEC is None, reason="no mpiexec: pip install 'smoothflow[mpi]'")
+
+EXAMPLES = Path(__file__).parents[1] / "examples"
+TOL = {"x": 1e-10, "v": 1e-8, "rho": 1e-7}
+#: the dam break at a/dx = 16 (512 fluid particles), an output every 0.05 s
+CASE = ["dam_break", "--set", "resolution=16", "--set", "output_interval=0.05", "--quiet"]
+
+
+def mpirun(n: int, *args: str, timeout: float = 240) -> subprocess.CompletedProcess:
+    """``mpiexec -n n`` of ``python -m smoothflow ARGS`` (or of a script),
+    one numba thread per process, with a timeout: no test waits forever."""
+    command = [MPIEXEC, "-n", str(n), sys.executable, *args]
+    env = {**os.environ, "NUMBA_NUM_THREADS": "1"}
+    return subprocess.run(command, capture_output=True, text=True, timeout=timeout, env=env)
+
+
+def smoothflow(n: int, *args: str) -> subprocess.CompletedProcess:
+    return mpirun(n, "-m", "smoothflow", *args)
+
+
+def last_snapshot(run: Path) -> dict[str, np.ndarray]:
+    """The newest HDF5 snapshot's arrays, sorted by particle id."""
+    path = sorted((run / "h5").glob("snap_*.h5"))[-1]
+    with h5py.File(path) as f:
+        a = {k: np.asarray(f[k]) for k in ("id", "x", "v", "rho")}
+        t = float(f.attrs["t"])
+    order = np.argsort(a["id"])
+    return {"t": t, **{k: v[order] for k, v in a.items()}}
+
+
+def assert_round_off(a: dict, b: dict) -> None:
+    assert a["t"] == pytest.approx(b["t"], rel=1e-12)
+    assert np.array_equal(a["id"], b["id"])
+    for k, tol in TOL.items():
+        assert np.abs(a[k] - b[k]).max() <= tol, k
+
+
+def test_two_processes_write_the_outputs_of_one_and_restart_across_counts(tmp_path):
+    """``mpiexec -n 2 smoothflow run`` writes what the run on one process
+    writes (snapshots, ParaView series, integrals, the front, checkpoints):
+    the states within round-off, the integrals' particle count and mass
+    exactly; a checkpoint of 2 processes goes on on 1 and one of 1 on 2,
+    both within round-off of the run on one that goes on from its own."""
+    one, two = tmp_path / "one", tmp_path / "two"
+    assert main(["run", *CASE, "--set", "end_time=0.1", "--out", str(one)]) == 0
+    done = smoothflow(2, "run", *CASE, "--set", "end_time=0.1", "--out", str(two))
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.count("done:") == 1 and "on 2 processes" in done.stdout
+    assert_round_off(last_snapshot(one), last_snapshot(two))
+    for name in ("particles.pvd", "front.csv", "final_state.png"):
+        assert (two / name).is_file(), name
+    assert len(list((two / "vtk").glob("*.vtu"))) == len(list((one / "vtk").glob("*.vtu"))) == 3
+    a, b = (np.loadtxt(r / "integrals.csv", delimiter=",", skiprows=1) for r in (one, two))
+    assert np.array_equal(a[:, :4], b[:, :4])  # t, step, n_fluid, mass
+    front = [np.loadtxt(r / "front.csv", delimiter=",", skiprows=1)[:, 1] for r in (one, two)]
+    assert np.abs(front[0] - front[1]).max() <= TOL["x"]
+
+    shutil.copytree(one, tmp_path / "one_on_two")
+    on = ["--set", "end_time=0.15", "--quiet"]
+    assert main(["run", "--restart", str(one), *on]) == 0
+    assert main(["run", "--restart", str(two), *on]) == 0  # 2 -> 1
+    assert_round_off(last_snapshot(one), last_snapshot(two))
+    done = smoothflow(2, "run", "--restart", str(tmp_path / "one_on_two"), *on)  # 1 -> 2
+    assert done.returncode == 0, done.stderr
+    assert_round_off(last_snapshot(one), last_snapshot(tmp_path / "one_on_two"))
+
+
+SCRIPT = """
+import sys
+import numpy as np
+from smoothflow.cases import CASES
+from smoothflow.params import make
+from smoothflow.parallel import distribute, world
+
+steps, out, case, resolution = sys.argv[1:]
+module, cls = CASES[case]
+sim = module.build(make(cls, {"resolution": int(resolution), "end_time": 10.0}), out=None)
+comm = world()
+if comm.Get_size() > 1:
+    distribute(sim, comm)
+sim.model.rates()
+for _ in range(int(steps)):
+    sim.step()
+groups = sim.model.state()[0]["particles"]  # sorted by id over several processes
+order = np.argsort(groups["id"])
+groups = {k: a[order] for k, a in groups.items()}
+migrations = 0 if sim.model.parallel is None else sim.model.parallel.migrations
+if comm.Get_rank() == 0:
+    np.savez(out, t=sim.t, migrations=migrations, **groups)
+"""
+
+
+def run_script(tmp_path, n: int, steps: int, case: str, resolution: int) -> dict:
+    """The state after ``steps`` steps of ``case`` on ``n`` processes (by id)."""
+    script = tmp_path / "run.py"
+    script.write_text(SCRIPT)
+    out = tmp_path / f"{case}_{n}.npz"
+    done = mpirun(n, str(script), str(steps), str(out), case, str(resolution))
+    assert done.returncode == 0, done.stderr
+    found = dict(np.load(out))
+    return {**found, "t": float(found["t"])}
+
+
+def test_four_processes_on_two_cores_conserve_particles_mass_and_momentum(tmp_path):
+    """Four processes (more than this machine's cores) over 150 steps: every
+    particle id once, the mass exactly and the state within round-off of
+    one process's; particles changed process on the way."""
+    one, four = (run_script(tmp_path, n, 150, "dam_break", 16) for n in (1, 4))
+    assert four["migrations"] > 0
+    assert np.array_equal(one["id"], four["id"]) and len(set(four["id"])) == len(four["id"])
+    assert one["m"].sum() == four["m"].sum()
+    fluid = four["kind"] == 0
+    p1, p4 = ((r["m"][fluid, None] * r["v"][fluid]).sum(0) for r in (one, four))
+    assert np.abs(p1 - p4).max() <= TOL["v"] * one["m"].sum()
+    assert_round_off(one, four)
+
+
+def test_a_periodic_taylor_green_on_two_processes_matches_one(tmp_path):
+    """Periodic on both axes (the slabs' axis too: the first and the last
+    slab are neighbours across the face): within round-off of one process
+    after 50 steps (measured 6e-16 m, 2e-15 m/s; this lattice flow amplifies
+    round-off fast: 2e-11 m after 100 steps, as much between one process and
+    the same run with its neighbour lists built at other steps)."""
+    one, two = (run_script(tmp_path, n, 50, "taylor_green", 24) for n in (1, 2))
+    assert_round_off(one, two)
+
+
+def test_a_scene_with_walls_two_phases_probes_and_gauges_on_two_processes(tmp_path):
+    """The oil-on-water example (walls, two phases, a probe and a gauge) to
+    t = 0.06 s (420 steps): the state within round-off of one process's,
+    the probe's and the gauge's samples the same."""
+    runs = {n: tmp_path / str(n) for n in (1, 2)}
+    args = [str(EXAMPLES / "oil_on_water.toml"), "--set", "end_time=0.06", "--quiet"]
+    assert main(["run", *args, "--out", str(runs[1])]) == 0
+    done = smoothflow(2, "run", *args, "--out", str(runs[2]))
+    assert done.returncode == 0, done.stderr
+    assert_round_off(last_snapshot(runs[1]), last_snapshot(runs[2]))
+    for name in ("probes.csv", "gauges.csv"):
+        a, b = (np.loadtxt(r / name, delimiter=",", skiprows=1) for r in runs.values())
+        assert np.abs(a - b).max() <= 1e-6 * np.abs(a).max(), name
+
+
+def test_a_blow_up_on_one_process_stops_all_with_its_diagnosis(tmp_path):
+    """A density guard no particle can meet fails on the process owning the
+    worst particle; every process stops (exit code 3, none waits), the first
+    prints that process's diagnosis once."""
+    done = smoothflow(2, "run", *CASE, "--set", "guard_density=1e-9", "--out", str(tmp_path))
+    assert done.returncode == 3
+    assert done.stderr.count("the run went unstable") == 1
+    assert "density: |rho/rho0 - 1|" in done.stderr and "(on process " in done.stderr
+
+
+def test_what_several_processes_do_not_do_yet_is_refused_before_the_run(tmp_path):
+    """Variable resolution under mpiexec stops before the run with the
+    reason, exit code 2."""
+    done = smoothflow(
+        2,
+        "run",
+        "taylor_green",
+        "--set",
+        "band_level=1",
+        "--set",
+        "resolution=16",
+        "--out",
+        str(tmp_path),
+        "--quiet",
+    )
+    assert done.returncode == 2
+    assert "with several processes: not yet with variable resolution" in done.stderr
+
+
+def _processes_writing_to(out: Path) -> list[int]:
+    """The pids of this interpreter's ``-m smoothflow run ... --out OUT``
+    processes (not mpiexec's own), from /proc."""
+    want = [sys.executable, "-m", "smoothflow", "run"]
+    found = []
+    for entry in Path("/proc").iterdir():
+        try:
+            args = (entry / "cmdline").read_bytes().decode().split("\0")
+        except (OSError, ValueError):
+            continue
+        if args[:4] == want and str(out) in args:
+            found.append(int(entry.name))
+    return found
+
+
+@pytest.mark.skipif(not Path("/proc/self/cmdline").exists(), reason="needs /proc (Linux)")
+def test_sigterm_to_the_processes_stops_all_after_one_step_with_one_checkpoint(tmp_path):
+    """SIGTERM to every process (what Slurm sends at the time limit): they
+    agree on the step to stop after, write one checkpoint there and exit
+    with 130; a run on one process goes on from it."""
+    out = tmp_path / "run"
+    command = [MPIEXEC, "-n", "2", sys.executable, "-m", "smoothflow", "run", *CASE]
+    env = {**os.environ, "NUMBA_NUM_THREADS": "1"}
+    with subprocess.Popen(
+        [*command, "--out", str(out)], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    ) as run:
+        deadline = time.monotonic() + 120
+        while not list((out / "checkpoints").glob("step_*.h5")) and time.monotonic() < deadline:
+            time.sleep(0.2)  # running: the first checkpoint is written at the start
+        time.sleep(2.0)
+        pids = _processes_writing_to(out)
+        assert len(pids) == 2
+        for pid in pids:
+            os.kill(pid, signal.SIGTERM)
+        stdout, _ = run.communicate(timeout=120)
+    assert run.returncode == 130
+    assert stdout.decode().count("interrupted at t =") == 1
+    steps = sorted(int(p.stem[5:]) for p in (out / "checkpoints").glob("step_*.h5"))
+    assert steps[0] == 0 and steps[-1] > 0
+    assert main(["run", "--restart", str(out), "--set", "end_time=0.6", "--quiet"]) == 0
