@@ -36,6 +36,14 @@ TOL = {"x": 1e-10, "v": 1e-8, "rho": 1e-7}
 CASE = ["dam_break", "--set", "resolution=16", "--set", "output_interval=0.05", "--quiet"]
 
 
+@pytest.fixture(scope="module", autouse=True)
+def compiled(tmp_path_factory):
+    """A short run in this process first: with an empty numba cache the
+    processes under mpiexec would each compile the core at once."""
+    out = tmp_path_factory.mktemp("warm")
+    assert main(["run", *CASE, "--set", "end_time=0.002", "--out", str(out)]) == 0
+
+
 def mpirun(n: int, *args: str, timeout: float = 240) -> subprocess.CompletedProcess:
     """``mpiexec -n n`` of ``python -m smoothflow ARGS`` (or of a script),
     one numba thread per process, with a timeout: no test waits forever."""
@@ -102,9 +110,10 @@ from smoothflow.cases import CASES
 from smoothflow.params import make
 from smoothflow.parallel import distribute, world
 
-steps, out, case, resolution = sys.argv[1:]
+steps, out, case, resolution, push = sys.argv[1:]
 module, cls = CASES[case]
 sim = module.build(make(cls, {"resolution": int(resolution), "end_time": 10.0}), out=None)
+sim.particles.v[sim.particles.fluid] += float(push)  # the fluid thrown along every axis
 comm = world()
 if comm.Get_size() > 1:
     distribute(sim, comm)
@@ -120,22 +129,24 @@ if comm.Get_rank() == 0:
 """
 
 
-def run_script(tmp_path, n: int, steps: int, case: str, resolution: int) -> dict:
-    """The state after ``steps`` steps of ``case`` on ``n`` processes (by id)."""
+def run_script(tmp_path, n: int, steps: int, case: str, resolution: int, push=0.0) -> dict:
+    """The state after ``steps`` steps of ``case`` on ``n`` processes (by
+    id), its fluid given ``push`` m/s along every axis at the start."""
     script = tmp_path / "run.py"
     script.write_text(SCRIPT)
     out = tmp_path / f"{case}_{n}.npz"
-    done = mpirun(n, str(script), str(steps), str(out), case, str(resolution))
+    done = mpirun(n, str(script), str(steps), str(out), case, str(resolution), str(push))
     assert done.returncode == 0, done.stderr
     found = dict(np.load(out))
     return {**found, "t": float(found["t"])}
 
 
 def test_four_processes_on_two_cores_conserve_particles_mass_and_momentum(tmp_path):
-    """Four processes (more than this machine's cores) over 150 steps: every
-    particle id once, the mass exactly and the state within round-off of
-    one process's; particles changed process on the way."""
-    one, four = (run_script(tmp_path, n, 150, "dam_break", 16) for n in (1, 4))
+    """Four processes (more than this machine's cores) over 150 steps of the
+    dam break's column thrown up and along at 3 m/s each way (0.13 m, two
+    spacings, in that time, across any cut): every particle id once, the mass exactly and the state
+    within round-off of one process's; particles changed process on the way."""
+    one, four = (run_script(tmp_path, n, 150, "dam_break", 16, push=3.0) for n in (1, 4))
     assert four["migrations"] > 0
     assert np.array_equal(one["id"], four["id"]) and len(set(four["id"])) == len(four["id"])
     assert one["m"].sum() == four["m"].sum()

@@ -4,9 +4,11 @@ of the box and sees its neighbours' particles near the cuts as image rows.
 The flow of a serial step stays as it is (:mod:`smoothflow.model`); what a
 process does not own reaches it through the halo (:mod:`smoothflow.halo`):
 
-- the box is cut along its longest axis into one slab per process, the cuts
-  at quantiles of the particle count (:class:`Slabs`), moved again when the
-  largest slab holds :data:`REBALANCE` times the mean;
+- the particles are cut into one slab per process across the axis whose
+  cuts have the fewest particles near them, the cuts at quantiles of the
+  particles' work (fluid 1, walls :data:`WALL_COST`:
+  :class:`Slabs`), moved again when the largest slab's work is
+  :data:`REBALANCE` times the mean;
 - :class:`MPIHalo` makes the image rows: at each neighbour build a process
   sends every other one the rows within reach (support plus Verlet skin) of
   that one's slab, and before each pass that reads a field of the
@@ -49,8 +51,19 @@ ROW_GROUPS = ("particles", "rates")
 #: rebalance the slabs at a neighbour build when the largest holds this many
 #: times the mean count
 REBALANCE = 1.1
-#: the bins per support radius of the count histogram the cuts come from
+#: the bins per support radius of the cost histogram the cuts come from
 BINS_PER_SUPPORT = 4
+#: the work of a wall particle per step relative to a fluid one's: its
+#: neighbour list and its wall-pressure sum over the fluid near it, no
+#: velocity-gradient or momentum pass (estimated from the passes' work, not
+#: timed on its own)
+WALL_COST = 0.2
+
+
+def cost(pa) -> np.ndarray:
+    """Each particle's share of a step's work: 1 for fluid,
+    :data:`WALL_COST` for a wall particle."""
+    return np.where(pa.fluid, 1.0, WALL_COST)
 
 
 #: environment variables in which MPI launchers pass the process count:
@@ -88,18 +101,28 @@ class Slabs:
         self.cuts = np.asarray(cuts, float)
 
     @classmethod
-    def balanced(cls, comm, x: np.ndarray, lo: float, hi: float, axis: int, bin_width: float):
-        """Cuts at the quantiles ``r / size`` of the count of all processes'
-        positions ``x`` along ``axis`` over ``[lo, hi]``, from a histogram of
-        bins ``bin_width`` wide (summed over the processes)."""
+    def balanced(cls, comm, x, cost, axis: int, bin_width: float):
+        """Cuts at the quantiles ``r / size`` of the cost of all processes'
+        particles (positions ``x``, each its ``cost``) along ``axis``, from
+        a histogram of bins ``bin_width`` wide over their extent (summed
+        over the processes)."""
+        from mpi4py import MPI
+
         size = comm.Get_size()
+        lo = comm.allreduce(float(x[:, axis].min(initial=np.inf)), op=MPI.MIN)
+        hi = comm.allreduce(float(x[:, axis].max(initial=-np.inf)), op=MPI.MAX)
         nbins = max(int(np.ceil((hi - lo) / bin_width)), 1)
         edges = np.linspace(lo, hi, nbins + 1)
-        count = np.histogram(np.clip(x[:, axis], lo, hi), bins=edges)[0].astype(np.int64)
+        count = np.histogram(np.clip(x[:, axis], lo, hi), bins=edges, weights=cost)[0]
         total = np.cumsum(comm.allreduce(count))
         share = np.searchsorted(total, total[-1] * np.arange(1, size) / size, side="left")
         inner = edges[np.minimum(share + 1, nbins)]
         return cls(axis, np.concatenate([[-np.inf], inner, [np.inf]]))
+
+    def halo(self, x: np.ndarray, width: float) -> int:
+        """How many of the positions ``x`` lie within ``width`` of an inner cut."""
+        inner = self.cuts[1:-1]
+        return int((np.abs(x[:, self.axis, None] - inner[None, :]) < width).any(1).sum())
 
     def owner(self, x: np.ndarray) -> np.ndarray:
         """The process owning each position (N,)."""
@@ -120,7 +143,10 @@ class MPIHalo(Halo):
         self.periodic = PeriodicImages(domain, width) if any(domain.periodic) else None
         #: a :class:`~smoothflow.timing.Stopwatch` timing the exchanges (``halo``)
         self.clock = Stopwatch()
-        self._send: list[np.ndarray] = []
+        self._send: list[np.ndarray] = []  # per process: the candidate rows it gets
+        self._rows = np.zeros(0, np.int64)
+        self._sent: list[int] = []
+        self._got: list[int] = []
         self._src = np.zeros(0, np.int64)
         self._shift = np.zeros((0, domain.dim))
         self._n = 0
@@ -154,20 +180,23 @@ class MPIHalo(Halo):
             for q in range(size)
         ]
         self._n = n
+        self._rows = np.concatenate(self._send)  # what this process sends, by process
+        self._sent = [k.size for k in self._send]
         with self.clock("halo"):
-            self._m = int(sum(comm.alltoall([k.size for k in self._send])))
+            self._got = comm.alltoall(self._sent)
+        self._m = int(sum(self._got))
 
     def fill(self, name: str, a: np.ndarray) -> None:
         n = self._n
         self._check_rows(name, a, n)
-        shifted = name == "x"
-        sent = [
-            a[self._src[k]] + self._shift[k] if shifted else a[self._src[k]] for k in self._send
-        ]
+        out = a[self._src[self._rows]]
+        if name == "x":
+            out += self._shift[self._rows]
+        row = int(np.prod(a.shape[1:], dtype=np.int64))  # values per particle
         with self.clock("halo"):
-            got = self.comm.alltoall(sent)
-        if self._m:
-            a[n:] = np.concatenate([g for g in got if g.shape[0]])
+            self.comm.Alltoallv(
+                [out, [c * row for c in self._sent]], [a[n:], [c * row for c in self._got]]
+            )
 
 
 class Distributed:
@@ -223,6 +252,8 @@ class Distributed:
             out, failed = fn(), None
         except BlowUp as exc:
             out, failed = None, exc
+        if not self.any(failed is not None):
+            return out
         seen = self.comm.allgather(
             None
             if failed is None
@@ -239,7 +270,11 @@ class Distributed:
         """Build the neighbour lists anew on every process, moving particles
         to their slabs' owners first, unless every list stays valid through
         a step of ``dt`` (the drift moves a particle at most ``dt (|u| + dt
-        |a|)``, taken twice as a margin for wall collisions)."""
+        |a|)``). Should a list still fall invalid within the step (a wall
+        collision moving a particle further), every process builds anew
+        there without moving particles (:meth:`Model.update_neighbours`
+        agrees on it), which the halo's width allows: a particle is then at
+        most about half the skin outside its slab."""
         model = self.model
         nbrs, pa = model.neighbours, model.particles
         rows = model.extremes_rows  # |u|^2, |a|^2 of this state (the step's diagnosis)
@@ -252,7 +287,7 @@ class Distributed:
             if x0 is not None and x0.shape == pa.x.shape
             else np.inf
         )
-        if self.all(moved + 2.0 * drift < 0.5 * nbrs.skin):
+        if self.all(moved + drift < 0.5 * nbrs.skin):
             return
         with model.clock("migrate"):
             self.migrate()
@@ -261,20 +296,30 @@ class Distributed:
     def migrate(self) -> None:
         """Send every particle outside this process's slab, with its kept
         rates, to the owner of its slab (the slabs balanced anew first when
-        the counts are :data:`REBALANCE` apart); the model goes on from the
-        rows it then owns (:meth:`Model.restore`)."""
+        the costs are :data:`REBALANCE` apart); the model goes on from the
+        rows it then owns (:meth:`Model.restore_own`), or, where no particle
+        changes process, from the rows it has (the lists built anew)."""
         model, comm = self.model, self.comm
-        counts = comm.allgather(model.particles.n)
-        if max(counts) > REBALANCE * np.mean(counts):
+        costs = comm.allgather(float(cost(model.particles).sum()))
+        if max(costs) > REBALANCE * np.mean(costs):
             self.rebalance()
         if any(model.domain.periodic):  # owned by the slab of the position in the box
             wrap_periodic(model.particles.x, model._lo_wrap, model.period)
+        owner = self.slabs.owner(model.particles.x)
+        leaving = owner != self.rank
+        if not self.any(leaving.any()):
+            model.neighbours.invalidate()
+            return
         groups, attrs = model.own_state()
-        owner = self.slabs.owner(groups["particles"]["x"])
-        size = comm.Get_size()
+        stay = ~leaving
         moved = {
             g: {
-                name: np.concatenate(comm.alltoall([a[owner == q] for q in range(size)]))
+                name: np.concatenate(
+                    [a[stay]]
+                    + comm.alltoall(
+                        [a[owner == q] if q != self.rank else a[:0] for q in range(comm.Get_size())]
+                    )
+                )
                 for name, a in groups[g].items()
             }
             for g in ROW_GROUPS
@@ -284,9 +329,9 @@ class Distributed:
         self.migrations += 1
 
     def rebalance(self) -> None:
-        d, a = self.model.domain, self.slabs.axis
+        pa = self.model.particles
         self.slabs.cuts[:] = Slabs.balanced(
-            self.comm, self.model.particles.x, d.lo[a], d.hi[a], a, self._bin
+            self.comm, pa.x, cost(pa), self.slabs.axis, self._bin
         ).cuts
         self.rebalances += 1
 
@@ -382,7 +427,7 @@ def refusals(sim) -> list[str]:
 def distribute(sim, comm):
     """Spread a simulation built alike on every process of ``comm`` (the same
     case and parameters) over them: each keeps the particles of its slab
-    (:class:`Slabs`, along the box's longest axis, balanced by count) and
+    (:class:`Slabs`, balanced by work, across the axis with the smallest halo) and
     sees the others' through an :class:`MPIHalo`; the measurements sample
     every particle and the first process writes them, the snapshots and
     the checkpoints (as a run on one process would). Returns ``sim``.
@@ -390,15 +435,14 @@ def distribute(sim, comm):
     if why := refusals(sim):
         raise ValueError("with several processes: not yet with " + "; ".join(why))
     model, size, rank = sim.model, comm.Get_size(), comm.Get_rank()
-    d, pa = model.domain, model.particles
-    axis = int(np.argmax(np.asarray(d.hi) - np.asarray(d.lo)))
+    pa, width = model.particles, model.neighbours.radius
     bin_width = model.scheme.support / BINS_PER_SUPPORT
     # every process holds every particle here: each counts its share once
-    slabs = Slabs.balanced(
-        comm, pa.x[pa.id % size == rank], d.lo[axis], d.hi[axis], axis, bin_width
-    )
+    share = pa.id % size == rank
+    cuts = [Slabs.balanced(comm, pa.x[share], cost(pa)[share], a, bin_width) for a in range(pa.dim)]
+    slabs = min(cuts, key=lambda s: s.halo(pa.x, width))  # the fewest particles near the cuts
     groups, attrs = model.state()
-    model.neighbours.halo = MPIHalo(comm, slabs, model.neighbours.radius, d)
+    model.neighbours.halo = MPIHalo(comm, slabs, model.neighbours.radius, model.domain)
     model.neighbours.halo.clock = model.clock
     par = model.parallel = Distributed(comm, model, slabs)
     model.restore(groups, attrs)
