@@ -82,6 +82,13 @@ class CellList:
             and core.max_displacement2(x, self._x0) < (0.5 * self.skin) ** 2
         )
 
+    def moved(self, x: np.ndarray) -> float:
+        """The largest distance a particle has moved since the build (inf
+        without a reusable list for as many particles)."""
+        if self._x0 is None or self._x0.shape != x.shape:
+            return np.inf
+        return float(np.sqrt(core.max_displacement2(x, self._x0)))
+
     def update(self, x: np.ndarray) -> bool:
         """Make the list valid for the owned positions ``x`` (N, dim);
         returns whether it was rebuilt."""

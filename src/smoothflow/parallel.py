@@ -38,7 +38,6 @@ import os
 
 import numpy as np
 
-from ._core.neighbours import max_displacement2
 from ._core.update import wrap_periodic
 from .guard import BlowUp
 from .halo import Halo, PeriodicImages
@@ -281,13 +280,7 @@ class Distributed:
         drift = dt * (
             np.sqrt(rows[:, 0].max(initial=0.0)) + dt * np.sqrt(rows[:, 1].max(initial=0.0))
         )
-        x0 = nbrs._x0
-        moved = (
-            np.sqrt(max_displacement2(pa.x, x0))
-            if x0 is not None and x0.shape == pa.x.shape
-            else np.inf
-        )
-        if self.all(moved + drift < 0.5 * nbrs.skin):
+        if self.all(nbrs.moved(pa.x) + drift < 0.5 * nbrs.skin):
             return
         with model.clock("migrate"):
             self.migrate()
@@ -351,11 +344,17 @@ class Distributed:
         return {**{g: a for g, a in groups.items() if g.startswith("term_")}, **out}
 
     def whole_particles(self):
-        """Every process's particles (their snapshot fields), sorted by id."""
+        """Every process's particles (their snapshot fields), sorted by id,
+        with positions in the box on periodic axes."""
         from .particles import Particles
 
-        own = {"particles": self.model.particles.arrays("snapshot")}
-        return Particles(**self.gather(own)["particles"])
+        model = self.model
+        whole = Particles(
+            **self.gather({"particles": model.particles.arrays("snapshot")})["particles"]
+        )
+        if any(model.domain.periodic):  # positions in the box, as a snapshot shows them
+            wrap_periodic(whole.x, model._lo_wrap, model.period)
+        return whole
 
     def view(self, sim) -> WholeView:
         """What a measurement sees of ``sim`` (every process calls it)."""
