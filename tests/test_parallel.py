@@ -250,3 +250,33 @@ def test_sigterm_to_the_processes_stops_all_after_one_step_with_one_checkpoint(t
     steps = sorted(int(p.stem[5:]) for p in (out / "checkpoints").glob("step_*.h5"))
     assert steps[0] == 0 and steps[-1] > 0
     assert main(["run", "--restart", str(out), "--set", "end_time=0.6", "--quiet"]) == 0
+
+
+HANG = """
+import time
+from smoothflow.cases import CASES
+from smoothflow.params import make
+from smoothflow.parallel import distribute, world
+
+module, cls = CASES["dam_break"]
+sim = module.build(make(cls, {"resolution": 8, "end_time": 10.0}), out=None)
+comm = world()
+distribute(sim, comm, timeout=3.0)
+sim.model.rates()
+for step in range(20):
+    sim.step()
+    if step == 5 and comm.Get_rank() == 1:
+        time.sleep(600)  # this process hangs; the other waits in the next exchange
+"""
+
+
+def test_a_process_that_hangs_makes_the_others_abort_after_the_timeout(tmp_path):
+    """One process stops answering: after the timeout (3 s here) the other
+    aborts every process, saying why, instead of waiting forever."""
+    script = tmp_path / "hang.py"
+    script.write_text(HANG)
+    start = time.monotonic()
+    done = mpirun(2, str(script), timeout=120)
+    assert done.returncode != 0
+    assert "process 0 of 2: no step ended for" in done.stderr
+    assert time.monotonic() - start < 60

@@ -35,6 +35,8 @@ from __future__ import annotations
 
 import copy
 import os
+import sys
+import time
 
 import numpy as np
 
@@ -43,6 +45,11 @@ from .guard import BlowUp
 from .halo import Halo, PeriodicImages
 from .timing import Stopwatch
 
+#: seconds without a step ending after which a process aborts them all
+#: (:class:`Watchdog`): far above any step of a run that fits a cluster job
+TIMEOUT = 600.0
+#: the exit code of a run aborted by the :class:`Watchdog`
+EXIT_TIMEOUT = 4
 #: the physics terms that keep a state of their own or solve over image values
 STATEFUL = ("refine", "implicit_viscosity")
 #: the groups of a model's state with one row per particle
@@ -210,6 +217,8 @@ class Distributed:
         self.rebalances = 0
         self._bin = model.scheme.support / BINS_PER_SUPPORT
         self.rank = comm.Get_rank()
+        #: the :class:`Watchdog` that a step ending resets (None: none)
+        self.watchdog = None
         from mpi4py import MPI
 
         self._mpi = MPI
@@ -275,6 +284,8 @@ class Distributed:
         agrees on it), which the halo's width allows: a particle is then at
         most about half the skin outside its slab."""
         model = self.model
+        if self.watchdog is not None:
+            self.watchdog.reset()
         nbrs, pa = model.neighbours, model.particles
         rows = model.extremes_rows  # |u|^2, |a|^2 of this state (the step's diagnosis)
         drift = dt * (
@@ -334,6 +345,8 @@ class Distributed:
         ``groups``, on every process: the per-particle groups joined and
         sorted by id (the order of a run on one process; no neighbour list,
         which each process builds for its own rows)."""
+        if self.watchdog is not None:
+            self.watchdog.reset()
         ids = np.concatenate(self.comm.allgather(groups["particles"]["id"]))
         order = np.argsort(ids, kind="stable")
         out = {
@@ -387,6 +400,42 @@ class Distributed:
         }
 
 
+class Watchdog:
+    """Aborts every process (``comm.Abort``) when, armed, :meth:`reset` has
+    not been called for ``timeout`` seconds: a process waiting in an
+    exchange for one that died or hangs would otherwise wait forever. It
+    prints which process gave up, after how long, and why, first. Each step
+    and each gathering of the whole state resets and arms it; the end of a
+    run disarms it (:meth:`Simulation.run`)."""
+
+    def __init__(self, comm, timeout: float):
+        import threading
+
+        self.comm, self.timeout = comm, float(timeout)
+        self._last = time.monotonic()
+        self.armed = False
+        self._thread = threading.Thread(target=self._watch, daemon=True, name="smoothflow-watchdog")
+        self._thread.start()
+
+    def reset(self) -> None:
+        self._last = time.monotonic()
+        self.armed = True
+
+    def _watch(self) -> None:
+        while True:
+            time.sleep(min(1.0, self.timeout / 4))
+            idle = time.monotonic() - self._last
+            if self.armed and idle > self.timeout:
+                print(
+                    f"smoothflow: process {self.comm.Get_rank()} of {self.comm.Get_size()}: no step "
+                    f"ended for {idle:.0f} s (timeout {self.timeout:g} s): another process died or "
+                    "hangs; aborting every process",
+                    file=sys.stderr,
+                    flush=True,
+                )
+                self.comm.Abort(EXIT_TIMEOUT)
+
+
 class WholeView:
     """A simulation as a measurement sees it over several processes: every
     particle (sorted by id), their kernel sums and the collisions of all;
@@ -423,14 +472,17 @@ def refusals(sim) -> list[str]:
     return why
 
 
-def distribute(sim, comm):
+def distribute(sim, comm, timeout: float = TIMEOUT):
     """Spread a simulation built alike on every process of ``comm`` (the same
     case and parameters) over them: each keeps the particles of its slab
     (:class:`Slabs`, balanced by work, across the axis with the smallest halo) and
     sees the others' through an :class:`MPIHalo`; the measurements sample
     every particle and the first process writes them, the snapshots and
-    the checkpoints (as a run on one process would). Returns ``sim``.
-    Raises ValueError naming what a distributed run does not do yet."""
+    the checkpoints (as a run on one process would). A process whose step
+    has not ended ``timeout`` seconds after its last (another process died
+    or hangs) aborts them all, saying so (:class:`Watchdog`; 0: never).
+    Returns ``sim``. Raises ValueError naming what a distributed run does
+    not do yet."""
     if why := refusals(sim):
         raise ValueError("with several processes: not yet with " + "; ".join(why))
     model, size, rank = sim.model, comm.Get_size(), comm.Get_rank()
@@ -444,6 +496,8 @@ def distribute(sim, comm):
     model.neighbours.halo = MPIHalo(comm, slabs, model.neighbours.radius, model.domain)
     model.neighbours.halo.clock = model.clock
     par = model.parallel = Distributed(comm, model, slabs)
+    if timeout > 0:
+        par.watchdog = Watchdog(comm, timeout)
     model.restore(groups, attrs)
     for name, m in sim.measures.items():  # sampled over every particle, written by the first
         sim.callbacks[name].fn = par.on_first(sim.callbacks[name].fn)

@@ -597,6 +597,8 @@ class Simulation:
             self.checkpoint()
         finally:
             self.stats.wall_s += time.perf_counter() - start
+            if par is not None and par.watchdog is not None:
+                par.watchdog.armed = False  # the run is over: no more steps to wait for
             if bar is not None:
                 bar.close()
             for sig, handler in handlers.items():
