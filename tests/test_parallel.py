@@ -157,8 +157,8 @@ def test_four_processes_on_two_cores_conserve_particles_mass_and_momentum(tmp_pa
 
 
 def test_a_periodic_taylor_green_on_two_processes_matches_one(tmp_path):
-    """Periodic on both axes (the slabs' axis too: the first and the last
-    slab are neighbours across the face): within round-off of one process
+    """Periodic on both axes (the cut's axis too: the two boxes are
+    neighbours across the face as well): within round-off of one process
     after 50 steps (measured 6e-16 m, 2e-15 m/s; this lattice flow amplifies
     round-off fast: 2e-11 m after 100 steps, as much between one process and
     the same run with its neighbour lists built at other steps)."""

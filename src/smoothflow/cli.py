@@ -143,7 +143,7 @@ def cmd_run(args) -> int:
     if problem := _threads_problem(args.threads):
         return _bad_config([problem])
     comm = None
-    if parallel.launched() > 1:  # under mpiexec: one slab of the run per process
+    if parallel.launched() > 1:  # under mpiexec: one box of the run per process
         try:
             comm = parallel.world()
         except ImportError as exc:

@@ -549,7 +549,7 @@ class Model:
 
     def restore(self, groups: dict, attrs: dict) -> None:
         """Continue from a :meth:`state` (over several processes each takes
-        the rows of its slab); raises ValueError if it is of another
+        the rows of its box); raises ValueError if it is of another
         dimension."""
         if self.parallel is not None:
             groups = self.parallel.share(groups)

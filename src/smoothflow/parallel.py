@@ -1,22 +1,23 @@
-"""Domain decomposition over MPI: each process owns the particles of one slab
-of the box and sees its neighbours' particles near the cuts as image rows.
+"""Domain decomposition over MPI: each process owns the particles of one box
+of a recursive bisection and sees its neighbours' particles near its faces
+as image rows.
 
 The flow of a serial step stays as it is (:mod:`smoothflow.model`); what a
 process does not own reaches it through the halo (:mod:`smoothflow.halo`):
 
-- the particles are cut into one slab per process across the axis whose
-  cuts have the fewest particles near them, the cuts at quantiles of the
-  particles' work (fluid 1, walls :data:`WALL_COST`:
-  :class:`Slabs`), moved again when the largest slab's work is
+- the particles are cut into one box per process by recursive coordinate
+  bisection: each cut halves the work (fluid 1, walls :data:`WALL_COST`)
+  across the axis where the fewest particles lie near it (:class:`Boxes`),
+  and the boxes are cut anew when the largest one's work is
   :data:`REBALANCE` times the mean;
 - :class:`MPIHalo` makes the image rows: at each neighbour build a process
   sends every other one the rows within reach (support plus Verlet skin) of
-  that one's slab, and before each pass that reads a field of the
+  that one's box, and before each pass that reads a field of the
   neighbours the values of those rows (:meth:`MPIHalo.fill`);
 - particles change process only at neighbour builds, which all processes
   make together at the start of a step (:meth:`Distributed.before_step`):
   when some particle could otherwise move past half the skin during it;
-  a particle then goes to the owner of its slab with every array of its
+  a particle then goes to the owner of its box with every array of its
   state and its kept rates (:meth:`Distributed.migrate`);
 - the extremes, the time-step limits and the guard's verdict are reduced
   over all processes, so every one takes the same step and a blow-up on
@@ -54,7 +55,7 @@ EXIT_TIMEOUT = 4
 STATEFUL = ("refine", "implicit_viscosity")
 #: the groups of a model's state with one row per particle
 ROW_GROUPS = ("particles", "rates")
-#: rebalance the slabs at a neighbour build when the largest holds this many
+#: rebalance the boxes at a neighbour build when the largest holds this many
 #: times the mean count
 REBALANCE = 1.1
 #: the bins per support radius of the cost histogram the cuts come from
@@ -98,53 +99,85 @@ def world():
     return MPI.COMM_WORLD
 
 
-class Slabs:
-    """Slab ``r`` of ``size`` owns the positions with ``cuts[r] <= x[axis] <
-    cuts[r + 1]`` (``cuts[0] = -inf``, ``cuts[size] = inf``)."""
+def _cut(comm, xa: np.ndarray, cost: np.ndarray, fraction: float, bin_width: float) -> float:
+    """Where along one axis the given ``fraction`` of the cost of all
+    processes' coordinates ``xa`` lies, from a histogram of bins
+    ``bin_width`` wide over their extent (summed over the processes)."""
+    from mpi4py import MPI
 
-    def __init__(self, axis: int, cuts: np.ndarray):
-        self.axis = int(axis)
-        self.cuts = np.asarray(cuts, float)
+    lo = comm.allreduce(float(xa.min(initial=np.inf)), op=MPI.MIN)
+    hi = comm.allreduce(float(xa.max(initial=-np.inf)), op=MPI.MAX)
+    if not lo < hi:
+        return lo if np.isfinite(lo) else 0.0
+    nbins = max(int(np.ceil((hi - lo) / bin_width)), 1)
+    edges = np.linspace(lo, hi, nbins + 1)
+    total = np.cumsum(comm.allreduce(np.histogram(xa, bins=edges, weights=cost)[0]))
+    k = int(np.searchsorted(total, fraction * total[-1], side="left"))
+    return float(edges[min(k + 1, nbins)])
+
+
+class Boxes:
+    """Process q owns the positions in its box, ``lo[q] <= x < hi[q]`` (the
+    outer faces at infinity): a recursive coordinate bisection, which tiles
+    space."""
+
+    def __init__(self, lo: np.ndarray, hi: np.ndarray):
+        self.lo = np.asarray(lo, float)
+        self.hi = np.asarray(hi, float)
 
     @classmethod
-    def balanced(cls, comm, x, cost, axis: int, bin_width: float):
-        """Cuts at the quantiles ``r / size`` of the cost of all processes'
-        particles (positions ``x``, each its ``cost``) along ``axis``, from
-        a histogram of bins ``bin_width`` wide over their extent (summed
-        over the processes)."""
-        from mpi4py import MPI
+    def balanced(cls, comm, x, cost, width: float, bin_width: float) -> Boxes:
+        """Bisect the particles (all processes' positions ``x``, each its
+        work ``cost``) recursively: a box shared by k processes is cut in
+        two holding the work of ``k // 2`` and ``k - k // 2`` of them, across
+        the axis where the fewest particles lie within ``width`` of the cut
+        (the smallest halo). Every process calls it alike (collective)."""
+        size, dim = comm.Get_size(), x.shape[1]
+        lo, hi = np.full((size, dim), -np.inf), np.full((size, dim), np.inf)
 
-        size = comm.Get_size()
-        lo = comm.allreduce(float(x[:, axis].min(initial=np.inf)), op=MPI.MIN)
-        hi = comm.allreduce(float(x[:, axis].max(initial=-np.inf)), op=MPI.MAX)
-        nbins = max(int(np.ceil((hi - lo) / bin_width)), 1)
-        edges = np.linspace(lo, hi, nbins + 1)
-        count = np.histogram(np.clip(x[:, axis], lo, hi), bins=edges, weights=cost)[0]
-        total = np.cumsum(comm.allreduce(count))
-        share = np.searchsorted(total, total[-1] * np.arange(1, size) / size, side="left")
-        inner = edges[np.minimum(share + 1, nbins)]
-        return cls(axis, np.concatenate([[-np.inf], inner, [np.inf]]))
+        def split(first: int, count: int, box_lo: np.ndarray, box_hi: np.ndarray) -> None:
+            if count == 1:
+                lo[first], hi[first] = box_lo, box_hi
+                return
+            inside = np.all((x >= box_lo) & (x < box_hi), axis=1)
+            xi, ci, left = x[inside], cost[inside], count // 2
+            best = None
+            for a in range(dim):
+                cut = _cut(comm, xi[:, a], ci, left / count, bin_width)
+                near = comm.allreduce(int((np.abs(xi[:, a] - cut) < width).sum()))
+                if best is None or near < best[0]:
+                    best = (near, a, cut)
+            _, a, cut = best
+            left_hi, right_lo = box_hi.copy(), box_lo.copy()
+            left_hi[a] = right_lo[a] = cut
+            split(first, left, box_lo, left_hi)
+            split(first + left, count - left, right_lo, box_hi)
 
-    def halo(self, x: np.ndarray, width: float) -> int:
-        """How many of the positions ``x`` lie within ``width`` of an inner cut."""
-        inner = self.cuts[1:-1]
-        return int((np.abs(x[:, self.axis, None] - inner[None, :]) < width).any(1).sum())
+        split(0, size, lo[0].copy(), hi[0].copy())
+        return cls(lo, hi)
+
+    def near(self, x: np.ndarray, q: int, width: float) -> np.ndarray:
+        """Whether each position lies within ``width`` of box q (or in it)."""
+        return np.all((x >= self.lo[q] - width) & (x < self.hi[q] + width), axis=1)
 
     def owner(self, x: np.ndarray) -> np.ndarray:
         """The process owning each position (N,)."""
-        return np.searchsorted(self.cuts, x[:, self.axis], side="right") - 1
+        owner = np.zeros(x.shape[0], np.int64)
+        for q in range(1, self.lo.shape[0]):
+            owner[np.all((x >= self.lo[q]) & (x < self.hi[q]), axis=1)] = q
+        return owner
 
 
 class MPIHalo(Halo):
     """Image rows from every process (itself included across periodic
     faces): the rows, and on periodic axes their images shifted by the box
     length (:class:`~smoothflow.halo.PeriodicImages`), that lie within
-    ``width`` of the receiving process's slab; in process order."""
+    ``width`` of the receiving process's box; in process order."""
 
-    def __init__(self, comm, slabs: Slabs, width: float, domain):
+    def __init__(self, comm, boxes: Boxes, width: float, domain):
         super().__init__()
         self.comm = comm
-        self.slabs = slabs
+        self.boxes = boxes
         self.width = float(width)
         self.periodic = PeriodicImages(domain, width) if any(domain.periodic) else None
         #: a :class:`~smoothflow.timing.Stopwatch` timing the exchanges (``halo``)
@@ -167,7 +200,7 @@ class MPIHalo(Halo):
         raise NotImplementedError("a solve over image values needs local images (one process)")
 
     def select(self, x: np.ndarray) -> None:
-        comm, s = self.comm, self.slabs
+        comm, boxes = self.comm, self.boxes
         rank, size = comm.Get_rank(), comm.Get_size()
         n, dim = x.shape
         self._src, self._shift = np.arange(n), np.zeros((n, dim))
@@ -175,14 +208,10 @@ class MPIHalo(Halo):
             self.periodic.select(x)
             self._src = np.concatenate([self._src, self.periodic._src])
             self._shift = np.concatenate([self._shift, self.periodic._shift])
-        xa = x[self._src, s.axis] + self._shift[:, s.axis]
+        pos = x[self._src] + self._shift
         own = np.arange(self._src.shape[0]) < n
         self._send = [
-            np.flatnonzero(
-                (xa >= s.cuts[q] - self.width)
-                & (xa < s.cuts[q + 1] + self.width)
-                & ~(own & (q == rank))
-            )
+            np.flatnonzero(boxes.near(pos, q, self.width) & ~(own & (q == rank)))
             for q in range(size)
         ]
         self._n = n
@@ -209,9 +238,9 @@ class Distributed:
     """A model's particles spread over the processes of ``comm``
     (:func:`distribute` makes it)."""
 
-    def __init__(self, comm, model, slabs: Slabs):
+    def __init__(self, comm, model, boxes: Boxes):
         self.comm = comm
-        self.slabs = slabs
+        self.boxes = boxes
         self.model = model
         self.migrations = 0
         self.rebalances = 0
@@ -276,13 +305,13 @@ class Distributed:
     # ------------------------------------------------------------- migration
     def before_step(self, dt: float) -> None:
         """Build the neighbour lists anew on every process, moving particles
-        to their slabs' owners first, unless every list stays valid through
+        to their boxes' owners first, unless every list stays valid through
         a step of ``dt`` (the drift moves a particle at most ``dt (|u| + dt
         |a|)``). Should a list still fall invalid within the step (a wall
         collision moving a particle further), every process builds anew
         there without moving particles (:meth:`Model.update_neighbours`
         agrees on it), which the halo's width allows: a particle is then at
-        most about half the skin outside its slab."""
+        most about half the skin outside its box."""
         model = self.model
         if self.watchdog is not None:
             self.watchdog.reset()
@@ -298,8 +327,8 @@ class Distributed:
         model.update_neighbours()
 
     def migrate(self) -> None:
-        """Send every particle outside this process's slab, with its kept
-        rates, to the owner of its slab (the slabs balanced anew first when
+        """Send every particle outside this process's box, with its kept
+        rates, to the owner of its box (the boxes balanced anew first when
         the costs are :data:`REBALANCE` apart); the model goes on from the
         rows it then owns (:meth:`Model.restore_own`), or, where no particle
         changes process, from the rows it has (the lists built anew)."""
@@ -307,9 +336,9 @@ class Distributed:
         costs = comm.allgather(float(cost(model.particles).sum()))
         if max(costs) > REBALANCE * np.mean(costs):
             self.rebalance()
-        if any(model.domain.periodic):  # owned by the slab of the position in the box
+        if any(model.domain.periodic):  # owned by the box of its position wrapped into the domain
             wrap_periodic(model.particles.x, model._lo_wrap, model.period)
-        owner = self.slabs.owner(model.particles.x)
+        owner = self.boxes.owner(model.particles.x)
         leaving = owner != self.rank
         if not self.any(leaving.any()):
             model.neighbours.invalidate()
@@ -334,9 +363,8 @@ class Distributed:
 
     def rebalance(self) -> None:
         pa = self.model.particles
-        self.slabs.cuts[:] = Slabs.balanced(
-            self.comm, pa.x, cost(pa), self.slabs.axis, self._bin
-        ).cuts
+        new = Boxes.balanced(self.comm, pa.x, cost(pa), self.model.neighbours.radius, self._bin)
+        self.boxes.lo[:], self.boxes.hi[:] = new.lo, new.hi  # the halo holds the same Boxes
         self.rebalances += 1
 
     # ----------------------------------------------------------- whole state
@@ -388,11 +416,11 @@ class Distributed:
         return call
 
     def share(self, groups: dict) -> dict:
-        """This process's rows (its slab's) of a whole state ``groups``."""
+        """This process's rows (its box's) of a whole state ``groups``."""
         x = np.array(groups["particles"]["x"], float)
         if any(self.model.domain.periodic):
             wrap_periodic(x, self.model._lo_wrap, self.model.period)
-        mine = self.slabs.owner(x) == self.comm.Get_rank()
+        mine = self.boxes.owner(x) == self.comm.Get_rank()
         return {
             g: {k: np.asarray(a)[mine] for k, a in groups[g].items()}
             for g in ROW_GROUPS
@@ -474,8 +502,8 @@ def refusals(sim) -> list[str]:
 
 def distribute(sim, comm, timeout: float = TIMEOUT):
     """Spread a simulation built alike on every process of ``comm`` (the same
-    case and parameters) over them: each keeps the particles of its slab
-    (:class:`Slabs`, balanced by work, across the axis with the smallest halo) and
+    case and parameters) over them: each keeps the particles of its box
+    (:class:`Boxes`, a recursive bisection balanced by work) and
     sees the others' through an :class:`MPIHalo`; the measurements sample
     every particle and the first process writes them, the snapshots and
     the checkpoints (as a run on one process would). A process whose step
@@ -490,12 +518,11 @@ def distribute(sim, comm, timeout: float = TIMEOUT):
     bin_width = model.scheme.support / BINS_PER_SUPPORT
     # every process holds every particle here: each counts its share once
     share = pa.id % size == rank
-    cuts = [Slabs.balanced(comm, pa.x[share], cost(pa)[share], a, bin_width) for a in range(pa.dim)]
-    slabs = min(cuts, key=lambda s: s.halo(pa.x, width))  # the fewest particles near the cuts
+    boxes = Boxes.balanced(comm, pa.x[share], cost(pa)[share], width, bin_width)
     groups, attrs = model.state()
-    model.neighbours.halo = MPIHalo(comm, slabs, model.neighbours.radius, model.domain)
+    model.neighbours.halo = MPIHalo(comm, boxes, width, model.domain)
     model.neighbours.halo.clock = model.clock
-    par = model.parallel = Distributed(comm, model, slabs)
+    par = model.parallel = Distributed(comm, model, boxes)
     if timeout > 0:
         par.watchdog = Watchdog(comm, timeout)
     model.restore(groups, attrs)
