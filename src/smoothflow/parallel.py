@@ -53,6 +53,10 @@ TIMEOUT = 600.0
 EXIT_TIMEOUT = 4
 #: the physics terms that keep a state of their own or solve over image values
 STATEFUL = ("refine", "implicit_viscosity")
+#: particle fields that change only at a neighbour build (a restore, a
+#: migration): the halo sends them once per build and buffer (of the 27
+#: exchanges of a 3D step, 8 were of the mass and the kind)
+STATIC_FIELDS = ("m", "kind", "phase", "id")
 #: the groups of a model's state with one row per particle
 ROW_GROUPS = ("particles", "rates")
 #: rebalance the boxes at a neighbour build when the largest holds this many
@@ -186,6 +190,7 @@ class MPIHalo(Halo):
         self._rows = np.zeros(0, np.int64)
         self._sent: list[int] = []
         self._got: list[int] = []
+        self._static: dict[str, tuple] = {}  # STATIC fields filled since the selection
         self._src = np.zeros(0, np.int64)
         self._shift = np.zeros((0, domain.dim))
         self._n = 0
@@ -215,6 +220,7 @@ class MPIHalo(Halo):
             for q in range(size)
         ]
         self._n = n
+        self._static.clear()
         self._rows = np.concatenate(self._send)  # what this process sends, by process
         self._sent = [k.size for k in self._send]
         with self.clock("halo"):
@@ -224,6 +230,11 @@ class MPIHalo(Halo):
     def fill(self, name: str, a: np.ndarray) -> None:
         n = self._n
         self._check_rows(name, a, n)
+        buffer = (a.ctypes.data, a.shape)
+        if self._static.get(name) == buffer:
+            return  # a field that does not change between builds, already sent into this buffer
+        if name in STATIC_FIELDS:
+            self._static[name] = buffer
         out = a[self._src[self._rows]]
         if name == "x":
             out += self._shift[self._rows]
