@@ -75,10 +75,12 @@ def assert_round_off(a: dict, b: dict) -> None:
 
 def test_two_processes_write_the_outputs_of_one_and_restart_across_counts(tmp_path):
     """``mpiexec -n 2 smoothflow run`` writes what the run on one process
-    writes (snapshots, ParaView series, integrals, the front, checkpoints):
-    the states within round-off, the integrals' particle count and mass
-    exactly; a checkpoint of 2 processes goes on on 1 and one of 1 on 2,
-    both within round-off of the run on one that goes on from its own."""
+    writes (HDF5 snapshots, integrals, the front, checkpoints), and its
+    ParaView series as one ``.pvtu`` of the two processes' pieces per
+    snapshot (read back with VTK: every particle, where the HDF5 file has
+    it): the states within round-off, the integrals' particle count and
+    mass exactly; a checkpoint of 2 processes goes on on 1 and one of 1 on
+    2, both within round-off of the run on one that goes on from its own."""
     one, two = tmp_path / "one", tmp_path / "two"
     assert main(["run", *CASE, "--set", "end_time=0.1", "--out", str(one)]) == 0
     done = smoothflow(2, "run", *CASE, "--set", "end_time=0.1", "--out", str(two))
@@ -87,7 +89,15 @@ def test_two_processes_write_the_outputs_of_one_and_restart_across_counts(tmp_pa
     assert_round_off(last_snapshot(one), last_snapshot(two))
     for name in ("particles.pvd", "front.csv", "final_state.png"):
         assert (two / name).is_file(), name
-    assert len(list((two / "vtk").glob("*.vtu"))) == len(list((one / "vtk").glob("*.vtu"))) == 3
+    assert len(list((one / "vtk").glob("*.vtu"))) == len(list((two / "vtk").glob("*.pvtu"))) == 3
+    assert len(list((two / "vtk").glob("*_[01].vtu"))) == 6
+    pyvista = pytest.importorskip("pyvista")
+    series = pyvista.read(two / "vtk" / "particles_00002.pvtu")
+    ids = np.asarray(series.point_data["id"])
+    snapshot = last_snapshot(two)
+    assert np.array_equal(np.sort(ids), snapshot["id"])
+    dim = snapshot["x"].shape[1]
+    assert np.array_equal(np.asarray(series.points)[np.argsort(ids), :dim], snapshot["x"])
     a, b = (np.loadtxt(r / "integrals.csv", delimiter=",", skiprows=1) for r in (one, two))
     assert np.array_equal(a[:, :4], b[:, :4])  # t, step, n_fluid, mass
     front = [np.loadtxt(r / "front.csv", delimiter=",", skiprows=1)[:, 1] for r in (one, two)]

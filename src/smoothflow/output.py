@@ -13,7 +13,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 from pyevtk.hl import pointsToVTK
-from pyevtk.vtk import VtkGroup
+from pyevtk.vtk import VtkGroup, VtkParallelFile, VtkPUnstructuredGrid
 
 from .fields import FIELDS, Field
 
@@ -62,11 +62,29 @@ class VTUSeries:
         self.name = name
         self.entries: list[tuple[float, str]] = []
 
-    def filename(self, k: int) -> str:
-        return f"{self.name}_{k:05d}.vtu"
+    def filename(self, k: int, pieces: bool = False) -> str:
+        """Snapshot ``k``'s file: its ``.vtu``, or with ``pieces`` the
+        ``.pvtu`` of its per-process pieces."""
+        return f"{self.name}_{k:05d}.{'pvtu' if pieces else 'vtu'}"
+
+    def piece(self, k: int, rank: int) -> str:
+        """The name of process ``rank``'s piece of snapshot ``k`` (a run
+        over several processes)."""
+        return f"{self.name}_{k:05d}_{rank}.vtu"
 
     def write(self, pa, t: float) -> Path:
-        final = write_vtu(self.dir / self.filename(len(self.entries)), pa)
+        """Snapshot ``pa`` at ``t`` as the next ``.vtu``, added to the ``.pvd``."""
+        return self._add(t, write_vtu(self.dir / self.filename(len(self.entries)), pa))
+
+    def write_index(self, pa, t: float, processes: int) -> Path:
+        """The next snapshot as the ``.pvtu`` of the ``processes`` pieces
+        (:meth:`piece`, written already) whose fields are those of ``pa``,
+        added to the ``.pvd``."""
+        k = len(self.entries)
+        pieces = [self.piece(k, r) for r in range(processes)]
+        return self._add(t, write_pvtu(self.dir / self.filename(k, pieces=True), pieces, pa))
+
+    def _add(self, t: float, final: Path) -> Path:
         self.entries.append((t, final.name))
         # VtkGroup stores paths relative to the folder of the .pvd
         group = VtkGroup(str(self.dir.parent / f".{self.name}.tmp"))
@@ -83,6 +101,41 @@ def write_vtu(path: Path, pa) -> Path:
     path = Path(path)
     tmp = path.with_name("." + path.stem + ".tmp")
     xyz = [np.ascontiguousarray(pa.x[:, d]) if d < pa.dim else np.zeros(pa.n) for d in range(3)]
+    pointsToVTK(str(tmp), *xyz, data=_point_data(pa))
+    os.replace(str(tmp) + ".vtu", path)
+    return path
+
+
+def write_pvtu(path: Path, pieces: list[str], pa) -> Path:
+    """The ``.pvtu`` index of the ``.vtu`` ``pieces`` beside it (names
+    relative to its folder), each with the point fields of ``pa`` as
+    :func:`write_vtu` writes them: one ParaView dataset of a run's
+    per-process files (written under a temporary name, then renamed)."""
+    path = Path(path)
+    tmp = path.with_name("." + path.stem + ".tmp")
+    index = VtkParallelFile(str(tmp), VtkPUnstructuredGrid)
+    index.openGrid(ghostlevel=0)
+    index.openData("PPoint")
+    for label, value in _point_data(pa).items():
+        vector = isinstance(value, tuple)
+        index.addHeader(
+            label, dtype=(value[0] if vector else value).dtype, ncomp=3 if vector else 1
+        )
+    index.closeData("PPoint")
+    index.openElement("PPoints")
+    index.addHeader("points", dtype=np.dtype(np.float64), ncomp=3)
+    index.closeElement("PPoints")
+    for piece in pieces:
+        index.addPiece(source=piece)
+    index.closeGrid()
+    index.save()
+    os.replace(str(tmp) + ".pvtu", path)
+    return path
+
+
+def _point_data(pa) -> dict:
+    """The point data :func:`write_vtu` writes: label -> array, or a tuple
+    of three arrays for a vector field."""
     data = {}
     for key, (f, a) in _fields(pa).items():
         if key == "x":
@@ -94,9 +147,7 @@ def write_vtu(path: Path, pa) -> Path:
         else:
             value = np.ascontiguousarray(a, dtype=np.float64 if a.dtype.kind == "f" else np.int32)
         data[f.label] = value
-    pointsToVTK(str(tmp), *xyz, data=data)
-    os.replace(str(tmp) + ".vtu", path)
-    return path
+    return data
 
 
 def write_h5(path: Path, pa, t: float, step: int, **attrs) -> None:

@@ -238,11 +238,19 @@ class Simulation:
     def write_snapshot(self, sim=None) -> None:
         if self.out is None:
             return
-        pa = self.whole()
-        if not self.writes:
-            self.snapshots += 1
-            return
-        self.vtu.write(pa, self.t)
+        par = self.model.parallel
+        if par is None:
+            pa = self.model.in_box()
+            self.vtu.write(pa, self.t)
+        else:  # each process its piece of the series, the first the index and the HDF5 file
+            own = self.model.in_box()
+            write_vtu(self.vtu.dir / self.vtu.piece(len(self.vtu.entries), par.rank), own)
+            pa = self.whole()  # every process has written its piece once this returns
+            if not self.writes:
+                self.vtu.entries.append((self.t, ""))
+                self.snapshots += 1
+                return
+            self.vtu.write_index(own, self.t, par.comm.Get_size())
         sc = self.scheme
         write_h5(
             self.out / "h5" / f"snap_{self.snapshots:05d}.h5",
@@ -277,7 +285,11 @@ class Simulation:
         groups, attrs = self.model.state()
         groups["schedules"] = {k: c.schedule.state() for k, c in self.callbacks.items()}
         if self.vtu is not None:
-            groups["series"] = {"t": np.array([t for t, _ in self.vtu.entries], float)}
+            groups["series"] = {
+                "t": np.array([t for t, _ in self.vtu.entries], float),
+                # 1: the snapshot is a .pvtu of per-process pieces
+                "pieces": np.array([name.endswith(".pvtu") for _, name in self.vtu.entries], int),
+            }
         for k, m in self.measures.items():
             if hasattr(m, "state"):
                 groups[f"measure_{k}"] = m.state()
@@ -321,7 +333,13 @@ class Simulation:
             c.schedule.restore(np.asarray(groups["schedules"][k]), self, float(attrs["t_end"]))
         if self.vtu is not None:
             self.vtu.entries = [
-                (float(t), self.vtu.filename(k)) for k, t in enumerate(groups["series"]["t"])
+                (float(t), self.vtu.filename(k, bool(p)))
+                for k, (t, p) in enumerate(
+                    zip(
+                        groups["series"]["t"],
+                        groups["series"].get("pieces", 0 * groups["series"]["t"]),
+                    )
+                )
             ]
         for k, m in self.measures.items():
             if hasattr(m, "restore"):
