@@ -128,6 +128,20 @@ def closed_walls(width: float, height: float, pad: float) -> list[dict]:
     ]
 
 
+def closed_planes(width: float, height: float, pad: float) -> list[dict]:
+    """The walls of :func:`closed_walls` as planes, which also stop
+    particles as collision walls (seed section 5)."""
+    return [
+        {"plane": {"point": point, "normal": normal, "thickness": pad}}
+        for point, normal in (
+            ([0.0, 0.0], [0.0, 1.0]),
+            ([0.0, height], [0.0, -1.0]),
+            ([0.0, 0.0], [1.0, 0.0]),
+            ([width, 0.0], [-1.0, 0.0]),
+        )
+    ]
+
+
 def _build(case: str, **kw):
     """The registered case with parameters ``kw``: (simulation, params)."""
     module, cls = RUN_CASES[case]
@@ -2809,7 +2823,10 @@ def air_water_scene(res: int, end: float) -> dict:
             {**box([0, 0], [4, 2.5]), "phase": "air"},
             {**box([0, 0], [1, 2]), "phase": "water"},
         ],
-        "wall": closed_walls(4.0, 2.5, pad),
+        # planes: the impact flings air particles at up to 100 m/s, and with box walls one
+        # went through the far wall at a/dx = 50 (t = 0.729 s; pressure alone stops a
+        # particle); a plane also puts back a particle that would cross it
+        "wall": closed_planes(4.0, 2.5, pad),
     }
 
 
