@@ -2360,8 +2360,8 @@ def buchner(quick: bool, out: Path) -> list[Metric]:
 # ---------------------------------------------------------- static drop
 #: the drop's radius, surface tension, viscosity and background pressure;
 #: spacings and end time by ``quick`` (R / dx = 10 to 1 s; 10, 20, 40 to 2 s:
-#: the viscous time R^2 / nu is 1.25 s; at R/dx = 10 the jump at t = 1 s and
-#: 2 s agrees to 0.01 %)
+#: the viscous time R^2 / nu is 1.25 s; at R/dx = 10 the jump is 4.65 % low at
+#: t = 1 s, 5.25 % at 2 s, measured)
 DROP_R, DROP_SIGMA, DROP_MU, DROP_PB = 0.25, 1.0, 0.05, 40.0
 DROP_RUN = {True: ((0.025,), 1.0), False: ((0.025, 0.0125, 0.00625), 2.0)}
 #: the radius of the square's rounded corners, as a fraction of R. With
