@@ -281,12 +281,13 @@ for step in range(20):
 
 
 def test_a_process_that_hangs_makes_the_others_abort_after_the_timeout(tmp_path):
-    """One process stops answering: after the timeout (3 s here) the other
+    """One process stops answering: after the timeout (3 s here) a watchdog
     aborts every process, saying why, instead of waiting forever."""
     script = tmp_path / "hang.py"
     script.write_text(HANG)
     start = time.monotonic()
     done = mpirun(2, str(script), timeout=120)
     assert done.returncode != 0
-    assert "process 0 of 2: no step ended for" in done.stderr
+    # the waiting process's watchdog, or the sleeping one's own, whichever looks first
+    assert "of 2: no step ended for" in done.stderr and "aborting every process" in done.stderr
     assert time.monotonic() - start < 60
