@@ -277,9 +277,9 @@ class Scheme:
         heavy one squeezes (the air of an impact corner, compressed to 1.63
         rho0 at the air-water dam break's impact, ``c = 4.3 c0``) does not:
         with ``c0`` alone the step was 4 times too long there and the air's
-        compression grew without bound (a/dx = 50: 3.05 rho0 at t = 0.748 s);
-        with its own sound speed the run passes the impact (the air back
-        within 9 % of rho0 by t = 0.77 s)."""
+        compression grew without bound (a/dx = 50: 3.0 rho0 at t = 0.72 s);
+        with its own sound speed, from the same state at t = 0.66 s, it
+        peaked at 1.63 rho0 and was back within 9 % of rho0 by t = 0.77 s."""
         if not self.multiphase:
             return self.c0
         c = core.sound_speed_max(pa.rho, pa.phase, pa.fluid, self.phase_table)
