@@ -203,7 +203,7 @@ def test_a_blow_up_on_one_process_stops_all_with_its_diagnosis(tmp_path):
 
 def test_what_several_processes_do_not_do_yet_is_refused_before_the_run(tmp_path):
     """Variable resolution under mpiexec stops before the run with the
-    reason, exit code 2."""
+    reason, printed once (by the first process), exit code 2."""
     done = smoothflow(
         2,
         "run",
@@ -217,7 +217,7 @@ def test_what_several_processes_do_not_do_yet_is_refused_before_the_run(tmp_path
         "--quiet",
     )
     assert done.returncode == 2
-    assert "with several processes: not yet with variable resolution" in done.stderr
+    assert done.stderr.count("with several processes: not yet with variable resolution") == 1
 
 
 def _processes_writing_to(out: Path) -> list[int]:

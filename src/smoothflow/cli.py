@@ -96,10 +96,13 @@ def _threads_problem(threads: int | None) -> str | None:
     return None
 
 
-def _bad_config(problems: list[str]) -> int:
-    print("smoothflow: bad configuration:", file=sys.stderr)
-    for prob in problems:
-        print(f"  - {prob}", file=sys.stderr)
+def _bad_config(problems: list[str], say: bool = True) -> int:
+    """Print the problems (unless ``say`` is false: a process other than
+    the first of a run over several); exit code 2."""
+    if say:
+        print("smoothflow: bad configuration:", file=sys.stderr)
+        for prob in problems:
+            print(f"  - {prob}", file=sys.stderr)
     return EXIT_CONFIG
 
 
@@ -110,12 +113,12 @@ _SCENE_CONFIG = (
 )
 
 
-def _from_checkpoint(args, sets: list[str]):
+def _from_checkpoint(args, sets: list[str], say=print):
     """Case, parameters, checkpoint content and run folder for --restart."""
     run_dir = Path(args.restart)
     path, groups, attrs, skipped = checkpoint.newest(run_dir / "checkpoints")
     for problem in skipped:
-        print(f"smoothflow: skipping {problem}", file=sys.stderr)
+        say(f"smoothflow: skipping {problem}", file=sys.stderr)
     saved = tomllib.loads(attrs["config"])
     case = saved.pop("case")
     if args.case and args.case != case:
@@ -126,7 +129,7 @@ def _from_checkpoint(args, sets: list[str]):
         params = scene.load(saved, sets)
     else:
         case, params = resolve(case, args.config, sets, base=saved)
-    print(f"smoothflow: restarting from {path} (t = {attrs['t']:.6g} s, step {attrs['step']})")
+    say(f"smoothflow: restarting from {path} (t = {attrs['t']:.6g} s, step {attrs['step']})")
     return case, params, (groups, attrs), run_dir
 
 
@@ -158,7 +161,7 @@ def cmd_run(args) -> int:
     saved = None
     try:
         if args.restart:
-            case, params, saved, out = _from_checkpoint(args, sets)
+            case, params, saved, out = _from_checkpoint(args, sets, say)
         elif args.case and args.case.endswith(".toml"):
             if args.config:
                 raise ConfigError([_SCENE_CONFIG.format(config=args.config)])
@@ -174,12 +177,12 @@ def cmd_run(args) -> int:
             )
             out = out if comm is None else comm.bcast(out)  # the first process's clock
     except (ConfigError, CheckpointError) as exc:
-        return _bad_config(exc.problems if isinstance(exc, ConfigError) else [str(exc)])
+        return _bad_config(exc.problems if isinstance(exc, ConfigError) else [str(exc)], first)
     problem = writable_folder(out) if first else None
     if comm is not None:
         problem = comm.bcast(problem)
     if problem:
-        return _bad_config([problem])
+        return _bad_config([problem], first)
     if args.threads or comm is not None:
         import numba
 
@@ -212,10 +215,10 @@ def cmd_run(args) -> int:
         ValueError,
         CheckpointError,
     ) as exc:  # values the case cannot build, or a checkpoint that does not fit
-        return _bad_config([str(exc)])
+        return _bad_config([str(exc)], first)
     problems = output_problems(sim)
     if problems:
-        return _bad_config(problems)
+        return _bad_config(problems, first)
     for warning in warnings(sim) if first else ():
         print(f"smoothflow: warning: {warning}", file=sys.stderr)
     n, fluid = sim.particles.n, int(sim.particles.fluid.sum())
