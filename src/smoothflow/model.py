@@ -272,8 +272,7 @@ class Model:
             valid = self.neighbours.valid(pa.x)
             if valid if self.parallel is None else self.parallel.all(valid):
                 return
-            if any(self.domain.periodic):
-                wrap_periodic(pa.x, self._lo_wrap, self.period)
+            self.wrap(pa.x)
             try:
                 self._build_neighbours(pa.x)
             except ValueError:  # the search grid would be huge: particles have flown off
@@ -301,8 +300,14 @@ class Model:
             return self.particles
         out = copy.copy(self.particles)
         out.x = self.particles.x.copy()
-        wrap_periodic(out.x, self._lo_wrap, self.period)
+        self.wrap(out.x)
         return out
+
+    def wrap(self, x: np.ndarray) -> None:
+        """Map the positions ``x`` into the box on periodic axes, in place
+        (nothing without periodic axes)."""
+        if any(self.domain.periodic):
+            wrap_periodic(x, self._lo_wrap, self.period)
 
     def extended(self, owner, *names: str) -> tuple[np.ndarray, ...]:
         """The fields ``owner.<name>`` (of the particles or the workspace)

@@ -41,7 +41,6 @@ import time
 
 import numpy as np
 
-from ._core.update import wrap_periodic
 from .guard import BlowUp
 from .halo import Halo, PeriodicImages
 from .timing import Stopwatch
@@ -202,7 +201,13 @@ class MPIHalo(Halo):
 
     @property
     def sources(self) -> np.ndarray:
-        raise NotImplementedError("a solve over image values needs local images (one process)")
+        """Not defined over processes: an image is another process's row.
+        The one solve that asks (the implicit viscous solve) is refused by
+        :func:`distribute` before a run starts (:func:`refusals`)."""
+        raise RuntimeError(
+            "the implicit viscous solve iterates over image values and needs local images: "
+            "not with several processes (distribute refuses it)"
+        )
 
     def select(self, x: np.ndarray) -> None:
         comm, boxes = self.comm, self.boxes
@@ -347,8 +352,7 @@ class Distributed:
         costs = comm.allgather(float(cost(model.particles).sum()))
         if max(costs) > REBALANCE * np.mean(costs):
             self.rebalance()
-        if any(model.domain.periodic):  # owned by the box of its position wrapped into the domain
-            wrap_periodic(model.particles.x, model._lo_wrap, model.period)
+        model.wrap(model.particles.x)  # owned by the box of its position in the domain
         owner = self.boxes.owner(model.particles.x)
         leaving = owner != self.rank
         if not self.any(leaving.any()):
@@ -404,8 +408,7 @@ class Distributed:
         whole = Particles(
             **self.gather({"particles": model.particles.arrays("snapshot")})["particles"]
         )
-        if any(model.domain.periodic):  # positions in the box, as a snapshot shows them
-            wrap_periodic(whole.x, model._lo_wrap, model.period)
+        model.wrap(whole.x)  # positions in the box, as a snapshot shows them
         return whole
 
     def view(self, sim) -> WholeView:
@@ -429,8 +432,7 @@ class Distributed:
     def share(self, groups: dict) -> dict:
         """This process's rows (its box's) of a whole state ``groups``."""
         x = np.array(groups["particles"]["x"], float)
-        if any(self.model.domain.periodic):
-            wrap_periodic(x, self.model._lo_wrap, self.model.period)
+        self.model.wrap(x)
         mine = self.boxes.owner(x) == self.comm.Get_rank()
         return {
             g: {k: np.asarray(a)[mine] for k, a in groups[g].items()}
