@@ -1,9 +1,9 @@
-"""Self-tests of the analytic reference solutions (Morris et al. 1997)."""
+"""Self-tests of the analytic reference solutions (Morris et al. 1997; Rayleigh-Taylor growth)."""
 
 import numpy as np
 import pytest
 
-from smoothflow.validation.analytic import couette, poiseuille
+from smoothflow.validation.analytic import couette, poiseuille, rayleigh_taylor_growth
 
 L, NU, F, V0 = 1e-3, 1e-6, 1e-4, 1.25e-5
 UMAX = F * L**2 / (8 * NU)
@@ -63,3 +63,42 @@ def test_taylor_green_3d_energy_is_converged_and_starts_at_the_linear_rate():
     assert abs(fine[0] / linear[0] - 1) < 1e-3
     assert fine[2] < 0.8 * linear[2]
     assert np.all(np.diff(fine) < 0)
+
+
+def _bisect(fun, lo, hi):
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if np.sign(fun(mid)) == np.sign(fun(lo)) else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+@pytest.mark.parametrize("nu", [1e-3, 2 / 420, 5e-2])
+def test_rayleigh_taylor_growth_over_a_void_is_lambs(nu):
+    """A liquid over a void (Atwood number 1) grows as the upside-down viscous
+    gravity wave of Lamb (Hydrodynamics, art. 349): (n + 2 nu k^2)^2 - g k =
+    4 nu^2 k^3 sqrt(k^2 + n / nu); to 1e-7 (the void is 1e-9 of the liquid)."""
+    k, g = 2 * np.pi, 1.0
+    lamb = _bisect(
+        lambda n: (n + 2 * nu * k * k) ** 2 - g * k - 4 * nu**2 * k**3 * np.sqrt(k * k + n / nu),
+        1e-9,
+        np.sqrt(g * k),
+    )
+    n = rayleigh_taylor_growth(k, g, 1.0, 1e-9, nu, 1e-9 * nu)
+    assert n == pytest.approx(lamb, rel=1e-7)
+
+
+def test_rayleigh_taylor_growth_limits():
+    """Inviscid, sqrt(A g k) (to the viscous correction, 1e-3 at nu = 1e-7);
+    very viscous, Bellman & Pennington's sqrt(A g k + nu^2 k^4) - nu k^2
+    (within 0.5 %: both go as A g / (2 nu k)); at Re = 420, below both."""
+    k, A = 2 * np.pi, 0.8 / 2.8
+    inviscid = np.sqrt(A * k)
+    assert rayleigh_taylor_growth(k, 1.0, 1.8, 1.0, 1.8e-7, 1e-7) == pytest.approx(
+        inviscid, rel=1e-3
+    )
+    nu = 0.2
+    bp = np.sqrt(A * k + nu**2 * k**4) - nu * k**2
+    assert rayleigh_taylor_growth(k, 1.0, 1.8, 1.0, 1.8 * nu, nu) == pytest.approx(bp, rel=5e-3)
+    nu = 2 / 420
+    n = rayleigh_taylor_growth(k, 1.0, 1.8, 1.0, 1.8 * nu, nu)
+    assert n < np.sqrt(A * k + nu**2 * k**4) - nu * k**2 < inviscid

@@ -243,3 +243,76 @@ def taylor_green_3d_energy(Re: float, times, n: int = 32, dt: float = 2e-3) -> n
             t += h
         out.append(energy(uh) / E0)
     return np.array(out)
+
+
+def rayleigh_taylor_growth(
+    k: float, g: float, rho_heavy: float, rho_light: float, mu_heavy: float, mu_light: float
+) -> float:
+    """Growth rate n of a small interface wave ``exp(i k x + n t)`` with a
+    heavy viscous fluid resting on a light one, both unbounded (Chandrasekhar
+    1961, ch. X, section 94), without surface tension.
+
+    In each fluid the vertical velocity ``w(z)`` solves ``(D^2 - k^2)(D^2 -
+    q^2) w = 0`` with ``q^2 = k^2 + n rho / mu``; decaying away from the
+    interface z = 0 (heavy above)::
+
+        w_heavy = A e^{-k z} + B e^{-q_h z},   w_light = C e^{k z} + E e^{q_l z}
+
+    At z = 0: w and Dw are continuous (no slip, no penetration), and so are
+    the tangential stress ``mu (D^2 + k^2) w`` and the normal stress, which
+    with the displacement ``w / n`` reads::
+
+        (rho n Dw - mu D^3 w + 3 mu k^2 Dw) / k^2 + rho g w / n
+
+    n is the positive root of the determinant of these four conditions, below
+    the inviscid ``sqrt(A g k)`` (Atwood number A); with equal kinematic
+    viscosities nu it is close to ``sqrt(A g k + nu^2 k^4) - nu k^2``
+    (Bellman & Pennington 1954).
+
+    References
+    ----------
+    S. Chandrasekhar, Hydrodynamic and Hydromagnetic Stability, Oxford (1961),
+    ch. X; R. Bellman, R. H. Pennington, Q. Appl. Math. 12 (1954) 151.
+    """
+
+    def det(n):
+        qh = np.sqrt(k * k + n * rho_heavy / mu_heavy)
+        ql = np.sqrt(k * k + n * rho_light / mu_light)
+
+        def normal(rho, mu, w, dw, d3w):
+            return (rho * n * dw - mu * d3w + 3 * mu * k * k * dw) / k**2 + rho * g * w / n
+
+        # columns: A, B (heavy, z > 0), C, E (light, z < 0); rows: the four conditions
+        return np.linalg.det(
+            np.array(
+                [
+                    [1.0, 1.0, -1.0, -1.0],
+                    [-k, -qh, -k, -ql],
+                    [
+                        2 * mu_heavy * k * k,
+                        mu_heavy * (qh * qh + k * k),
+                        -2 * mu_light * k * k,
+                        -mu_light * (ql * ql + k * k),
+                    ],
+                    [
+                        normal(rho_heavy, mu_heavy, 1.0, -k, -(k**3)),
+                        normal(rho_heavy, mu_heavy, 1.0, -qh, -(qh**3)),
+                        -normal(rho_light, mu_light, 1.0, k, k**3),
+                        -normal(rho_light, mu_light, 1.0, ql, ql**3),
+                    ],
+                ]
+            )
+        )
+
+    atwood = (rho_heavy - rho_light) / (rho_heavy + rho_light)
+    top = np.sqrt(atwood * g * k)
+    grid = np.linspace(1e-6 * top, top, 2001)
+    values = np.array([det(n) for n in grid])
+    change = np.flatnonzero(np.sign(values[1:]) != np.sign(values[:-1]))
+    if not len(change):
+        raise ValueError("no growing mode: the interface is stable")
+    lo, hi = grid[change[-1]], grid[change[-1] + 1]
+    for _ in range(60):  # bisection to round-off
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if np.sign(det(mid)) == np.sign(det(lo)) else (lo, mid)
+    return 0.5 * (lo + hi)

@@ -2781,6 +2781,167 @@ def rayleigh_taylor(quick: bool, out: Path) -> list[Metric]:
     return rows
 
 
+# ------------------------------------------- Rayleigh-Taylor, linear growth
+#: particles across the width (quick, full), the seed amplitude of the
+#: interface wave (k a0 = 0.006; k a reaches 0.12 at the end, measured) and the
+#: window [t1, t2] of the fitted growth rate: it starts once the seed, the
+#: inviscid eigenmode, has become the viscous one (the local rate rises from
+#: 0.73 at t = 0 and levels off after 1.4, measured) and spans four periods
+#: of the box's vertical acoustic mode (2 x 2 / c0 = 0.4), which the start's
+#: hydrostatic imbalance at the interface excites and which modulates the rate
+RT_GROWTH_RES = {True: (50,), False: (50, 100)}
+RT_GROWTH_A0 = 0.001
+RT_GROWTH_WINDOW = (1.4, 3.0)
+#: the growth rate against Chandrasekhar's viscous one: viscosity lowers it
+#: by 22 % from the inviscid sqrt(A g k) here, so 5 % tells the two apart
+RT_GROWTH_TOL = 0.05
+
+
+def rayleigh_taylor_growth_scene(res: int, end: float) -> dict:
+    """The fluids of :func:`rayleigh_taylor_scene` with a flat interface at
+    y = 1 in a box periodic along x (one wavelength, 1), closed at y = 0 and
+    2, and no background pressure: a background pressure in the pressure
+    term acts on the square lattice as well, whose shear then grows on its
+    own (a vortical mode of amplitude 0.003 in one fluid without gravity,
+    periodic both ways: decays viscously without it, grows 2.6-fold in 1 s
+    with 18 Pa, measured), and at this wave's speeds (1e-3) that swamps the
+    instability (the fitted rate +8 % at 2 Pa, +64 % early on at 18 Pa)."""
+    dx, pad = 1.0 / res, 3.0 / res
+    nu = 2.0 / RT_RE
+    return {
+        "name": "Rayleigh-Taylor linear growth",
+        "dim": 2,
+        "dx": dx,
+        "u_ref": 1.0,
+        "domain": {"lo": [0, -pad], "hi": [1, 2 + pad], "periodic": [True, False]},
+        "materials": {
+            "light": {"rho0": 1.0, "mu": nu},
+            "heavy": {"rho0": RT_RATIO, "mu": RT_RATIO * nu},
+        },
+        "material": {"viscosity": "morris"},
+        "run": {"end_time": end, "output_interval": 0.0, "g": 1.0},
+        "fluid": [
+            {**box([0, 0], [1, 1]), "phase": "light"},
+            {**box([0, 1], [1, 2]), "phase": "heavy"},
+        ],
+        "wall": [box([0, -pad], [1, 0]), box([0, 2], [1, 2 + pad])],
+    }
+
+
+def rayleigh_taylor_seed(x: np.ndarray, a0: float, k: float, n: float):
+    """The displacement and velocity of an interface wave ``y = 1 - a0 sin(k
+    x)`` growing at the rate n, from the stream function ``psi = (a0 / k)
+    G(s) cos(k x)``, ``G = -(1 + k|s|) e^{-k|s|}``, s = y - 1: divergence
+    free, with the tangential displacement continuous through the interface
+    (the potential-flow mode's jump there, a vortex sheet, is no state the
+    viscous fluids can hold). Returns (displacement, velocity = n
+    displacement)."""
+    s = x[:, 1] - 1.0
+    e = np.exp(-k * np.abs(s))
+    xi = a0 * np.column_stack(
+        [k * s * e * np.cos(k * x[:, 0]), -(1 + k * np.abs(s)) * e * np.sin(k * x[:, 0])]
+    )
+    return xi, n * xi
+
+
+def rayleigh_taylor_linear(quick: bool, out: Path) -> list[Metric]:
+    """The linear stage of the Rayleigh-Taylor instability
+    (:func:`rayleigh_taylor_growth_scene`): a wave of wavenumber k = 2 pi and
+    amplitude :data:`RT_GROWTH_A0` seeded as the inviscid eigenmode
+    (:func:`rayleigh_taylor_seed`); the mode's amplitude ``W = -sum m v_y
+    sin(k x) / sum m`` grows as e^{n t}, and n fitted over
+    :data:`RT_GROWTH_WINDOW` is judged against the viscous rate of
+    Chandrasekhar (:func:`.analytic.rayleigh_taylor_growth`) within
+    :data:`RT_GROWTH_TOL` at the finest spacing (Shadloo et al. 2012 judge
+    their SPH's Rayleigh-Taylor growth in the same way). Reported: the
+    inviscid rate's error, the amplitude k a at the end."""
+    from .. import scene
+    from .analytic import rayleigh_taylor_growth
+
+    k, nu, rows = 2 * np.pi, 2.0 / RT_RE, []
+    n_ref = rayleigh_taylor_growth(k, 1.0, RT_RATIO, 1.0, RT_RATIO * nu, nu)
+    n_inv = float(np.sqrt((RT_RATIO - 1) / (RT_RATIO + 1) * k))
+    t1, t2 = RT_GROWTH_WINDOW
+    resolutions, curves = RT_GROWTH_RES[quick], {}
+    for res in resolutions:
+        sim = scene.build(scene.load(rayleigh_taylor_growth_scene(res, t2), _scene_sets()))
+        pa = sim.particles
+        f = pa.fluid
+        xi, u = rayleigh_taylor_seed(pa.x[f], RT_GROWTH_A0, k, n_inv)
+        pa.x[f] += xi
+        pa.v[f] = u
+        mode = []
+
+        def sample(sim, mode=mode):
+            pa = sim.particles
+            f = pa.fluid
+            w = -np.sum(pa.m[f] * pa.v[f, 1] * np.sin(k * pa.x[f, 0])) / pa.m[f].sum()
+            mode.append((sim.t, w))
+
+        sim.add_callback(sample, 0.02, name="mode")
+        wall = _timed(sim)
+        tw = np.array(mode)
+        curves[res] = tw
+        sel = (tw[:, 0] >= t1 - 1e-9) & (tw[:, 0] <= t2 + 1e-9)
+        n = float(np.polyfit(tw[sel, 0], np.log(tw[sel, 1]), 1)[0])
+        err = abs(n / n_ref - 1)
+        judged = res == resolutions[-1]
+        resl = f"W/dx={res}"
+        rows.append(
+            Metric(
+                "rayleigh_taylor_linear",
+                f"growth rate n = {n:.4f} vs viscous {n_ref:.4f} (t in [{t1:g}, {t2:g}]): "
+                "|n/n_ref - 1|",
+                err,
+                RT_GROWTH_TOL if judged else float("nan"),
+                err <= RT_GROWTH_TOL if judged else True,
+                resl,
+                wall,
+            )
+        )
+        rows.append(
+            Metric(
+                "rayleigh_taylor_linear",
+                f"|n/n_inviscid - 1| (inviscid sqrt(A g k) = {n_inv:.4f})",
+                abs(n / n_inv - 1),
+                float("nan"),
+                True,
+                resl,
+                wall,
+            )
+        )
+        amp = k * RT_GROWTH_A0 * tw[-1, 1] / tw[0, 1]  # the amplitude grows as its speed
+        rows.append(
+            Metric(
+                "rayleigh_taylor_linear",
+                "k a at the end, k a0 W(end) / W(0) (linear: a grows as its speed)",
+                float(amp),
+                float("nan"),
+                True,
+                resl,
+                wall,
+            )
+        )
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6, 4.5), dpi=110)
+    for res, tw in curves.items():
+        ax.semilogy(tw[:, 0], tw[:, 1] / tw[0, 1], label=f"SPH, W/dx = {res}")
+    t = np.linspace(0, t2, 50)
+    w1 = np.interp(t1, *curves[resolutions[-1]].T) / curves[resolutions[-1]][0, 1]
+    ax.semilogy(t, w1 * np.exp(n_ref * (t - t1)), "k--", label=f"viscous, n = {n_ref:.3f}")
+    ax.semilogy(t, w1 * np.exp(n_inv * (t - t1)), "k:", label=f"inviscid, n = {n_inv:.3f}")
+    ax.axvspan(t1, t2, color="0.9")
+    _save(
+        fig,
+        ax,
+        out / "rayleigh_taylor_linear.png",
+        "t",
+        "mode amplitude W(t) / W(0)",
+        "Rayleigh-Taylor growth, k = 2 pi, density ratio 1.8, Re = 420",
+    )
+    return rows
+
+
 # ------------------------------------------------------ air-water dam break
 #: a / dx of the air-water dam break (quick, full) and its end [s]: the front
 #: meets the far wall (x = 4 a) at about 0.7 s and the water runs up it
@@ -3269,6 +3430,7 @@ CASES = {
     "static_drop": static_drop,
     "rising_bubble": rising_bubble,
     "rayleigh_taylor": rayleigh_taylor,
+    "rayleigh_taylor_linear": rayleigh_taylor_linear,
     "air_water_dam_break": air_water_dam_break,
     "cavity": cavity,
 }
