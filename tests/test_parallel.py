@@ -191,6 +191,60 @@ def test_a_scene_with_walls_two_phases_probes_and_gauges_on_two_processes(tmp_pa
         assert np.abs(a - b).max() <= 1e-6 * np.abs(a).max(), name
 
 
+TOWED = """
+name = "towed cylinder"
+dim = 2
+dx = 0.04
+u_ref = 0.4
+gravity = [0.0, 0.0]
+[domain]
+lo = [-0.12, -0.12]
+hi = [1.32, 0.72]
+[material]
+mu = 0.2
+[numerics]
+alpha = 0.0
+end_time = 0.1
+output_interval = 0.05
+[[fluid]]
+box = { lo = [0.0, 0.0], hi = [1.2, 0.6] }
+[[wall]]
+box = { lo = [-0.12, -0.12], hi = [1.32, 0.0] }
+[[wall]]
+box = { lo = [-0.12, 0.6], hi = [1.32, 0.72] }
+[[wall]]
+box = { lo = [-0.12, 0.0], hi = [0.0, 0.6] }
+[[wall]]
+box = { lo = [1.2, 0.0], hi = [1.32, 0.6] }
+[[wall]]
+circle = { centre = [0.6, 0.3], radius = 0.1 }
+velocity = [0.2, 0.0]
+moving = true
+name = "cylinder"
+"""
+
+
+def test_the_force_on_a_moving_named_wall_on_two_processes_is_one_process_s(tmp_path):
+    """A cylinder towed through a tank (moving walls, a named body, the
+    examples' towed cylinder without its refined zones) to t = 0.1 s: the
+    state within round-off of one process's, and the drag and lift on the
+    cylinder (each process adds its own fluid particles' pairs, the sums
+    added up; at 1e-9 of the largest, the pair sums' round-off) the same at
+    every sample."""
+    scene = tmp_path / "towed.toml"
+    scene.write_text(TOWED)
+    runs = {n: tmp_path / str(n) for n in (1, 2)}
+    args = [str(scene), "--quiet"]
+    assert main(["run", *args, "--out", str(runs[1])]) == 0
+    done = smoothflow(2, "run", *args, "--out", str(runs[2]))
+    assert done.returncode == 0, done.stderr
+    assert_round_off(last_snapshot(runs[1]), last_snapshot(runs[2]))
+    a, b = (np.loadtxt(r / "forces.csv", delimiter=",", skiprows=1) for r in runs.values())
+    assert a.shape == b.shape and len(a) > 10
+    assert np.abs(a[:, 1]).max() > 0  # a drag to compare
+    assert np.abs(a - b).max() <= 1e-9 * np.abs(a).max()
+
+
 def test_a_blow_up_on_one_process_stops_all_with_its_diagnosis(tmp_path):
     """A density guard no particle can meet fails on the process owning the
     worst particle; every process stops (exit code 3, none waits), the first

@@ -241,6 +241,9 @@ class Forces(Table):
     Newton's third law makes this the force the body exerts on the fluid
     with its sign reversed (with the symmetric pair terms, the pressure,
     viscous and artificial-viscosity forces alike). 2D: per unit depth.
+    Over several processes each sums over its own fluid particles (their
+    pairs with the body's particles, its own or images) and the sums are
+    added up.
     ``forces.csv`` (``<name>_Fx_N`` ...) and ``forces.png``.
 
     Parameters
@@ -277,6 +280,8 @@ class Forces(Table):
             used = pairs_with(pa.fluid, members, nbrs.nbr_start, nbrs.nbr_j, start, j)
             sim.scheme.pair_accelerations(pa, nbrs, model.work, (start, j[:used]), a)
             out.append(-(pa.m[pa.fluid, None] * a[pa.fluid]).sum(0))
+        if model.parallel is not None:  # each process's fluid particles: the sum over all
+            return list(model.parallel.total(np.array(out)))
         return out
 
     def figure(self, sim, a: np.ndarray):

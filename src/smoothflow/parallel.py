@@ -280,6 +280,10 @@ class Distributed:
     def sum(self, value):
         return self.comm.allreduce(value)
 
+    def total(self, a: np.ndarray) -> np.ndarray:
+        """The element-wise sum of the float array ``a`` over the processes."""
+        return self._reduce(np.ravel(a), "SUM").reshape(np.shape(a))
+
     def any(self, flag: bool) -> bool:
         return bool(self._reduce([flag], "MAX")[0])
 
@@ -498,8 +502,6 @@ class WholeView:
 
 def refusals(sim) -> list[str]:
     """What a run over several processes does not do yet, found in ``sim``."""
-    from .measure import Forces
-
     model = sim.model
     why = []
     if model.neighbours.skin <= 0:
@@ -509,7 +511,6 @@ def refusals(sim) -> list[str]:
     if sim.policy.levels:
         why.append("time levels")
     why += [f"the physics term {t.name!r}" for t in model.terms if t.name in STATEFUL]
-    why += [f"the wall forces {k!r}" for k, m in sim.measures.items() if isinstance(m, Forces)]
     return why
 
 
@@ -524,6 +525,8 @@ def distribute(sim, comm, timeout: float = TIMEOUT):
     or hangs) aborts them all, saying so (:class:`Watchdog`; 0: never).
     Returns ``sim``. Raises ValueError naming what a distributed run does
     not do yet."""
+    from .measure import Forces
+
     if why := refusals(sim):
         raise ValueError("with several processes: not yet with " + "; ".join(why))
     model, size, rank = sim.model, comm.Get_size(), comm.Get_rank()
@@ -540,7 +543,8 @@ def distribute(sim, comm, timeout: float = TIMEOUT):
         par.watchdog = Watchdog(comm, timeout)
     model.restore(groups, attrs)
     for name, m in sim.measures.items():  # sampled over every particle, written by the first
-        sim.callbacks[name].fn = par.on_first(sim.callbacks[name].fn)
+        if not isinstance(m, Forces):  # which sum over each process's own pairs
+            sim.callbacks[name].fn = par.on_first(sim.callbacks[name].fn)
         if rank != 0:
             m.path = None
     return sim
