@@ -27,8 +27,9 @@ SLOW = {
     "test_physics",
     "rayleigh_taylor": "5.4k particles to t = 5: 67 s on one core beside another run; it "
     "judges nothing (no digitised reference); its method is tested in test_phases",
-    "air_water_dam_break": "7.2k particles to t = 0.8 s and the single-phase run: 45 s alone "
-    "on 2 cores; its one-way continuity and per-phase guard are tested in test_phases",
+    "air_water_dam_break": "7.2k particles to t = 0.8 s at c0 = 15 u and the single-phase run: "
+    "230 s on one core beside the test suite; its one-way continuity and per-phase guard are "
+    "tested in test_phases",
 }
 GUARDED = [c for c in suite.CASES if c not in SLOW]
 

@@ -200,6 +200,8 @@ def cmd_run(args) -> int:
     if first:
         with atomic(out / "config.toml") as f:
             f.write(config)
+    if comm is not None:  # a build clears the folder's unfinished files: not the config's
+        comm.Barrier()
     try:
         sim = (
             scene.build(params, out=out)

@@ -279,8 +279,8 @@ def rayleigh_taylor_growth(
         qh = np.sqrt(k * k + n * rho_heavy / mu_heavy)
         ql = np.sqrt(k * k + n * rho_light / mu_light)
 
-        def normal(rho, mu, w, dw, d3w):
-            return (rho * n * dw - mu * d3w + 3 * mu * k * k * dw) / k**2 + rho * g * w / n
+        def normal(rho, mu, dw, d3w):  # of a solution with w(0) = 1
+            return (rho * n * dw - mu * d3w + 3 * mu * k * k * dw) / k**2 + rho * g / n
 
         # columns: A, B (heavy, z > 0), C, E (light, z < 0); rows: the four conditions
         return np.linalg.det(
@@ -295,10 +295,10 @@ def rayleigh_taylor_growth(
                         -mu_light * (ql * ql + k * k),
                     ],
                     [
-                        normal(rho_heavy, mu_heavy, 1.0, -k, -(k**3)),
-                        normal(rho_heavy, mu_heavy, 1.0, -qh, -(qh**3)),
-                        -normal(rho_light, mu_light, 1.0, k, k**3),
-                        -normal(rho_light, mu_light, 1.0, ql, ql**3),
+                        normal(rho_heavy, mu_heavy, -k, -(k**3)),
+                        normal(rho_heavy, mu_heavy, -qh, -(qh**3)),
+                        -normal(rho_light, mu_light, k, k**3),
+                        -normal(rho_light, mu_light, ql, ql**3),
                     ],
                 ]
             )

@@ -2802,7 +2802,7 @@ def rayleigh_taylor_growth_scene(res: int, end: float) -> dict:
     y = 1 in a box periodic along x (one wavelength, 1), closed at y = 0 and
     2, and no background pressure: a background pressure in the pressure
     term acts on the square lattice as well, whose shear then grows on its
-    own (a vortical mode of amplitude 0.003 in one fluid without gravity,
+    own (a vortical mode of speed 0.003 in one fluid without gravity,
     periodic both ways: decays viscously without it, grows 2.6-fold in 1 s
     with 18 Pa, measured), and at this wave's speeds (1e-3) that swamps the
     instability (the fitted rate +8 % at 2 Pa, +64 % early on at 18 Pa)."""
@@ -2949,9 +2949,15 @@ AIR_WATER_RES = {True: (25,), False: (25, 50, 100)}
 AIR_WATER_END = 0.8
 #: the air's guard_density: air trapped by the water at the impact must take
 #: the water's pressure there, about 1e5 Pa, which this air (B = rho0 c0^2 / 7
-#: = 562 Pa) reaches at (1 + 1e5 / B)^(1/7) = 2.1 rho0; the guard allows 3
-#: rho0. Measured at a/dx = 50: 1.63 rho0 at t = 0.74 s, then the air escapes
+#: = 1,265 Pa at c0 = 15 x 6.26 m/s) reaches at (1 + 1e5 / B)^(1/7) = 1.9
+#: rho0; the guard allows 3 rho0
 AIR_GUARD = 2.0
+#: both phases' sound speed over the largest speed, sqrt(2 g 2a): 15, not the
+#: usual 10 (Mach 0.1). The front meets the far wall head-on through the air,
+#: and the water hammer's density jump there is about u / c0: 10 % at 10, the
+#: water's guard (measured at a/dx = 50: peaks of 8.9 % and 10.1 % in runs
+#: that differ in round-off, the water alone 8.1 %)
+AIR_WATER_C0_RATIO = 15.0
 #: the water front against the single-phase run's, mean ``|Z_2 - Z_1| / Z_1`` over
 #: T in [0.5, 2.5]: the air (1/1000 of the water's density, left out of the
 #: water's continuity by ``one_way_ratio``) must not change it by more than this
@@ -2961,22 +2967,23 @@ AIR_WATER_TOL = 0.02
 def air_water_scene(res: int, end: float) -> dict:
     """The dam break of :mod:`smoothflow.cases.dam_break` (a = 1 m, a column
     a x 2a in a tank 4a long) with air (rho 1 kg/m^3, mu 1.8e-5 Pa s) filling
-    the tank, closed at 2.5 a; both phases at the water's sound speed, the
-    Morris viscosity, no background pressure (the water's surface is free),
+    the tank, closed at 2.5 a; both phases at the sound speed
+    :data:`AIR_WATER_C0_RATIO` times the largest speed, the Morris
+    viscosity, no background pressure (the water's surface is free),
     ``one_way_ratio = 100`` (the water's continuity leaves the air out), the
     air's guard at :data:`AIR_GUARD`."""
-    dx, pad = 1.0 / res, 3.0 / res
+    dx, pad, u = 1.0 / res, 3.0 / res, float(np.sqrt(2 * 9.81 * 2.0))
     return {
         "name": "air-water dam break",
         "dim": 2,
         "dx": dx,
-        "u_ref": float(np.sqrt(2 * 9.81 * 2.0)),
+        "u_ref": u,
         "domain": {"lo": [-pad, -pad], "hi": [4 + pad, 2.5 + pad]},
         "materials": {
             "water": {"rho0": 1000.0, "mu": 1e-3},
             "air": {"rho0": 1.0, "mu": 1.8e-5, "guard_density": AIR_GUARD},
         },
-        "material": {"viscosity": "morris"},
+        "material": {"viscosity": "morris", "c0": AIR_WATER_C0_RATIO * u},
         "method": {"one_way_ratio": 100.0},
         "run": {"end_time": end, "output_interval": 0.0},
         # the later shape takes the lattice points it shares with the earlier one
