@@ -2805,7 +2805,7 @@ def rayleigh_taylor_growth_scene(res: int, end: float) -> dict:
     own (a vortical mode of speed 0.003 in one fluid without gravity,
     periodic both ways: decays viscously without it, grows 2.6-fold in 1 s
     with 18 Pa, measured), and at this wave's speeds (1e-3) that swamps the
-    instability (the fitted rate +8 % at 2 Pa, +64 % early on at 18 Pa)."""
+    instability (the fitted rate +8 % at 2 Pa, +63 % early on at 18 Pa)."""
     dx, pad = 1.0 / res, 3.0 / res
     nu = 2.0 / RT_RE
     return {
