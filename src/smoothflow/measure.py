@@ -281,7 +281,7 @@ class Forces(Table):
             sim.scheme.pair_accelerations(pa, nbrs, model.work, (start, j[:used]), a)
             out.append(-(pa.m[pa.fluid, None] * a[pa.fluid]).sum(0))
         if model.parallel is not None:  # each process's fluid particles: the sum over all
-            return list(model.parallel.total(np.array(out)))
+            return list(model.parallel.sum(np.array(out)))
         return out
 
     def figure(self, sim, a: np.ndarray):

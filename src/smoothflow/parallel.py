@@ -278,11 +278,8 @@ class Distributed:
         return out
 
     def sum(self, value):
+        """``value`` (a number or an array, element-wise) summed over the processes."""
         return self.comm.allreduce(value)
-
-    def total(self, a: np.ndarray) -> np.ndarray:
-        """The element-wise sum of the float array ``a`` over the processes."""
-        return self._reduce(np.ravel(a), "SUM").reshape(np.shape(a))
 
     def any(self, flag: bool) -> bool:
         return bool(self._reduce([flag], "MAX")[0])

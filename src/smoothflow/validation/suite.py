@@ -2680,6 +2680,23 @@ RT_TIMES = (1.0, 3.0, 5.0)
 RT_RE, RT_RATIO = 420.0, 1.8
 
 
+#: both fluids' kinematic viscosity, V L / Re with V = sqrt(g L / 2) = 1, L = 2
+RT_NU = 2.0 / RT_RE
+
+
+def rayleigh_taylor_fluids() -> dict:
+    """The scene tables of Grenier et al.'s two fluids: the light (rho 1) and
+    the heavy (:data:`RT_RATIO`), both of kinematic viscosity :data:`RT_NU`,
+    the Morris viscosity."""
+    return {
+        "materials": {
+            "light": {"rho0": 1.0, "mu": RT_NU},
+            "heavy": {"rho0": RT_RATIO, "mu": RT_RATIO * RT_NU},
+        },
+        "material": {"viscosity": "morris"},
+    }
+
+
 def rayleigh_taylor_scene(res: int, end: float) -> dict:
     """Grenier et al. (2009)'s Rayleigh-Taylor instability: a 1 x 2 box, the
     heavy fluid (rho 1.8) above ``y = 1 - 0.15 sin(2 pi x)``, the light one
@@ -2687,7 +2704,6 @@ def rayleigh_taylor_scene(res: int, end: float) -> dict:
     walls, c0 = 10 V for both, a background pressure of 0.7 rho c0^2 / gamma
     (a confined flow, as the static drop's)."""
     dx, pad = 1.0 / res, 3.0 / res
-    nu = np.sqrt(1.0 * 2.0 / 2.0) * 2.0 / RT_RE
     x = np.linspace(0.0, 1.0, 4 * res + 1)
     curve = np.column_stack([x, 1.0 - 0.15 * np.sin(2 * np.pi * x)])
     heavy = [*curve.tolist(), [1.0, 2.0], [0.0, 2.0]]
@@ -2697,11 +2713,7 @@ def rayleigh_taylor_scene(res: int, end: float) -> dict:
         "dx": dx,
         "u_ref": 1.0,
         "domain": {"lo": [-pad, -pad], "hi": [1 + pad, 2 + pad]},
-        "materials": {
-            "light": {"rho0": 1.0, "mu": nu},
-            "heavy": {"rho0": RT_RATIO, "mu": RT_RATIO * nu},
-        },
-        "material": {"viscosity": "morris"},
+        **rayleigh_taylor_fluids(),
         "method": {"p_background": 0.7 * RT_RATIO * 10.0**2 / 7.0},
         "run": {"end_time": end, "output_interval": 0.0, "g": 1.0},
         "fluid": [{**box([0, 0], [1, 2]), "phase": "light"}, {"polygon": heavy, "phase": "heavy"}],
@@ -2807,18 +2819,13 @@ def rayleigh_taylor_growth_scene(res: int, end: float) -> dict:
     with 18 Pa, measured), and at this wave's speeds (1e-3) that swamps the
     instability (the fitted rate +8 % at 2 Pa, +63 % early on at 18 Pa)."""
     dx, pad = 1.0 / res, 3.0 / res
-    nu = 2.0 / RT_RE
     return {
         "name": "Rayleigh-Taylor linear growth",
         "dim": 2,
         "dx": dx,
         "u_ref": 1.0,
         "domain": {"lo": [0, -pad], "hi": [1, 2 + pad], "periodic": [True, False]},
-        "materials": {
-            "light": {"rho0": 1.0, "mu": nu},
-            "heavy": {"rho0": RT_RATIO, "mu": RT_RATIO * nu},
-        },
-        "material": {"viscosity": "morris"},
+        **rayleigh_taylor_fluids(),
         "run": {"end_time": end, "output_interval": 0.0, "g": 1.0},
         "fluid": [
             {**box([0, 0], [1, 1]), "phase": "light"},
@@ -2858,7 +2865,7 @@ def rayleigh_taylor_linear(quick: bool, out: Path) -> list[Metric]:
     from .. import scene
     from .analytic import rayleigh_taylor_growth
 
-    k, nu, rows = 2 * np.pi, 2.0 / RT_RE, []
+    k, nu, rows = 2 * np.pi, RT_NU, []
     n_ref = rayleigh_taylor_growth(k, 1.0, RT_RATIO, 1.0, RT_RATIO * nu, nu)
     n_inv = float(np.sqrt((RT_RATIO - 1) / (RT_RATIO + 1) * k))
     t1, t2 = RT_GROWTH_WINDOW
