@@ -114,15 +114,17 @@ def test_two_processes_write_the_outputs_of_one_and_restart_across_counts(tmp_pa
 
 
 SCRIPT = """
+import json
 import sys
 import numpy as np
 from smoothflow.cases import CASES
 from smoothflow.params import make
 from smoothflow.parallel import distribute, world
 
-steps, out, case, resolution, push = sys.argv[1:]
+steps, out, case, resolution, push, *extra = sys.argv[1:]
 module, cls = CASES[case]
-sim = module.build(make(cls, {"resolution": int(resolution), "end_time": 10.0}), out=None)
+keys = {k: json.loads(v) if v[:1].isdigit() else v for k, v in (e.split("=") for e in extra)}
+sim = module.build(make(cls, {"resolution": int(resolution), "end_time": 10.0, **keys}), out=None)
 sim.particles.v[sim.particles.fluid] += float(push)  # the fluid thrown along every axis
 comm = world()
 if comm.Get_size() > 1:
@@ -139,13 +141,16 @@ if comm.Get_rank() == 0:
 """
 
 
-def run_script(tmp_path, n: int, steps: int, case: str, resolution: int, push=0.0) -> dict:
+def run_script(
+    tmp_path, n: int, steps: int, case: str, resolution: int, push=0.0, *keys: str
+) -> dict:
     """The state after ``steps`` steps of ``case`` on ``n`` processes (by
-    id), its fluid given ``push`` m/s along every axis at the start."""
+    id), its fluid given ``push`` m/s along every axis at the start, with
+    the parameters ``keys`` (``key=value``) besides."""
     script = tmp_path / "run.py"
     script.write_text(SCRIPT)
     out = tmp_path / f"{case}_{n}.npz"
-    done = mpirun(n, str(script), str(steps), str(out), case, str(resolution), str(push))
+    done = mpirun(n, str(script), str(steps), str(out), case, str(resolution), str(push), *keys)
     assert done.returncode == 0, done.stderr
     found = dict(np.load(out))
     return {**found, "t": float(found["t"])}
@@ -174,6 +179,24 @@ def test_a_periodic_taylor_green_on_two_processes_matches_one(tmp_path):
     the same run with its neighbour lists built at other steps)."""
     one, two = (run_script(tmp_path, n, 50, "taylor_green", 24) for n in (1, 2))
     assert_round_off(one, two)
+
+
+def test_the_implicit_viscous_solve_on_two_processes_matches_one(tmp_path):
+    """``viscosity = implicit`` (a conjugate-gradient solve over every
+    process, its sums taken over all) on the Poiseuille channel at 1e4
+    times water's viscosity, 60 steps from rest (to 95 % of the steady
+    centre-line speed): the velocities within 1e-6 of that speed of one
+    process's (measured 4e-9). Not to round-off: each solve stops at a
+    relative residual of 1e-8, reached with sums added in another order,
+    so the runs may part by about that much per step (6e-7 over 60)."""
+    keys = ("flow=poiseuille", "viscosity=implicit", "mu=10.0", "F=1.0")
+    one, two = (run_script(tmp_path, n, 60, "channel", 20, 0.0, *keys) for n in (1, 2))
+    fluid = one["kind"] == 0
+    assert np.array_equal(one["id"], two["id"])
+    u_max = np.abs(one["v"][fluid, 0]).max()
+    assert u_max > 0
+    assert np.abs(one["v"] - two["v"]).max() <= 1e-6 * u_max
+    assert np.abs(one["x"] - two["x"]).max() <= 1e-9
 
 
 def test_a_scene_with_walls_two_phases_probes_and_gauges_on_two_processes(tmp_path):

@@ -228,32 +228,33 @@ def test_stop_and_restart_is_bit_identical_in_process(tmp_path, case, kw):
     assert_same_particles(ref, again)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_interrupt_then_restart_is_bit_identical(tmp_path, sig):
+def test_interrupt_then_restart_is_bit_identical(tmp_path):
     """SIGINT / SIGTERM mid-run: exit 130 after a checkpoint, with how to
     resume; ``--restart`` then ends with every output equal to an
-    uninterrupted run's."""
-    ref, cut = tmp_path / "ref", tmp_path / "cut"
+    uninterrupted run's (one reference run for both signals)."""
+    ref = tmp_path / "ref"
     # numba's freshly compiled parallel fastmath code and the same code loaded
     # from its cache differ in the last bits (measured: the density rate, 1e-16
     # relative): a short run first puts every kernel these runs call in the cache
     warm = [a if a != "end_time=0.6" else "end_time=0.005" for a in SMALL]
     subprocess.run(_cli(*warm, out=tmp_path / "warm"), check=True, capture_output=True)
     subprocess.run(_cli(*SMALL, out=ref), check=True, capture_output=True)
-    proc = subprocess.Popen(
-        _cli(*SMALL, out=cut), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-    )
-    _wait_for(lambda: len(list((cut / "checkpoints").glob("step_*.h5"))) >= 2, proc)
-    proc.send_signal(sig)
-    out, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, err
-    assert f"resume with: smoothflow run --restart {cut}" in out
-    stopped = read_h5(sorted((cut / "h5").glob("snap_*.h5"))[-1])[1]["t"]
-    assert stopped < 0.6
-    done = subprocess.run(_cli("--restart", str(cut)), capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
-    assert "restarting from" in done.stdout
-    _same_results(ref, cut)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        cut = tmp_path / f"cut_{sig.name}"
+        proc = subprocess.Popen(
+            _cli(*SMALL, out=cut), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
+        _wait_for(lambda: len(list((cut / "checkpoints").glob("step_*.h5"))) >= 2, proc)
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=120)
+        assert proc.returncode == 130, (sig.name, err)
+        assert f"resume with: smoothflow run --restart {cut}" in out
+        stopped = read_h5(sorted((cut / "h5").glob("snap_*.h5"))[-1])[1]["t"]
+        assert stopped < 0.6
+        done = subprocess.run(_cli("--restart", str(cut)), capture_output=True, text=True)
+        assert done.returncode == 0, done.stderr
+        assert "restarting from" in done.stdout
+        _same_results(ref, cut)
 
 
 def _wait_for(condition, proc, timeout=120.0):

@@ -27,6 +27,17 @@ SLOW = {
     "test_physics",
     "rayleigh_taylor": "5.4k particles to t = 5: 67 s on one core beside another run; it "
     "judges nothing (no digitised reference); its method is tested in test_phases",
+    "cavity": "14,600 steps of 2,100 particles to the steady state (t = 10 s): 60 to 95 s beside "
+    "the other tests; a moving wall is judged in the quick Couette cases, the Ghia et al. data "
+    "in test_reference, the centre-line output in test_cases",
+    "column_collapse": "two Bingham columns, 2 s each, with the implicit viscous solve (explicit "
+    "steps would be some 1e5 times smaller): 55 to 120 s beside the other tests; its parts are "
+    "judged in the quick bingham, mendes_dutra (a yield-stress plug, implicit) and "
+    "implicit_viscosity cases",
+    "melting": "two runs (1 s cold, 3 s heated) with the implicit viscous solve at 1,700 times "
+    "the explicit step limit: 60 to 80 s beside the other tests; its parts are tested in "
+    "test_heat (viscosity against temperature, a melting run), heat_conduction and "
+    "implicit_viscosity",
     "air_water_dam_break": "7.2k particles to t = 0.8 s at c0 = 15 u and the single-phase run: "
     "230 s on one core beside the test suite; its one-way continuity and per-phase guard are "
     "tested in test_phases",

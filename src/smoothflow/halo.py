@@ -21,7 +21,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._core.update import copy_rows
 from .domain import Domain
+
+#: particle fields that change only at a neighbour build (a restore, a
+#: migration, a refinement): :meth:`Halo.extended` fills their images once
+#: per selection and buffer (of the 27 fills of a 3D step, 8 were of the
+#: mass and the kind)
+STATIC_FIELDS = ("m", "kind", "phase", "id")
 
 
 class Halo:
@@ -37,6 +44,9 @@ class Halo:
 
     def __init__(self):
         self._buffers: dict[str, np.ndarray] = {}
+        self._static: dict[
+            str, np.ndarray
+        ] = {}  # STATIC_FIELDS' buffers filled since the selection
 
     def select(self, x: np.ndarray) -> None:
         """Choose the images for the owned positions ``x`` (N, dim); called
@@ -56,20 +66,25 @@ class Halo:
         """The arrays ``owner.<name>`` (N rows) with their image rows: each
         an (N + M)-row buffer whose first N rows are ``owner.<name>``, which
         is made a view of it (so a pass writes owned rows in place; a field
-        rebound since, by a reorder or a restore, is copied in again)."""
-        if self.n_images == 0:
+        rebound since, by a reorder or a restore, is copied in again). The
+        :data:`STATIC_FIELDS` are filled once per selection and buffer."""
+        m = self.n_images
+        if m == 0:
             return tuple(getattr(owner, name) for name in names)
         out = []
         for name in names:
             a = getattr(owner, name)
             n = a.shape[0]
             buf = self._buffers.get(name)
-            if buf is None or a.base is not buf or buf.shape != (n + self.n_images, *a.shape[1:]):
-                buf = np.empty((n + self.n_images, *a.shape[1:]), a.dtype)
+            if buf is None or a.base is not buf or buf.shape[0] != n + m:
+                buf = np.empty((n + m, *a.shape[1:]), a.dtype)
                 buf[:n] = a
                 setattr(owner, name, buf[:n])
                 self._buffers[name] = buf
-            self.fill(name, buf)
+            if self._static.get(name) is not buf:
+                self.fill(name, buf)
+                if name in STATIC_FIELDS:
+                    self._static[name] = buf
             out.append(buf)
         return tuple(out)
 
@@ -155,10 +170,14 @@ class PeriodicImages(Halo):
         self._n = n
         self._src = src[n:]
         self._shift = shift[n:]
+        self._static.clear()
 
     def fill(self, name: str, a: np.ndarray) -> None:
         n = self._n
         self._check_rows(name, a, n)
-        a[n:] = a[self._src]
+        if a.ndim == 1:
+            a[n:] = a[self._src]
+        else:  # a loop over the rows: a third of numpy's fancy indexing at a few hundred rows
+            copy_rows(a, n, self._src)
         if name == "x":
             a[n:] += self._shift

@@ -50,12 +50,8 @@ from .timing import Stopwatch
 TIMEOUT = 600.0
 #: the exit code of a run aborted by the :class:`Watchdog`
 EXIT_TIMEOUT = 4
-#: the physics terms that keep a state of their own or solve over image values
-STATEFUL = ("refine", "implicit_viscosity")
-#: particle fields that change only at a neighbour build (a restore, a
-#: migration): the halo sends them once per build and buffer (of the 27
-#: exchanges of a 3D step, 8 were of the mass and the kind)
-STATIC_FIELDS = ("m", "kind", "phase", "id")
+#: the physics terms that keep a state of their own
+STATEFUL = ("refine",)
 #: the groups of a model's state with one row per particle
 ROW_GROUPS = ("particles", "rates")
 #: rebalance the boxes at a neighbour build when the largest holds this many
@@ -189,7 +185,6 @@ class MPIHalo(Halo):
         self._rows = np.zeros(0, np.int64)
         self._sent: list[int] = []
         self._got: list[int] = []
-        self._static: dict[str, tuple] = {}  # STATIC fields filled since the selection
         self._src = np.zeros(0, np.int64)
         self._shift = np.zeros((0, domain.dim))
         self._n = 0
@@ -202,11 +197,11 @@ class MPIHalo(Halo):
     @property
     def sources(self) -> np.ndarray:
         """Not defined over processes: an image is another process's row.
-        The one solve that asks (the implicit viscous solve) is refused by
-        :func:`distribute` before a run starts (:func:`refusals`)."""
+        The one solve that iterates over image values (the implicit viscous
+        solve) exchanges them instead
+        (:func:`~smoothflow.physics.viscosity.distributed_cg`)."""
         raise RuntimeError(
-            "the implicit viscous solve iterates over image values and needs local images: "
-            "not with several processes (distribute refuses it)"
+            "an image is another process's row: exchange image values with fill() instead"
         )
 
     def select(self, x: np.ndarray) -> None:
@@ -235,11 +230,6 @@ class MPIHalo(Halo):
     def fill(self, name: str, a: np.ndarray) -> None:
         n = self._n
         self._check_rows(name, a, n)
-        buffer = (a.ctypes.data, a.shape)
-        if self._static.get(name) == buffer:
-            return  # a field that does not change between builds, already sent into this buffer
-        if name in STATIC_FIELDS:
-            self._static[name] = buffer
         out = a[self._src[self._rows]]
         if name == "x":
             out += self._shift[self._rows]
@@ -475,6 +465,8 @@ class Watchdog:
                     file=sys.stderr,
                     flush=True,
                 )
+                # time for mpiexec to forward the line before the abort tears the pipes down
+                time.sleep(1.0)
                 self.comm.Abort(EXIT_TIMEOUT)
 
 
@@ -541,7 +533,8 @@ def distribute(sim, comm, timeout: float = TIMEOUT):
     model.restore(groups, attrs)
     for name, m in sim.measures.items():  # sampled over every particle, written by the first
         if not isinstance(m, Forces):  # which sum over each process's own pairs
-            sim.callbacks[name].fn = par.on_first(sim.callbacks[name].fn)
+            for k in sim.measure_callbacks.get(name, ()):
+                sim.callbacks[k].fn = par.on_first(sim.callbacks[k].fn)
         if rank != 0:
             m.path = None
     return sim

@@ -9,7 +9,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from ._core import physics as core
 from ._core.update import wrap_periodic
@@ -48,7 +47,7 @@ def graded_h(x: np.ndarray, h: np.ndarray, domain: Domain, slope: float) -> np.n
     # to the nearest particle of h_l)): one nearest-neighbour query per value
     for hl in np.unique(h)[1:]:
         target = h < hl
-        tree = cKDTree(y[h == hl], boxsize=period)
+        tree = _tree(y[h == hl], period)
         r, _ = tree.query(y[target], distance_upper_bound=(hl - h.min()) / slope)
         out[target] = np.maximum(out[target], hl - slope * r)
     return out
@@ -456,8 +455,8 @@ def at_surface(pa: Particles, rows: np.ndarray, scheme, domain: Domain) -> np.nd
     a wall do not split either, gave 0.509, but then no boundary layer
     refines.)"""
     (y, period), (q, _) = _in_box(pa.x, domain), _in_box(pa.x[rows], domain)
-    near = cKDTree(q, boxsize=period).sparse_distance_matrix(
-        cKDTree(y, boxsize=period), scheme.support, output_type="ndarray"
+    near = _tree(q, period).sparse_distance_matrix(
+        _tree(y, period), scheme.support, output_type="ndarray"
     )
     w, _ = scheme.W(near["v"], scheme.h)
     volume = (pa.m / pa.rho)[near["j"]]
@@ -468,7 +467,16 @@ def _within(x: np.ndarray, y: np.ndarray, r: float, domain: Domain) -> np.ndarra
     """Which points ``x`` lie within ``r`` of a point ``y`` (across periodic
     faces too)."""
     (xb, period), (yb, _) = _in_box(x, domain), _in_box(y, domain)
-    return np.isfinite(cKDTree(yb, boxsize=period).query(xb, distance_upper_bound=r)[0])
+    return np.isfinite(_tree(yb, period).query(xb, distance_upper_bound=r)[0])
+
+
+def _tree(points: np.ndarray, period):
+    """A :class:`scipy.spatial.cKDTree` of ``points`` with the ``boxsize``
+    ``period`` (scipy.spatial is imported here, at the first refined run:
+    0.4 s that every other process would pay at start)."""
+    from scipy.spatial import cKDTree
+
+    return cKDTree(points, boxsize=period)
 
 
 def _in_box(x: np.ndarray, domain: Domain):

@@ -379,10 +379,12 @@ class Scheme:
     def lam_value(self) -> float:
         return -2.0 * self.mu / self.dim if self.lam is None else self.lam
 
-    @property
+    @cached_property
     def g3(self) -> np.ndarray:
+        """``g`` padded to three components (read-only; made once)."""
         out = np.zeros(3)
         out[: self.dim] = self.g
+        out.setflags(write=False)
         return out
 
     @property
@@ -438,7 +440,15 @@ class Scheme:
         only this part (with the whole force, a channel's walls get
         pressures ``rho F dx`` that are far above ``rho0 c0^2`` at low
         Mach number, and wrong wall volumes)."""
-        return np.where(np.asarray(period)[:3] > 0, 0.0, self.g3)
+        key = np.asarray(period).tobytes()
+        g = self._hydrostatic_g.get(key)
+        if g is None:  # made once per box (each stage of each step asks)
+            g = self._hydrostatic_g[key] = np.where(np.asarray(period)[:3] > 0, 0.0, self.g3)
+        return g
+
+    @cached_property
+    def _hydrostatic_g(self) -> dict:
+        return {}
 
     #: fields advanced by kicks (their rates depend on the positions and on
     #: the drift-type fields); the others are drift-type

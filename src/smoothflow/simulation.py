@@ -131,6 +131,8 @@ class Simulation:
         self.dt = 0.0
         self.dt_limit = ""
         self.callbacks: dict[str, Callback] = {}
+        #: each measurement's callbacks, by name (those its ``attach`` added)
+        self.measure_callbacks: dict[str, list[str]] = {}
         self.measures: dict = {}
         #: ``fn(sim)`` called once when the run has finished (plots, tables)
         self.finals: list[Callable] = []
@@ -205,7 +207,9 @@ class Simulation:
         if recorder.name in self.measures:
             raise ValueError(f"a measurement named {recorder.name!r} is attached already")
         self.measures[recorder.name] = recorder
+        before = set(self.callbacks)
         recorder.attach()
+        self.measure_callbacks[recorder.name] = [k for k in self.callbacks if k not in before]
         return recorder
 
     @property

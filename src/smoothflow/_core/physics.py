@@ -747,7 +747,7 @@ def heat_conduction(x, m, rho, T, k, kind, nbr_start, nbr_j, h, hv, kid, sigma_k
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def _viscous_matvec(nbr_start, nbr_j, coef, diag, fluid, u, out):
+def viscous_matvec(nbr_start, nbr_j, coef, diag, fluid, u, out):
     """out = A u over the fluid rows of ``out``: A_ii = diag_i, A_ij = coef_k
     (fluid j); ``u`` has the image rows after the owned ones."""
     for i in nb.prange(out.shape[0]):
@@ -767,12 +767,12 @@ def _fill_images(u, n, sources):
         u[n + k] = u[sources[k]]
 
 
-#: rows per block of :func:`_weighted_dot`
+#: rows per block of :func:`weighted_dot`
 DOT_BLOCK = 2048
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def _weighted_dot(a, b, w):
+def weighted_dot(a, b, w):
     """``sum_i w_i a_i b_i``, deterministic: partial sums over fixed blocks of
     rows, added in block order. (A ``prange`` reduction leaves the order to
     the threading layer: under TBB, whose scheduling is dynamic, the same
@@ -789,6 +789,41 @@ def _weighted_dot(a, b, w):
     for k in range(blocks):
         s += part[k]
     return s
+
+
+@nb.njit(cache=True, fastmath=FAST)
+def implicit_system(x, m, rho, kind, nbr_start, nbr_j, h, hv, kid, sigma_k, mu, v_visc, dt, v_star):
+    """The backward-Euler viscous system of :func:`implicit_viscosity`:
+    ``(coef, diag, b, w)``, the off-diagonal entries per neighbour pair
+    (fluid neighbours only), the diagonal, the right-hand side (N, dim)
+    with the wall neighbours' ghost velocities moved into it, and the row
+    weights m_i (0 off the fluid) that make the system symmetric."""
+    n, dim = nbr_start.shape[0] - 1, x.shape[1]
+    coef = np.zeros(nbr_j.shape[0])
+    diag = np.ones(n)
+    fluid = kind[:n] == FLUID
+    b = np.zeros((n, dim))
+    for i in range(n):
+        if not fluid[i]:
+            continue
+        for d in range(dim):
+            b[i, d] = v_star[i, d]
+        for k in range(nbr_start[i], nbr_start[i + 1]):
+            j = nbr_j[k]
+            _, _, _, r2 = separation(x, i, j)
+            hij = pair_h(h, hv, i, j)
+            _, f = kernel(np.sqrt(r2), hij, kid, dim, sigma_k)
+            fj = kind[j] == FLUID
+            mu_p = 0.5 * (mu[i] + (mu[j] if fj else mu[i]))
+            kij = m[j] * 2.0 * mu_p * f * r2 / (rho[i] * rho[j] * (r2 + 0.01 * hij * hij))
+            diag[i] -= dt * kij
+            if fj:
+                coef[k] = dt * kij
+            else:
+                for d in range(dim):
+                    b[i, d] -= dt * kij * v_visc[j, d]
+    w = np.where(fluid, m[:n], 0.0)
+    return coef, diag, b, w
 
 
 @nb.njit(cache=True, fastmath=FAST)
@@ -829,7 +864,9 @@ def implicit_viscosity(
     solve the same kind of system). ``v_star`` and ``v`` have the owned
     rows, the other arrays the images after them too: image ``k`` is a copy
     of the owned row ``sources[k]`` (:attr:`smoothflow.halo.Halo.sources`),
-    refreshed in the iterate before each product.
+    refreshed in the iterate before each product. (Over several processes
+    the same iteration runs in Python, its images exchanged and its sums
+    taken over all: :func:`smoothflow.physics.viscosity.distributed_cg`.)
 
     References
     ----------
@@ -837,31 +874,10 @@ def implicit_viscosity(
     """
     n, dim = nbr_start.shape[0] - 1, x.shape[1]
     n_all = n + sources.shape[0]
-    nnz = nbr_j.shape[0]
-    coef = np.zeros(nnz)
-    diag = np.ones(n)
+    coef, diag, b, w = implicit_system(
+        x, m, rho, kind, nbr_start, nbr_j, h, hv, kid, sigma_k, mu, v_visc, dt, v_star
+    )
     fluid = kind[:n] == FLUID
-    b = np.zeros((n, dim))
-    for i in range(n):
-        if not fluid[i]:
-            continue
-        for d in range(dim):
-            b[i, d] = v_star[i, d]
-        for k in range(nbr_start[i], nbr_start[i + 1]):
-            j = nbr_j[k]
-            _, _, _, r2 = separation(x, i, j)
-            hij = pair_h(h, hv, i, j)
-            _, f = kernel(np.sqrt(r2), hij, kid, dim, sigma_k)
-            fj = kind[j] == FLUID
-            mu_p = 0.5 * (mu[i] + (mu[j] if fj else mu[i]))
-            kij = m[j] * 2.0 * mu_p * f * r2 / (rho[i] * rho[j] * (r2 + 0.01 * hij * hij))
-            diag[i] -= dt * kij
-            if fj:
-                coef[k] = dt * kij
-            else:
-                for d in range(dim):
-                    b[i, d] -= dt * kij * v_visc[j, d]
-    w = np.where(fluid, m[:n], 0.0)  # the row weights that make the system symmetric
     most, worst = 0, 0.0
     r = np.zeros(n)
     z = np.zeros(n)
@@ -873,30 +889,30 @@ def implicit_viscosity(
         for i in range(n):
             u[i] = v[i, d] if fluid[i] else 0.0
         _fill_images(u, n, sources)
-        _viscous_matvec(nbr_start, nbr_j, coef, diag, fluid, u, q)
+        viscous_matvec(nbr_start, nbr_j, coef, diag, fluid, u, q)
         for i in range(n):
             r[i] = b[i, d] - q[i] if fluid[i] else 0.0
             z[i] = r[i] / diag[i]
             p[i] = z[i]
         b_d = b[:, d].copy()
-        norm_b = np.sqrt(_weighted_dot(b_d, b_d, w)) + 1e-300
-        rz = _weighted_dot(r, z, w)
+        norm_b = np.sqrt(weighted_dot(b_d, b_d, w)) + 1e-300
+        rz = weighted_dot(r, z, w)
         it = 0
-        res = np.sqrt(_weighted_dot(r, r, w)) / norm_b
+        res = np.sqrt(weighted_dot(r, r, w)) / norm_b
         while res > tol and it < max_iter:
             _fill_images(p, n, sources)
-            _viscous_matvec(nbr_start, nbr_j, coef, diag, fluid, p, q)
-            alpha = rz / _weighted_dot(p_own, q, w)
+            viscous_matvec(nbr_start, nbr_j, coef, diag, fluid, p, q)
+            alpha = rz / weighted_dot(p_own, q, w)
             for i in range(n):
                 u[i] += alpha * p[i]
                 r[i] -= alpha * q[i]
                 z[i] = r[i] / diag[i]
-            rz_new = _weighted_dot(r, z, w)
+            rz_new = weighted_dot(r, z, w)
             beta = rz_new / rz
             rz = rz_new
             for i in range(n):
                 p[i] = z[i] + beta * p[i]
-            res = np.sqrt(_weighted_dot(r, r, w)) / norm_b
+            res = np.sqrt(weighted_dot(r, r, w)) / norm_b
             it += 1
         for i in range(n):
             if fluid[i]:

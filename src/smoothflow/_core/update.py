@@ -17,6 +17,16 @@ def axpy(y, a, x, mask):
                 yf[i, d] += a * xf[i, d]
 
 
+@nb.njit(cache=True)
+def copy_rows(a, n, src):
+    """``a[n + k] = a[src[k]]`` (a: C-contiguous, (N + M,) or (N + M, ...)):
+    the image rows of a halo (:meth:`smoothflow.halo.PeriodicImages.fill`)."""
+    af = a.reshape(a.shape[0], -1)
+    for k in range(src.shape[0]):
+        for d in range(af.shape[1]):
+            af[n + k, d] = af[src[k], d]
+
+
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
 def axpy_levels(y, a, tau, x, mask):
     """``y[i] += a * tau[i] * x[i]`` for rows with ``mask[i]`` true and

@@ -74,15 +74,65 @@ class ImplicitViscosity(Term):
         pa, work, sc = model.particles, model.work, model.scheme
         model.update_neighbours()
         sc.pressure_and_walls(pa, model.neighbours, model.period, work, v_before)
-        it, _ = core.implicit_viscosity(
+        fields = (
             *model.extended(pa, "x", "m", "rho", "kind"),
             *model.pair_lists(),
             *model.extended(work, "mu", "v_visc"),
             dt,
             pa.v.copy(),
-            pa.v,
-            IMPLICIT_TOL,
-            IMPLICIT_MAX_ITER,
-            model.neighbours.halo.sources,
         )
+        if model.parallel is None:
+            it, _ = core.implicit_viscosity(
+                *fields, pa.v, IMPLICIT_TOL, IMPLICIT_MAX_ITER, model.neighbours.halo.sources
+            )
+        else:
+            it = distributed_cg(model, core.implicit_system(*fields), pa.v)
         model.stats.cg_iterations += it
+
+
+def distributed_cg(model, system: tuple, v: np.ndarray) -> int:
+    """The conjugate-gradient iteration of
+    :func:`~smoothflow._core.physics.implicit_viscosity` over the processes of
+    a distributed run: the iterate's image rows exchanged through the halo
+    before each product, each weighted sum taken over every process (so all
+    iterate alike and stop together). ``system`` is this process's
+    :func:`~smoothflow._core.physics.implicit_system`; writes the fluid rows
+    of ``v``; returns the largest iteration count of the components. Its
+    results match one process's to the solve's tolerance, not to round-off
+    (the sums are added in another order)."""
+    coef, diag, b, w = system
+    nbrs, par, pa = model.neighbours, model.parallel, model.particles
+    n, fluid = pa.n, pa.fluid
+    start, j = nbrs.nbr_start, nbrs.nbr_j
+    q = np.zeros(n)
+    p = np.zeros(n + nbrs.halo.n_images)
+
+    def dot(a, c) -> float:
+        return par.sum(core.weighted_dot(a, c, w))
+
+    def product(u) -> np.ndarray:  # q = A u, with u's image rows from the other processes
+        nbrs.halo.fill("cg", u)
+        core.viscous_matvec(start, j, coef, diag, fluid, u, q)
+        return q
+
+    most = 0
+    for d in range(v.shape[1]):
+        u, b_d = np.where(fluid, v[:, d], 0.0), np.ascontiguousarray(b[:, d])
+        p[:n] = u
+        r = np.where(fluid, b_d - product(p), 0.0)
+        z = r / diag
+        p[:n] = z
+        norm_b = np.sqrt(dot(b_d, b_d)) + 1e-300
+        rz, it = dot(r, z), 0
+        while np.sqrt(dot(r, r)) / norm_b > IMPLICIT_TOL and it < IMPLICIT_MAX_ITER:
+            q = product(p)
+            alpha = rz / dot(p[:n], q)
+            u += alpha * p[:n]
+            r -= alpha * q
+            z = r / diag
+            rz, rz_old = dot(r, z), rz
+            p[:n] = z + (rz / rz_old) * p[:n]
+            it += 1
+        v[fluid, d] = u[fluid]
+        most = max(most, it)
+    return most

@@ -533,7 +533,8 @@ def refined_taylor_green(quick: bool, out: Path) -> list[Metric]:
     flow crosses its edges, and particles split and merge there), coarse N
     x N with the band at 2N (quick: N = 40 to t = 0.25; full: N = 100 to t =
     1), against the analytic decay rate of the kinetic energy, 2b = -16
-    pi^2 / Re, and a uniform run at the fine spacing 2N. The rate is the
+    pi^2 / Re, and (full only: it is most of the quick case's time) a
+    uniform run at the fine spacing 2N. The rate is the
     slope of ln E_k over the run. Targets (issue 16): the rate within 2 %
     of the analytic one and of the uniform-fine run's; the fluid mass
     exact (its exactly rounded sum unchanged by every split and merge).
@@ -545,14 +546,19 @@ def refined_taylor_green(quick: bool, out: Path) -> list[Metric]:
     from ..cases.taylor_green import BAND, exact_velocity
 
     res, end = REFINED_TG[quick]
-    band, fine = _decay_run(res, 1, end), _decay_run(2 * res, 0, end)
+    band = _decay_run(res, 1, end)
+    fine = None if quick else _decay_run(2 * res, 0, end)
     exact = -16 * np.pi**2 / 100.0
     rows, resl, resf = [], f"{res}x{res}, band at level 1", f"{2 * res}x{2 * res} uniform"
     name = "refined_taylor_green"
-    for label, value, ref in (
-        ("analytic", band["rate"], exact),
-        ("uniform-fine run", band["rate"], fine["rate"]),
-    ):
+    runs = ((band, resl),) if quick else ((band, resl), (fine, resf))
+    refs = (
+        (("analytic", exact),)
+        if quick
+        else (("analytic", exact), ("uniform-fine run", fine["rate"]))
+    )
+    for label, ref in refs:
+        value = band["rate"]
         err = abs(value / ref - 1)
         rows.append(
             Metric(
@@ -568,7 +574,7 @@ def refined_taylor_green(quick: bool, out: Path) -> list[Metric]:
     dm = abs(math.fsum(band["sim"].particles.m) - band["mass"]) / band["mass"]
     rows.append(Metric(name, "|fluid mass change| / mass", dm, 0.0, dm == 0.0, resl, 0))
     errs = {}
-    for run, label in ((band, resl), (fine, resf)):
+    for run, label in runs:
         pa, t = run["sim"].particles, run["sim"].t
         ue = exact_velocity(pa.x, t, 1.0, 100.0)
         e2 = pa.m * ((pa.v - ue) ** 2).sum(1)
@@ -615,7 +621,7 @@ def refined_taylor_green(quick: bool, out: Path) -> list[Metric]:
     ]
     plt = pyplot()
     fig, (ax, ax_e) = plt.subplots(1, 2, figsize=(11, 4.4), dpi=110)
-    for run, label in ((band, resl), (fine, resf)):
+    for run, label in runs:
         h = run["hist"]
         ax.semilogy(h[:, 0], h[:, 1] / h[0, 1], label=f"{label}: rate {run['rate']:.4f}")
     tt = np.linspace(0, end, 50)
