@@ -44,9 +44,8 @@ class Halo:
 
     def __init__(self):
         self._buffers: dict[str, np.ndarray] = {}
-        self._static: dict[
-            str, np.ndarray
-        ] = {}  # STATIC_FIELDS' buffers filled since the selection
+        # the STATIC_FIELDS' buffers filled since the last selection
+        self._static: dict[str, np.ndarray] = {}
 
     def select(self, x: np.ndarray) -> None:
         """Choose the images for the owned positions ``x`` (N, dim); called

@@ -533,7 +533,7 @@ def refined_taylor_green(quick: bool, out: Path) -> list[Metric]:
     flow crosses its edges, and particles split and merge there), coarse N
     x N with the band at 2N (quick: N = 40 to t = 0.25; full: N = 100 to t =
     1), against the analytic decay rate of the kinetic energy, 2b = -16
-    pi^2 / Re, and (full only: it is most of the quick case's time) a
+    pi^2 / Re, and (full only: 40 % of the quick case's time, 21 of 52 s) a
     uniform run at the fine spacing 2N. The rate is the
     slope of ln E_k over the run. Targets (issue 16): the rate within 2 %
     of the analytic one and of the uniform-fine run's; the fluid mass
