@@ -678,11 +678,13 @@ class Workspace:
             setattr(self, f.name, f.make(None, n, dim))
         self.wall_geometry_build = None
         self.mu_value = None
+        # the rates' names, once (every evaluation of the rates asks)
+        self._rate_names = [r for r in evolved(("heat",)).values() if hasattr(self, r)]
 
     def rates(self) -> dict[str, np.ndarray]:
         """The rate arrays by the names the state fields declare, and the
         time levels' ``dv_level``."""
-        out = {r: getattr(self, r) for r in evolved(("heat",)).values() if hasattr(self, r)}
+        out = {r: getattr(self, r) for r in self._rate_names}
         out["dv_level"] = self.dv_level
         return out
 
