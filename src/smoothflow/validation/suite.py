@@ -546,20 +546,17 @@ def refined_taylor_green(quick: bool, out: Path) -> list[Metric]:
     from ..cases.taylor_green import BAND, exact_velocity
 
     res, end = REFINED_TG[quick]
-    band = _decay_run(res, 1, end)
-    fine = None if quick else _decay_run(2 * res, 0, end)
     exact = -16 * np.pi**2 / 100.0
     rows, resl, resf = [], f"{res}x{res}, band at level 1", f"{2 * res}x{2 * res} uniform"
     name = "refined_taylor_green"
-    runs = ((band, resl),) if quick else ((band, resl), (fine, resf))
-    refs = (
-        (("analytic", exact),)
-        if quick
-        else (("analytic", exact), ("uniform-fine run", fine["rate"]))
-    )
+    band = _decay_run(res, 1, end)
+    runs, refs = [(band, resl)], [("analytic", exact)]
+    if not quick:
+        fine = _decay_run(2 * res, 0, end)
+        runs.append((fine, resf))
+        refs.append(("uniform-fine run", fine["rate"]))
     for label, ref in refs:
-        value = band["rate"]
-        err = abs(value / ref - 1)
+        err = abs(band["rate"] / ref - 1)
         rows.append(
             Metric(
                 name,
