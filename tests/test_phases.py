@@ -80,25 +80,32 @@ def test_phases_start_with_their_own_mass_and_the_weight_above_them():
     assert np.allclose(pa.p[bottom], want, rtol=1e-9)
 
 
-def test_water_under_air_stays_at_rest(tmp_path):
+@pytest.mark.parametrize("lattice", ["square", "hexagonal"])
+def test_water_under_air_stays_at_rest(tmp_path, lattice):
     """Density ratio 1000, closed box, 0.3 s (about three periods of the
-    water layer's gravest sloshing mode would show any drift): the water's
-    pressure stays hydrostatic within 2 % of rho_w g H on average (the
-    single-phase tank's tolerance), the interface stays within dx / 2 of
-    y = 0.5 m and the phases do not mix (the water's highest particle stays
-    below the air's lowest), each phase's mass is exact."""
-    sim = scene.build(scene.load(LAYERS), out=tmp_path)
-    mass = [sim.particles.m[sim.particles.fluid & (sim.particles.phase == k)].sum() for k in (0, 1)]
-    sim.run()
+    water layer's gravest sloshing mode would show any drift), on either
+    starting lattice: the water's pressure stays hydrostatic within 2 % of
+    rho_w g H on average (the single-phase tank's tolerance) below layers as
+    deep as the lattice's rows make them (0.5 m on the square one), the
+    interface stays within dx / 2 of its start and the phases do not mix
+    (the water's highest particle stays below the air's lowest), each
+    phase's mass is exact."""
+    sim = scene.build(scene.load(_with(lattice=lattice)), out=tmp_path)
     pa, dx = sim.particles, 0.05
+    water, air = pa.fluid & (pa.phase == 0), pa.fluid & (pa.phase == 1)
+    b = dx if lattice == "square" else dx * (np.sqrt(3) / 2) ** 0.5  # the rows' spacing
+    top_w, top_a = pa.x[water, 1].max() + b / 2, pa.x[air, 1].max() + b / 2
+    mass = [pa.m[pa.fluid & (pa.phase == k)].sum() for k in (0, 1)]
+    sim.run()
+    pa = sim.particles  # in the run's own order
     water, air = pa.fluid & (pa.phase == 0), pa.fluid & (pa.phase == 1)
     y = pa.x[:, 1]
     deep = water & (y < 0.4)
-    want = 1000 * 9.81 * (0.5 - y) + 9.81 * 0.5
+    want = 1000 * 9.81 * (top_w - y) + 9.81 * (top_a - top_w)
     assert np.abs(pa.p - want)[deep].mean() <= 0.02 * 1000 * 9.81 * 0.5
     assert y[water].max() < y[air].min()
-    assert abs(y[water].max() - (0.5 - dx / 2)) <= dx / 2
-    assert abs(y[air].min() - (0.5 + dx / 2)) <= dx / 2
+    assert abs(y[water].max() - (top_w - b / 2)) <= dx / 2
+    assert abs(y[air].min() - (top_w + b / 2)) <= dx / 2
     assert [pa.m[pa.fluid & (pa.phase == k)].sum() for k in (0, 1)] == mass
 
 

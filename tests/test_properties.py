@@ -5,12 +5,13 @@ neighbour search against brute force is in ``test_neighbours.py``."""
 from dataclasses import fields
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from smoothflow.cases import CASES
 from smoothflow.domain import Domain
-from smoothflow.geometry import lattice, tank_walls
+from smoothflow.geometry import hexagonal, lattice, tank_walls
 from smoothflow.model import Model
 from smoothflow.neighbours import BruteForce
 from smoothflow.params import ConfigError, make
@@ -76,6 +77,41 @@ def test_lattice_fills_its_box_at_spacing_dx(dim, lo, size, dx):
         d = np.sqrt(((x[:, None] - x[None]) ** 2).sum(-1))
         np.fill_diagonal(d, np.inf)
         assert np.allclose(d.min(), dx)
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    size=st.lists(st.floats(0.3, 2.0), min_size=2, max_size=2),
+    dx=st.floats(0.03, 0.1),
+    up=st.integers(0, 1),
+    periodic=st.lists(st.booleans(), min_size=2, max_size=2),
+)
+def test_hexagonal_lattice_holds_one_point_per_dx_squared(size, dx, up, periodic):
+    """Rows across ``up``, neighbours a apart along a row and sqrt((a/2)^2 +
+    b^2) across rows (a, exact triangles, unless a periodic axis stretched
+    it by at most half a spacing in L), the area per point a b = dx^2 unless
+    both axes are periodic, the points inside the box (at most a quarter
+    spacing beyond it along an open axis), an even number of rows along a
+    periodic up axis and the columns each a row's point index."""
+    x, column, (a, b) = hexagonal([0.0, 0.0], size, dx, up, periodic)
+    along = 1 - up
+    rows = np.unique(np.round(x[:, up] / b, 6))
+    n = len(x) // len(rows)
+    assert len(x) == n * len(rows) and np.array_equal(column, np.tile(np.arange(n), len(rows)))
+    if not all(periodic):
+        assert a * b == pytest.approx(dx * dx, rel=1e-12)
+    if not any(periodic):
+        assert a == pytest.approx(dx * (2 / np.sqrt(3)) ** 0.5, rel=1e-12)
+    if periodic[up]:
+        assert len(rows) % 2 == 0 and len(rows) * b == pytest.approx(size[up], rel=1e-12)
+    if periodic[along]:
+        assert n * a == pytest.approx(size[along], rel=1e-12)
+    assert (x[:, up] > 0).all() and (x[:, up] < size[up]).all()
+    assert (x[:, along] > 0).all() and (x[:, along] < size[along] + 0.25 * a + 1e-12).all()
+    same_row = x[1:n, along] - x[: n - 1, along]
+    assert np.allclose(same_row, a)
+    if len(rows) > 1 and n > 1:
+        assert np.allclose(np.linalg.norm(x[n] - x[0]), np.hypot(a / 2, b))
 
 
 @settings(max_examples=60, deadline=None)

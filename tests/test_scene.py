@@ -470,3 +470,81 @@ def test_the_run_header_and_config_give_gravity(tmp_path, capsys):
     assert main(["run", str(path), "--out", str(out), "--quiet"]) == 0
     assert "gravity [0, 0, -9.81] m/s^2" in capsys.readouterr().out
     assert scene.load((out / "config.toml").read_text()).gravity.tolist() == [0.0, 0.0, -9.81]
+
+
+def _half_channel(top_slip: str | None) -> dict:
+    """The lower half of the Poiseuille channel of Morris et al. (1997),
+    L = 1 mm: fluid 0 < y < L/2, a no-slip floor and, with ``top_slip``, a
+    top wall of that slip condition (the run's default is no-slip)."""
+    dx, L, pad = 5e-5, 0.5e-3, 1.5e-4
+    top = {"box": {"lo": [0.0, L], "hi": [8 * dx, L + pad]}}
+    return {
+        "name": "half channel",
+        "dim": 2,
+        "dx": dx,
+        "u_ref": 1.25e-5,
+        "gravity": [1e-4, 0.0],  # the body force F along x
+        "domain": {"lo": [0.0, -pad - dx], "hi": [8 * dx, L + pad + dx], "periodic": [True, False]},
+        "material": {"rho0": 1000.0, "mu": 1e-3},
+        "method": {"alpha": 0.0},
+        "run": {"end_time": 0.1125, "output_interval": 0.0},
+        "fluid": [{"box": {"lo": [0.0, 0.0], "hi": [8 * dx, L]}}],
+        "wall": [
+            {"box": {"lo": [0.0, -pad], "hi": [8 * dx, 0.0]}},
+            {**top, "slip": top_slip} if top_slip else top,
+        ],
+    }
+
+
+def test_a_free_slip_wall_beside_a_no_slip_one_mirrors_the_channel():
+    """A channel half, no-slip floor and free-slip lid, is the whole channel
+    of twice its height cut along its symmetry plane: its start-up flow is
+    the Poiseuille series of Morris et al. (1997) for width 2 x 0.5 mm.
+    Tolerance 2 % of u_max at t = 0.1125 s, the transient target of the
+    whole channel's validation (measured 0.6 %). With the
+    lid no-slip too, the flow is that of a 0.5 mm channel and misses the
+    1 mm series by far more. Only walls that differ carry ``slip``."""
+    from smoothflow.validation.analytic import poiseuille
+
+    errors = {}
+    for top in ("free_slip", "no_slip"):
+        sim = scene.build(scene.load(_half_channel(top)))
+        assert sim.model.scheme.slip_per_wall == (top == "free_slip")
+        assert ("slip" in sim.particles.groups) == (top == "free_slip")
+        sim.run()
+        pa = sim.particles
+        y, u = pa.x[pa.fluid, 1], pa.v[pa.fluid, 0]
+        exact = poiseuille(y, sim.t, F=1e-4, nu=1e-6, L=1e-3)
+        errors[top] = np.abs(u - exact).max() / 1.25e-5
+    assert errors["free_slip"] < 0.02, errors
+    assert errors["no_slip"] > 0.2, errors
+
+
+def test_a_wall_slip_must_be_a_known_condition_on_adami_walls():
+    bad = _half_channel("sticky")
+    with pytest.raises(ConfigError, match=r"wall\[1\].slip = 'sticky': expected one of 'no_slip'"):
+        scene.load(bad)
+    dynamic = {**_half_channel("free_slip"), "method": {"alpha": 0.0, "wall": "dynamic"}}
+    with pytest.raises(ConfigError, match=r"wall\[1\].slip = 'free_slip': needs wall = 'adami'"):
+        scene.load(dynamic)
+
+
+def test_per_wall_slip_restarts_bit_identical():
+    """The walls' own slip conditions travel in the checkpoint: a run
+    stopped and continued ends where an uninterrupted one does."""
+    text = {**_half_channel("free_slip"), "run": {"end_time": 0.01, "output_interval": 0.0}}
+    ref, again = run_and_restart(lambda: scene.build(scene.load(text)), lambda sim: steps(sim, 40))
+    assert ref.step_count > 40 and "slip" in again.particles.arrays()
+    assert_same_particles(ref, again)
+
+
+def test_the_starting_lattice_is_checked_naming_the_key():
+    channel = _half_channel(None)
+    with pytest.raises(ConfigError, match="lattice = 'hex': one of 'square', 'hexagonal'"):
+        scene.load({**channel, "lattice": "hex"})
+    with pytest.raises(ConfigError, match="lattice = 'hexagonal': a 2D lattice"):
+        scene.load({**BOX_TANK, "lattice": "hexagonal"})
+    refined = {**channel, "refine": [{"box": {"lo": [0, 0], "hi": [1e-4, 1e-4]}, "level": 1}]}
+    with pytest.raises(ConfigError, match="lattice = 'hexagonal': not with"):
+        scene.load({**refined, "lattice": "hexagonal"})
+    assert scene.load(channel, ["lattice=hexagonal"]).lattice == "hexagonal"  # --set

@@ -11,7 +11,8 @@ is one :func:`declare`.
 
 Fields with a ``group`` exist only together and only in runs that use them
 (``heat``: ``T`` and ``k``; ``refine``: ``h`` and ``level``, variable
-resolution); the others are always there.
+resolution; ``phases``: ``phase``; ``slip``: ``slip``, walls of different
+slip conditions); the others are always there.
 """
 
 from __future__ import annotations
@@ -147,6 +148,12 @@ declare(
         "phase: the index of the particle's fluid in the run's phases (walls 0)",
         dtype=np.int8,
         group="phases",
+    ),
+    Field(
+        "slip",
+        "a wall particle's slip condition, 1 free-slip, 0 no-slip (scenes whose walls differ)",
+        dtype=np.int8,
+        group="slip",
     ),
     Field("T", "temperature", "K", rate="dT_dt", vtk="temperature", group="heat"),
     Field(

@@ -22,6 +22,44 @@ def lattice(lo, hi, dx: float) -> np.ndarray:
     return np.stack([g.ravel() for g in grid], axis=1)
 
 
+def hexagonal(lo, hi, dx: float, up: int, periodic) -> tuple[np.ndarray, np.ndarray, float]:
+    """A 2D hexagonal lattice of area ``dx^2`` per point filling the box
+    ``[lo, hi]``, in rows across the ``up`` axis.
+
+    Points lie ``a = dx (2 / sqrt 3)^(1/2)`` apart along a row and rows
+    ``b = dx^2 / a`` apart (equilateral triangles), row k at ``lo + (k +
+    1/2) b`` and its points a quarter spacing off the cell centres, to one
+    side in even rows and to the other in odd ones. A periodic axis holds a
+    whole number of spacings (an even number of rows), the spacing across
+    it then stretched to keep the area; with both axes periodic the area
+    is ``a b`` as they come out. Unlike a square lattice, the hexagonal one
+    is a stable arrangement of particles under pressure (a square lattice
+    under a uniform pressure shears into it).
+
+    Returns the points, each one's column (its place along its row: a
+    column zigzags by ``a / 2`` from row to row) and ``(a, b)``.
+    """
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    L = hi - lo
+    along = 1 - up
+    a, b = dx * (2.0 / np.sqrt(3.0)) ** 0.5, dx * (np.sqrt(3.0) / 2.0) ** 0.5
+    if periodic[along]:
+        a = L[along] / max(1, round(L[along] / a))
+        b = dx * dx / a
+    if periodic[up]:
+        b = L[up] / max(2, 2 * round(L[up] / (2 * b)))
+        a = a if periodic[along] else dx * dx / b
+    n, m = int(np.rint(L[along] / a)), int(np.rint(L[up] / b))
+    if n < 1 or m < 1:
+        raise ValueError(f"box {lo.tolist()}..{hi.tolist()} is thinner than one spacing dx={dx:g}")
+    row = np.repeat(np.arange(m), n)
+    column = np.tile(np.arange(n), m)
+    points = np.empty((n * m, 2))
+    points[:, along] = lo[along] + (column + 0.25 + 0.5 * (row % 2)) * a
+    points[:, up] = lo[up] + (row + 0.5) * b
+    return points, column, (a, b)
+
+
 def refine(points: np.ndarray, dx: float, level: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Split each cell-centred lattice point of spacing ``dx`` into the
     ``2^(dim L)`` centres of its sub-cells of spacing ``dx / 2^L``

@@ -10,6 +10,8 @@ domain, so that no fluid particle overlaps a wall particle::
     up = "y"                       # the up axis: "x", "y" or "z"; gravity is run.g along -up
     gravity = [0.0, -9.81]         # or the body force itself [m/s^2]; a 3D scene must give
                                    # up or gravity (2D: y is up)
+    lattice = "square"             # or "hexagonal" (2D, no [[refine]]): rows across up, area
+                                   # dx^2 per particle, a stable packing under pressure
 
     [domain]                       # particles leaving it stop the run
     lo = [-0.1, -0.1]
@@ -45,6 +47,8 @@ domain, so that no fluid particle overlaps a wall particle::
     velocity = [0.0, 0.0]          # a wall velocity: its particles carry it and stay in place (a lid),
     moving = false                 # or, with moving = true, move with it (a piston)
     name = "piston"                # optional: the fluid's force on this wall goes to forces.csv
+    slip = "free_slip"             # optional: this wall's own slip condition (no_slip, free_slip;
+                                   # default [method] slip), for boxes whose walls differ
 
     [[probe]]                      # pressure and velocity at a point
     name = "bottom"
@@ -129,7 +133,7 @@ import numpy as np
 
 from .cases.common import density_from_pressure, scheme_for, simulation_for
 from .domain import Domain
-from .geometry import lattice, refine
+from .geometry import hexagonal, lattice, refine
 from .measure import Forces, Gauges, Probes
 from .params import TABLES, ConfigError, MaterialParams, NumericsParams, make, table_of
 from .particles import FLUID, WALL, Particles
@@ -158,16 +162,21 @@ TOP = (
     "measure",
     "refine",
     "max_particles",
+    "lattice",
 )
 #: the keys of each table of shared parameters (``[material]``, ``[method]``,
 #: ``[run]``, ``[guard]``); ``[numerics]`` takes any of the last three
 TABLE_KEYS = {t: tuple(f.name for f in fields(cls)) for t, cls in TABLES.items()}
 FLUID_SHAPES = ("box", "circle", "sphere", "polygon")
 WALL_SHAPES = FLUID_SHAPES + ("polyline", "plane")
+#: a wall's own slip condition (``[[wall]] slip``; the choices of ``[method] slip``)
+SLIPS = ("no_slip", "free_slip")
 #: the finest refinement level a ``[[refine]]`` zone may ask for (spacing dx / 2^3)
 MAX_LEVEL = 3
 #: keys ``--set`` changes at the top of a scene; the others go to [numerics]
-TOP_SCALARS = ("name", "dx", "u_ref", "up")
+TOP_SCALARS = ("name", "dx", "u_ref", "up", "lattice")
+#: the arrangements of the starting particles (``lattice``)
+LATTICES = ("square", "hexagonal")
 #: the names of the axes, for ``up``
 AXES = "xyz"
 
@@ -257,6 +266,8 @@ class Shape:
     name: str = ""
     #: a fluid's phase: the name of its ``[materials.NAME]`` table ("": the one fluid)
     phase: str = ""
+    #: a wall's own slip condition, ``no_slip`` or ``free_slip`` ("": the run's ``slip``)
+    slip: str = ""
 
     def contains(self, x: np.ndarray) -> np.ndarray:
         s = self.spec
@@ -330,6 +341,8 @@ class Scene:
     up: int | None = 1
     #: the fluids of a multiphase scene (``[materials.NAME]``), phase 0 first
     phases: tuple = ()
+    #: the arrangement of the starting particles (:data:`LATTICES`)
+    lattice: str = "square"
 
 
 def _shape(
@@ -348,7 +361,7 @@ def _shape(
         extra = (
             ("velocity", "temperature", "phase")
             if allowed == FLUID_SHAPES
-            else ("velocity", "moving", "temperature", "name")
+            else ("velocity", "moving", "temperature", "name", "slip")
         )
     check.keys(key, table, allowed + extra)
     moving = table.get("moving", False)
@@ -427,7 +440,11 @@ def _shape(
     if not isinstance(phase, str):
         check.bad(f"{key}.phase", phase, "expected the name of a [materials.NAME] table")
         phase = ""
-    return Shape(kind, spec, velocity, moving is True, temperature, name, phase)
+    slip = table.get("slip", "")
+    if "slip" in table and slip not in SLIPS:
+        check.bad(f"{key}.slip", slip, f"expected one of {', '.join(map(repr, SLIPS))}")
+        slip = ""
+    return Shape(kind, spec, velocity, moving is True, temperature, name, phase, slip)
 
 
 #: the viscosity-model keys of ``[material]`` that a ``[materials.NAME]`` table may set too
@@ -543,7 +560,7 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
             continue
         key, value = key.strip(), value.strip()
         if key in TOP_SCALARS:
-            data[key] = value if key in ("name", "up") else _number(value)
+            data[key] = value if key in ("name", "up", "lattice") else _number(value)
             continue
         # replaces the scene's own value, where it is; a new key goes to [numerics]
         where = next((t for t, d in tables.items() if d and key in d), "numerics")
@@ -699,6 +716,15 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
                     shape.temperature,
                     "needs heat = 'cleary_monaghan' in [material]",
                 )
+    if params is not None and params.wall != "adami":
+        for k, shape in enumerate(shapes["wall"]):
+            if shape is not None and shape.slip:
+                check.bad(
+                    f"wall[{k}].slip",
+                    shape.slip,
+                    "needs wall = 'adami' in [method] (a dynamic wall's particles take their"
+                    " own velocity in the viscous terms: no-slip)",
+                )
     phases = _phases(check, data, params, shapes["fluid"])
     if len(phases) > 1 and (refine or criteria):
         check.problems.append(
@@ -711,6 +737,13 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
         if "interval" in measure
         else None
     )
+    lattice = data.get("lattice", "square")
+    if lattice not in LATTICES:
+        check.bad("lattice", lattice, f"one of {', '.join(map(repr, LATTICES))}")
+    elif lattice == "hexagonal" and dim != 2:
+        check.bad("lattice", lattice, "a 2D lattice; a 3D scene starts on the cubic one")
+    elif lattice == "hexagonal" and (refine or criteria):
+        check.bad("lattice", lattice, "not with [[refine]] zones (they split square cells)")
     if check.problems:
         raise ConfigError(check.problems)
     return Scene(
@@ -732,6 +765,7 @@ def load(source, sets: list[str] | tuple = ()) -> Scene:
         cap,
         up,
         phases,
+        lattice,
     )
 
 
@@ -788,12 +822,17 @@ def _number(text: str):
 def build(scene: Scene, out=None):
     """The :class:`~smoothflow.simulation.Simulation` a scene describes."""
     dim, dx, p = scene.params.dim, scene.dx, scene.params
-    grid = lattice(scene.domain.lo, scene.domain.hi, dx)
     up = 1 if scene.up is None else scene.up
-    # the lattice column of each point along up (for the hydrostatic start); the
-    # points sit at lo + (k + 1/2) dx: floor, not rint (which rounds halves to even)
-    across = np.delete(grid - scene.domain.lo, up, axis=1) / dx
-    column = np.unique(np.floor(across), axis=0, return_inverse=True)[1].ravel()
+    if scene.lattice == "hexagonal":
+        grid, column, (a, b) = hexagonal(
+            scene.domain.lo, scene.domain.hi, dx, up, scene.domain.periodic
+        )
+    else:
+        grid = lattice(scene.domain.lo, scene.domain.hi, dx)
+        # the lattice column of each point along up (for the hydrostatic start); the
+        # points sit at lo + (k + 1/2) dx: floor, not rint (which rounds halves to even)
+        across = np.delete(grid - scene.domain.lo, up, axis=1) / dx
+        column = np.unique(np.floor(across), axis=0, return_inverse=True)[1].ravel()
     level = np.zeros(len(grid), np.int8)
     for shape, L in scene.refine:
         inside = shape.contains(grid)
@@ -802,9 +841,12 @@ def build(scene: Scene, out=None):
     grid, parent = refine(grid, dx, level)
     column = column[parent]
     level = level[parent]
-    dxi = dx / 2.0**level
+    # each point's volume and its layer's thickness along up
+    layer = np.full(len(grid), b) if scene.lattice == "hexagonal" else dx / 2.0**level
+    volume = layer * a if scene.lattice == "hexagonal" else layer**dim
     in_wall = np.zeros(len(grid), bool)
     moves = np.zeros(len(grid), bool)
+    slip = np.full(len(grid), p.slip == "free_slip", np.int8)  # 1 free-slip, 0 no-slip
     v = np.zeros_like(grid)
     T = np.full(len(grid), p.T0)
     k = np.zeros(len(grid))  # walls insulate unless held at a temperature
@@ -813,6 +855,8 @@ def build(scene: Scene, out=None):
         in_wall |= inside
         moves[inside] = shape.moving
         v[inside] = shape.velocity
+        if shape.slip:
+            slip[inside] = shape.slip == "free_slip"
         if shape.temperature is not None:
             T[inside], k[inside] = shape.temperature, p.conductivity
     in_fluid = np.zeros(len(grid), bool)
@@ -831,7 +875,7 @@ def build(scene: Scene, out=None):
         if shape.temperature is not None:
             T[inside] = shape.temperature
         surface = np.full(column.max() + 1, -np.inf)
-        np.maximum.at(surface, column[inside], grid[inside, up] + 0.5 * dxi[inside])
+        np.maximum.at(surface, column[inside], grid[inside, up] + 0.5 * layer[inside])
         top[inside] = surface[column[inside]]
     if not in_fluid.any():
         raise ValueError(
@@ -848,9 +892,11 @@ def build(scene: Scene, out=None):
             "u_ref: no speed to size the sound speed by (no gravity, fluid and walls at rest): "
             "set u_ref, the largest speed you expect [m/s]"
         )
-    scheme = scheme_for(p, dx, u_ref, g=tuple(g), phases=scene.phases)
+    # walls of different slip conditions: each particle carries its own
+    slip_per_wall = bool(np.any(slip[in_wall] != slip[in_wall][:1]))
+    scheme = scheme_for(p, dx, u_ref, g=tuple(g), phases=scene.phases, slip_per_wall=slip_per_wall)
     multi = scheme.multiphase
-    mass = (scheme.phase_table[phase, 0] if multi else scheme.rho0) * dxi**dim
+    mass = (scheme.phase_table[phase, 0] if multi else scheme.rho0) * volume
     h = np.full(len(grid), scheme.h)
     if scene.refine:  # graded smoothing lengths, and the level interfaces relaxed
         h = graded_h(grid, scheme.h / 2.0**level, scene.domain, scheme.h_slope)
@@ -858,7 +904,7 @@ def build(scene: Scene, out=None):
         grid[placed] = relax(
             grid[placed],
             h[placed],
-            dxi[placed] ** dim,
+            volume[placed],
             np.where(in_fluid, FLUID, WALL)[placed],
             scene.domain,
             scheme,
@@ -868,17 +914,20 @@ def build(scene: Scene, out=None):
     rho = rho0.copy()
     if scene.up is not None and not scene.domain.periodic[up]:
         if multi:  # the weight of the layers above, phase by phase
-            p_f = _column_weight(column[in_fluid], xf[:, up], rho0 * dxi[in_fluid], -g[up])
+            p_f = _column_weight(column[in_fluid], xf[:, up], rho0 * layer[in_fluid], -g[up])
         else:
             p_f = rho0 * -g[up] * (top[in_fluid] - xf[:, up])
         rho = density_from_pressure(scheme, p_f, phase[in_fluid])
 
     def optional(sel):
-        """The optional fields: temperature, the phase of several, and the
-        level and smoothing length of a refined lattice."""
+        """The optional fields: temperature, the phase of several, the slip
+        condition of walls that differ, and the level and smoothing length of
+        a refined lattice."""
         out = dict(T=T[sel], k=k[sel]) if scheme.heat is not None else {}
         if multi:
             out["phase"] = phase[sel]
+        if slip_per_wall:
+            out["slip"] = slip[sel]
         if scene.refine or scene.criteria:
             out.update(level=level[sel], h=h[sel])
         return out

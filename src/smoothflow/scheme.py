@@ -33,6 +33,8 @@ NO_CLOCK = Stopwatch()
 NO_T = np.zeros(0)
 #: the time levels passed to the core when every particle takes every step
 NO_TAU = np.zeros(0)
+#: the slip conditions passed to the core when one serves every wall
+NO_SLIP_ROWS = np.zeros(0, np.int8)
 #: no body force (the time levels' extra pair terms)
 ZERO3 = np.zeros(3)
 
@@ -107,6 +109,9 @@ class Scheme:
         ``adami`` (Adami et al. 2012) or ``dynamic`` (Crespo et al. 2007).
     no_slip : bool
         No-slip (True) or free-slip (False) walls for the viscous terms.
+    slip_per_wall : bool
+        The particles carry each wall's own condition (field ``slip``; a
+        scene whose walls differ): ``no_slip`` is then only the default.
     wall_av : str
         What the artificial viscosity sees of a wall neighbour:
         ``wall_velocity`` (the wall particle's own velocity: the normal
@@ -115,7 +120,9 @@ class Scheme:
         fluid particle's mirror image across the wall, along the wall
         particle's normal: the normal approach only, no friction) or
         ``auto``: the mirror for free-slip walls (no friction from the
-        artificial viscosity there), the wall velocity for no-slip ones.
+        artificial viscosity there) and for walls of both kinds (the
+        slip condition then comes from the viscous terms alone), the wall
+        velocity for no-slip ones.
     tension : str
         Where a negative pressure acts: ``full`` (everywhere) or ``bulk``:
         not across fluid-wall pairs (a wall pushes but never pulls) and not
@@ -177,6 +184,7 @@ class Scheme:
     delta: float = 0.1
     wall: str = "adami"
     no_slip: bool = True
+    slip_per_wall: bool = False
     wall_av: str = "auto"
     tension: str = "full"
     g: tuple = (0.0, -9.81)
@@ -363,7 +371,7 @@ class Scheme:
         """``wall_av`` with ``auto`` resolved by the slip condition."""
         if self.wall_av != "auto":
             return self.wall_av
-        return "wall_velocity" if self.no_slip else "mirror"
+        return "wall_velocity" if self.no_slip and not self.slip_per_wall else "mirror"
 
     @cached_property
     def W(self) -> Kernel:
@@ -497,6 +505,7 @@ class Scheme:
                 *self.pair_lists(nbrs),
                 self.hydrostatic_g(period),
                 self.no_slip,
+                pa.slip if self.slip_per_wall else NO_SLIP_ROWS,
                 eos,
                 *self.wall_eos,
                 p,

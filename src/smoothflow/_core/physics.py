@@ -474,6 +474,7 @@ def adami_wall(
     sigma_k,
     g,
     no_slip,
+    slip,
     eos,
     rho0,
     c0,
@@ -492,6 +493,10 @@ def adami_wall(
         rho_w = f^{-1}(p_w)
         u~_w = sum_f u_f W_wf / sum_f W_wf
         v_visc_w = 2 u_w - u~_w  (no-slip)   or   u~_w  (free-slip)
+
+    with the slip condition ``no_slip`` of every wall, or each wall
+    particle's own from ``slip`` (1 free-slip, 0 no-slip) where that is not
+    empty (a scene whose walls differ).
 
     The sums run over the first ``n_fluid[i]`` neighbours of wall particle
     i, its fluid ones (:func:`fluid_neighbours_first`). A wall particle with
@@ -532,9 +537,10 @@ def adami_wall(
         if sw > 0.0:
             p[i] = (sp + sg) / sw
             rho_out[i] = eos_rho(p[i], eos, rho0, c0, gamma)
+            stick = no_slip if slip.shape[0] == 0 else slip[i] == 0
             for d in range(dim):
                 ut = (su0 if d == 0 else (su1 if d == 1 else su2)) / sw
-                v_visc[i, d] = 2.0 * v[i, d] - ut if no_slip else ut
+                v_visc[i, d] = 2.0 * v[i, d] - ut if stick else ut
         else:
             p[i] = 0.0
             rho_out[i] = rho0

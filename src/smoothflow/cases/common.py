@@ -45,12 +45,18 @@ def gravity(params) -> tuple:
 
 
 def scheme_for(
-    params, dx: float, u_ref: float, g: tuple | None = None, phases: tuple = ()
+    params,
+    dx: float,
+    u_ref: float,
+    g: tuple | None = None,
+    phases: tuple = (),
+    slip_per_wall: bool = False,
 ) -> Scheme:
     """The scheme the numerical parameters describe; ``g`` replaces gravity
     as the body force. ``phases`` (:class:`~smoothflow.phases.Phase`, c0 = 0:
     the common sound speed) make a multiphase scheme: rho0 is phase 0's,
-    c0 the largest."""
+    c0 the largest. ``slip_per_wall``: the wall particles carry their own
+    slip condition (field ``slip``)."""
     c0 = sound_speed(params, u_ref)
     phases = tuple(replace(ph, c0=ph.c0 or c0) for ph in phases)
     # with several phases each has its own viscosity model, the scheme none
@@ -76,6 +82,7 @@ def scheme_for(
         delta=params.delta,
         wall=params.wall,
         no_slip=params.slip == "no_slip",
+        slip_per_wall=slip_per_wall,
         wall_av=params.wall_av,
         tension=params.tension,
         g=gravity(params) if g is None else g,

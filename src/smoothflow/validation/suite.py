@@ -2533,11 +2533,13 @@ BUBBLE_PB, BUBBLE_UREF = 500.0, 1.0
 def bubble_scene(dx: float, end: float) -> dict:
     """Hysing et al.'s test case 1: a bubble of radius 0.25 at (0.5, 0.5) in
     a 1 x 2 box of liquid; rho 1000 / 100, mu 10 / 1, sigma 24.5, g 0.98.
-    Every wall free-slip (the benchmark's top and bottom are no-slip; the
-    slip condition is one for all walls here). The liquid's c0 = 10 u_ref, the bubble's sqrt(10) times that
-    (the same Tait stiffness rho0 c0^2 / gamma: at the common sound speed the
-    hydrostatic pressure squeezes the light bubble by 9 %)."""
+    The benchmark's walls: no-slip top and bottom (their bands span the
+    corners), free-slip sides. The liquid's c0 = 10 u_ref, the bubble's
+    sqrt(10) times that (the same Tait stiffness rho0 c0^2 / gamma: at the
+    common sound speed the hydrostatic pressure squeezes the light bubble by
+    9 %)."""
     pad = 3 * dx
+    bottom, top, left, right = closed_walls(1.0, 2.0, pad)
 
     c_liquid = 10 * BUBBLE_UREF
     return {
@@ -2552,13 +2554,16 @@ def bubble_scene(dx: float, end: float) -> dict:
             "bubble": {"rho0": 100.0, "mu": 1.0, "c0": c_liquid * np.sqrt(10.0)},
         },
         "material": {"viscosity": "morris", "surface_tension": 24.5},
-        "method": {"p_background": BUBBLE_PB, "slip": "free_slip"},
+        "method": {"p_background": BUBBLE_PB},
         "run": {"end_time": end, "output_interval": 0.0, "g": 0.98},
         "fluid": [
             {**box([0, 0], [1, 2]), "phase": "liquid"},
             {"circle": {"centre": [0.5, 0.5], "radius": 0.25}, "phase": "bubble"},
         ],
-        "wall": closed_walls(1.0, 2.0, pad),
+        "wall": [
+            *({**w, "slip": "no_slip"} for w in (bottom, top)),
+            *({**w, "slip": "free_slip"} for w in (left, right)),
+        ],
     }
 
 
@@ -2816,16 +2821,21 @@ def rayleigh_taylor_growth_scene(res: int, end: float) -> dict:
     """The fluids of :func:`rayleigh_taylor_scene` with a flat interface at
     y = 1 in a box periodic along x (one wavelength, 1), closed at y = 0 and
     2, and no background pressure: a background pressure in the pressure
-    term acts on the square lattice as well, whose shear then grows on its
-    own (a vortical mode of speed 0.003 in one fluid without gravity,
-    periodic both ways: decays viscously without it, grows 2.6-fold in 1 s
-    with 18 Pa, measured), and at this wave's speeds (1e-3) that swamps the
-    instability (the fitted rate +8 % at 2 Pa, +63 % early on at 18 Pa)."""
+    term acts on the lattice as well, whose shear then grows on its own (a
+    vortical mode of speed 0.003 in one fluid without gravity, periodic
+    both ways: decays viscously without it, grows 2.6-fold in 1 s with
+    18 Pa, measured), and at this wave's speeds (1e-3) that swamps the
+    instability (the fitted rate +8 % at 2 Pa, +63 % early on at 18 Pa).
+    The particles start on the hexagonal lattice: under the hydrostatic
+    pressure alone the square one put the rate 3.9 % above the theory at
+    W/dx = 50 and 5.9 % at 100, the error growing as the spacing shrinks;
+    the hexagonal one 2.5 % below it at 50 and 1.9 % at 100 (measured)."""
     dx, pad = 1.0 / res, 3.0 / res
     return {
         "name": "Rayleigh-Taylor linear growth",
         "dim": 2,
         "dx": dx,
+        "lattice": "hexagonal",
         "u_ref": 1.0,
         "domain": {"lo": [0, -pad], "hi": [1, 2 + pad], "periodic": [True, False]},
         **rayleigh_taylor_fluids(),
@@ -2954,8 +2964,10 @@ def rayleigh_taylor_linear(quick: bool, out: Path) -> list[Metric]:
 
 # ------------------------------------------------------ air-water dam break
 #: a / dx of the air-water dam break (quick, full) and its end [s]: the front
-#: meets the far wall (x = 4 a) at about 0.7 s and the water runs up it
-AIR_WATER_RES = {True: (25,), False: (25, 50, 100)}
+#: meets the far wall (x = 4 a) at about 0.7 s and the water runs up it. Not
+#: 100: 2,205 s on one core at 50 (measured), four times the particles and
+#: twice the steps at 100, some five hours
+AIR_WATER_RES = {True: (25,), False: (25, 50)}
 AIR_WATER_END = 0.8
 #: the air's guard_density: air trapped by the water at the impact must take
 #: the water's pressure there, about 1e5 Pa, which this air (B = rho0 c0^2 / 7
