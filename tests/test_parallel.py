@@ -368,3 +368,28 @@ def test_a_process_that_hangs_makes_the_others_abort_after_the_timeout(tmp_path)
     # the waiting process's watchdog, or the sleeping one's own, whichever looks first
     assert "of 2: no step ended for" in done.stderr and "aborting every process" in done.stderr
     assert time.monotonic() - start < 60
+
+
+def test_the_work_of_a_particle_is_its_neighbour_count_weighted_by_kind():
+    """The cuts balance the pair passes' work: each particle's cost is its
+    neighbour count in the current list (walls times WALL_COST), so a
+    particle at the dam's free surface, with part of its support empty,
+    costs less than one in the bulk; without a list of these rows, the
+    weights alone."""
+    from smoothflow.cases import CASES
+    from smoothflow.parallel import WALL_COST, cost
+    from smoothflow.params import make
+
+    module, cls = CASES["dam_break"]
+    sim = module.build(make(cls, {"resolution": 16, "output_interval": 0.0}))
+    pa, nbrs = sim.particles, sim.model.neighbours
+    assert np.array_equal(cost(pa), np.where(pa.fluid, 1.0, WALL_COST))
+    sim.model.rates()  # builds the list
+    counts = np.diff(nbrs.nbr_start)
+    assert np.array_equal(cost(pa, nbrs), np.where(pa.fluid, 1.0, WALL_COST) * counts)
+    y = np.where(pa.fluid, pa.x[:, 1], -np.inf)
+    top, bulk = (
+        np.argmax(y),
+        np.argmin(np.abs(pa.x[:, 1] - 0.5) + np.abs(pa.x[:, 0] - 0.5) + ~pa.fluid),
+    )
+    assert cost(pa, nbrs)[top] < 0.8 * cost(pa, nbrs)[bulk]

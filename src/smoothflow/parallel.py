@@ -6,9 +6,10 @@ The flow of a serial step stays as it is (:mod:`smoothflow.model`); what a
 process does not own reaches it through the halo (:mod:`smoothflow.halo`):
 
 - the particles are cut into one box per process by recursive coordinate
-  bisection: each cut halves the work (fluid 1, walls :data:`WALL_COST`)
-  across the axis where the fewest particles lie near it (:class:`Boxes`),
-  and the boxes are cut anew when the largest one's work is
+  bisection: each cut halves the work (:func:`cost`: each particle's
+  neighbour count, walls weighted by :data:`WALL_COST`) across the axis
+  where the fewest particles lie near it (:class:`Boxes`), and the boxes
+  are cut anew at a neighbour build when the largest one's work is
   :data:`REBALANCE` times the mean;
 - :class:`MPIHalo` makes the image rows: at each neighbour build a process
   sends every other one the rows within reach (support plus Verlet skin) of
@@ -59,17 +60,25 @@ ROW_GROUPS = ("particles", "rates")
 REBALANCE = 1.1
 #: the bins per support radius of the cost histogram the cuts come from
 BINS_PER_SUPPORT = 4
-#: the work of a wall particle per step relative to a fluid one's: its
-#: neighbour list and its wall-pressure sum over the fluid near it, no
-#: velocity-gradient or momentum pass (estimated from the passes' work, not
-#: timed on its own)
+#: the work of a wall particle per neighbour relative to a fluid one's: its
+#: wall-pressure sum over the fluid near it, no velocity-gradient or
+#: momentum pass (estimated from the passes' work, not timed on its own)
 WALL_COST = 0.2
 
 
-def cost(pa) -> np.ndarray:
-    """Each particle's share of a step's work: 1 for fluid,
-    :data:`WALL_COST` for a wall particle."""
-    return np.where(pa.fluid, 1.0, WALL_COST)
+def cost(pa, nbrs=None) -> np.ndarray:
+    """Each particle's share of a step's work: its neighbour count in the
+    list ``nbrs`` (the pair passes' work: a particle at a free surface or
+    in a thin jet has half the neighbours of one in the bulk), times 1 for
+    fluid and :data:`WALL_COST` for a wall particle; without a list of
+    these rows (the first cut), the weights alone. Counted, not timed:
+    timings would make the cuts, and so a run's round-off, differ from one
+    run to the next."""
+    weight = np.where(pa.fluid, 1.0, WALL_COST)
+    start = getattr(nbrs, "nbr_start", None)
+    if start is None or start.shape[0] != pa.n + 1:
+        return weight
+    return weight * np.diff(start)
 
 
 #: environment variables in which MPI launchers pass the process count:
@@ -340,7 +349,7 @@ class Distributed:
         rows it then owns (:meth:`Model.restore_own`), or, where no particle
         changes process, from the rows it has (the lists built anew)."""
         model, comm = self.model, self.comm
-        costs = comm.allgather(float(cost(model.particles).sum()))
+        costs = comm.allgather(float(cost(model.particles, model.neighbours).sum()))
         if max(costs) > REBALANCE * np.mean(costs):
             self.rebalance()
         model.wrap(model.particles.x)  # owned by the box of its position in the domain
@@ -369,7 +378,8 @@ class Distributed:
 
     def rebalance(self) -> None:
         pa = self.model.particles
-        new = Boxes.balanced(self.comm, pa.x, cost(pa), self.model.neighbours.radius, self._bin)
+        nbrs = self.model.neighbours
+        new = Boxes.balanced(self.comm, pa.x, cost(pa, nbrs), nbrs.radius, self._bin)
         self.boxes.lo[:], self.boxes.hi[:] = new.lo, new.hi  # the halo holds the same Boxes
         self.rebalances += 1
 
