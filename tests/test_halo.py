@@ -86,6 +86,44 @@ def test_extended_fields_are_views_written_in_place_and_recopied_when_rebound():
     np.testing.assert_allclose(xe[3:], [[1.05, 0.5], [-0.03, 0.2]])
 
 
+def test_held_fields_are_filled_once_until_released():
+    """Between hold and release a held field's images are those of its
+    first use (its owned rows do not change in between: the model holds the
+    positions and velocities from the density rate to the acceleration);
+    the others are filled at every use; after the release the next use
+    fills again."""
+    domain = Domain([0.0, 0.0], [1.0, 1.0], (True, False))
+    owner = SimpleNamespace(v=np.array([1.0, 2.0, 3.0]), p=np.array([1.0, 2.0, 3.0]))
+    halo = PeriodicImages(domain, 0.1)
+    halo.select(np.array([[0.05, 0.5], [0.5, 0.5], [0.97, 0.2]]))
+    halo.hold(("v",))
+    halo.extended(owner, "v", "p")
+    owner.v[0] = owner.p[0] = 10.0
+    v, p = halo.extended(owner, "v", "p")
+    assert v[3] == 1.0 and p[3] == 10.0  # held, filled
+    halo.release()
+    (v,) = halo.extended(owner, "v")
+    assert v[3] == 10.0
+
+
+def test_the_model_releases_what_it_holds_after_the_acceleration():
+    """After the rates, a velocity changed by the integrator reaches the
+    images at its next use (a periodic Taylor-Green run, whose every
+    particle near a face has an image)."""
+    from smoothflow.cases import CASES
+    from smoothflow.params import make
+
+    module, cls = CASES["taylor_green"]
+    sim = module.build(make(cls, {"resolution": 16, "output_interval": 0.0}))
+    model = sim.model
+    model.rhs()
+    halo = model.neighbours.halo
+    assert halo.n_images > 0
+    model.particles.v[:] += 1.0
+    (v,) = halo.extended(model.particles, "v")
+    np.testing.assert_array_equal(v[model.particles.n :], model.particles.v[halo.sources])
+
+
 def test_no_images_means_the_owned_arrays_themselves():
     owner = SimpleNamespace(v=np.ones((4, 2)))
     (v,) = Halo().extended(owner, "v")

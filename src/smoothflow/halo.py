@@ -44,8 +44,24 @@ class Halo:
 
     def __init__(self):
         self._buffers: dict[str, np.ndarray] = {}
-        # the STATIC_FIELDS' buffers filled since the last selection
+        # the buffers whose images are current: the STATIC_FIELDS' since the
+        # last selection, the held fields' since the hold
         self._static: dict[str, np.ndarray] = {}
+        self._holding: frozenset = frozenset()
+
+    def hold(self, names: tuple[str, ...]) -> None:
+        """Fill the images of the fields ``names`` once until :meth:`release`:
+        their owned rows do not change in between (the positions and
+        velocities from a density-rate evaluation to the acceleration at
+        the same state, :meth:`~smoothflow.model.Model.rhs`)."""
+        self.release()
+        self._holding = frozenset(names)
+
+    def release(self) -> None:
+        """The held fields' images are filled again at their next use."""
+        for name in self._holding - set(STATIC_FIELDS):
+            self._static.pop(name, None)
+        self._holding = frozenset()
 
     def select(self, x: np.ndarray) -> None:
         """Choose the images for the owned positions ``x`` (N, dim); called
@@ -66,7 +82,8 @@ class Halo:
         an (N + M)-row buffer whose first N rows are ``owner.<name>``, which
         is made a view of it (so a pass writes owned rows in place; a field
         rebound since, by a reorder or a restore, is copied in again). The
-        :data:`STATIC_FIELDS` are filled once per selection and buffer."""
+        :data:`STATIC_FIELDS` are filled once per selection and buffer, the
+        held ones (:meth:`hold`) once per hold."""
         m = self.n_images
         if m == 0:
             return tuple(getattr(owner, name) for name in names)
@@ -82,7 +99,7 @@ class Halo:
                 self._buffers[name] = buf
             if self._static.get(name) is not buf:
                 self.fill(name, buf)
-                if name in STATIC_FIELDS:
+                if name in STATIC_FIELDS or name in self._holding:
                     self._static[name] = buf
             out.append(buf)
         return tuple(out)

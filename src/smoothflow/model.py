@@ -205,12 +205,24 @@ class Model:
         Raises :class:`Unstable` for non-finite positions or particles that
         have flown off.
         """
-        pa = self.particles
+        try:
+            self._rhs(self.particles, names, tau)
+        except BaseException:
+            self.neighbours.halo.release()
+            raise
+        return self.work.rates()
+
+    def _rhs(self, pa, names, tau) -> None:
+        """:meth:`rhs`'s passes. The images of the positions and velocities
+        are filled once from the density rate to the acceleration (neither
+        changes in between: the integrators take the acceleration at the
+        state of the last density rate, the density alone updated)."""
         if "drho_dt" in names:
             finite = np.isfinite(pa.x).all()
             if not (finite if self.parallel is None else self.parallel.all(finite)):
                 raise Unstable("non-finite", "non-finite positions", ~np.isfinite(pa.x).all(1))
             self.update_neighbours()
+            self.neighbours.halo.hold(("x", "v"))
             self.scheme.density_rate(pa, self.neighbours, self.period, self.work, self.clock, tau)
             for term in self._hooks["rates"]:
                 with self.clock(term.name):
@@ -227,7 +239,7 @@ class Model:
             if scale is not None:
                 self.work.dv_level *= scale
             self.stats.rhs_evaluations += 1
-        return self.work.rates()
+            self.neighbours.halo.release()
 
     def _level_lists(self, w: np.ndarray) -> tuple:
         """The pair lists of the rows kicked now with the kick weights ``w``

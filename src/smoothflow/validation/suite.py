@@ -2965,8 +2965,8 @@ def rayleigh_taylor_linear(quick: bool, out: Path) -> list[Metric]:
 # ------------------------------------------------------ air-water dam break
 #: a / dx of the air-water dam break (quick, full) and its end [s]: the front
 #: meets the far wall (x = 4 a) at about 0.7 s and the water runs up it. Not
-#: 100: 2,205 s on one core at 50 (measured), four times the particles and
-#: twice the steps at 100, some five hours
+#: 100: 1,132 to 2,205 s on one core at 50 (measured), four times the
+#: particles and twice the steps at 100, 2.5 to 5 hours
 AIR_WATER_RES = {True: (25,), False: (25, 50)}
 AIR_WATER_END = 0.8
 #: the air's guard_density: air trapped by the water at the impact must take
