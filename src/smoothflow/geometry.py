@@ -22,7 +22,9 @@ def lattice(lo, hi, dx: float) -> np.ndarray:
     return np.stack([g.ravel() for g in grid], axis=1)
 
 
-def hexagonal(lo, hi, dx: float, up: int, periodic) -> tuple[np.ndarray, np.ndarray, float]:
+def hexagonal(
+    lo, hi, dx: float, up: int, periodic
+) -> tuple[np.ndarray, np.ndarray, tuple[float, float]]:
     """A 2D hexagonal lattice of area ``dx^2`` per point filling the box
     ``[lo, hi]``, in rows across the ``up`` axis.
 
@@ -32,9 +34,10 @@ def hexagonal(lo, hi, dx: float, up: int, periodic) -> tuple[np.ndarray, np.ndar
     side in even rows and to the other in odd ones. A periodic axis holds a
     whole number of spacings (an even number of rows), the spacing across
     it then stretched to keep the area; with both axes periodic the area
-    is ``a b`` as they come out. Unlike a square lattice, the hexagonal one
-    is a stable arrangement of particles under pressure (a square lattice
-    under a uniform pressure shears into it).
+    is ``a b`` as they come out. Under pressure, particles move on their
+    own less from it than from a square lattice (water under air at rest,
+    0.3 s: largest speeds 0.16 against 0.36 m/s, measured), and the
+    Rayleigh-Taylor growth rate comes out right from it (docs, validation).
 
     Returns the points, each one's column (its place along its row: a
     column zigzags by ``a / 2`` from row to row) and ``(a, b)``.

@@ -11,7 +11,7 @@ domain, so that no fluid particle overlaps a wall particle::
     gravity = [0.0, -9.81]         # or the body force itself [m/s^2]; a 3D scene must give
                                    # up or gravity (2D: y is up)
     lattice = "square"             # or "hexagonal" (2D, no [[refine]]): rows across up, area
-                                   # dx^2 per particle, a stable packing under pressure
+                                   # dx^2 per particle; slow flows under pressure want it
 
     [domain]                       # particles leaving it stop the run
     lo = [-0.1, -0.1]
