@@ -393,3 +393,23 @@ def test_the_work_of_a_particle_is_its_neighbour_count_weighted_by_kind():
         np.argmin(np.abs(pa.x[:, 1] - 0.5) + np.abs(pa.x[:, 0] - 0.5) + ~pa.fluid),
     )
     assert cost(pa, nbrs)[top] < 0.8 * cost(pa, nbrs)[bulk]
+
+
+def test_walls_of_their_own_slip_on_two_processes_match_one(tmp_path):
+    """The half channel of test_scene (a no-slip floor, a free-slip lid:
+    each wall particle carries its own condition) to t = 0.02 s, about 200
+    steps, on two processes: within round-off of one process's (a no-slip
+    lid instead changes the speeds by 1.6e-6 m/s, measured: far above the
+    1e-8 m/s allowed)."""
+    import tomli_w
+    from test_scene import _half_channel
+
+    data = _half_channel("free_slip")
+    data["run"] = {"end_time": 0.02, "output_interval": 0.02}
+    path = tmp_path / "half_channel.toml"
+    path.write_text(tomli_w.dumps(data))
+    runs = {n: tmp_path / str(n) for n in (1, 2)}
+    assert main(["run", str(path), "--quiet", "--out", str(runs[1])]) == 0
+    done = smoothflow(2, "run", str(path), "--quiet", "--out", str(runs[2]))
+    assert done.returncode == 0, done.stderr
+    assert_round_off(last_snapshot(runs[1]), last_snapshot(runs[2]))
