@@ -30,6 +30,8 @@ from .timestep import CFL
 
 #: heat conduction models (``heat`` key)
 HEAT = ("none", "cleary_monaghan")
+#: the walls' slip conditions (``slip``, and a scene's ``[[wall]] slip``)
+SLIPS = ("no_slip", "free_slip")
 
 
 class ConfigError(ValueError):
@@ -222,7 +224,7 @@ class MethodParams:
     slip: str = param(
         "no_slip" if SCHEME["no_slip"] else "free_slip",
         "wall condition for the viscous terms",
-        choices=("no_slip", "free_slip"),
+        choices=SLIPS,
     )
     wall_av: str = param(
         SCHEME["wall_av"],

@@ -135,7 +135,7 @@ from .cases.common import density_from_pressure, scheme_for, simulation_for
 from .domain import Domain
 from .geometry import hexagonal, lattice, refine
 from .measure import Forces, Gauges, Probes
-from .params import TABLES, ConfigError, MaterialParams, NumericsParams, make, table_of
+from .params import SLIPS, TABLES, ConfigError, MaterialParams, NumericsParams, make, table_of
 from .particles import FLUID, WALL, Particles
 from .phases import Phase
 from .refinement import Vorticity, Zone, graded_h, relax
@@ -169,8 +169,6 @@ TOP = (
 TABLE_KEYS = {t: tuple(f.name for f in fields(cls)) for t, cls in TABLES.items()}
 FLUID_SHAPES = ("box", "circle", "sphere", "polygon")
 WALL_SHAPES = FLUID_SHAPES + ("polyline", "plane")
-#: a wall's own slip condition (``[[wall]] slip``; the choices of ``[method] slip``)
-SLIPS = ("no_slip", "free_slip")
 #: the finest refinement level a ``[[refine]]`` zone may ask for (spacing dx / 2^3)
 MAX_LEVEL = 3
 #: keys ``--set`` changes at the top of a scene; the others go to [numerics]
@@ -841,9 +839,12 @@ def build(scene: Scene, out=None):
     grid, parent = refine(grid, dx, level)
     column = column[parent]
     level = level[parent]
-    # each point's volume and its layer's thickness along up
-    layer = np.full(len(grid), b) if scene.lattice == "hexagonal" else dx / 2.0**level
-    volume = layer * a if scene.lattice == "hexagonal" else layer**dim
+    # each point's layer thickness along up and its volume
+    if scene.lattice == "hexagonal":  # never refined: a cell of a x b for every point
+        layer, volume = np.full(len(grid), b), np.full(len(grid), a * b)
+    else:
+        layer = dx / 2.0**level
+        volume = layer**dim
     in_wall = np.zeros(len(grid), bool)
     moves = np.zeros(len(grid), bool)
     slip = np.full(len(grid), p.slip == "free_slip", np.int8)  # 1 free-slip, 0 no-slip
