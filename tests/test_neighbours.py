@@ -76,6 +76,35 @@ def test_variable_smoothing_lengths(dim, periodic):
 
 
 @pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("periodic", [False, True])
+def test_wall_rows_list_only_their_fluid_neighbours(dim, periodic):
+    """With the particles' kinds, a wall row lists exactly its fluid
+    neighbours, in the order of the full list (the wall passes then add the
+    same terms in the same order), and a fluid row lists every neighbour,
+    as without; with two refinement levels too."""
+    from types import SimpleNamespace
+
+    rng = np.random.default_rng(7 * dim + periodic)
+    L = np.array([1.0, 0.7, 0.55][:dim])
+    x = rng.uniform(0, 1, (500, dim)) * L
+    kind = (rng.uniform(size=len(x)) < 0.6).astype(np.int8)  # 60 % walls
+    h = 0.07 / 2.0 ** rng.integers(0, 2, len(x))
+    domain = Domain([0.0] * dim, L, [periodic] * dim)
+    for hv in (None, h):
+        full, walls_fluid = CellList(domain, 0.21, 0.03), CellList(domain, 0.21, 0.03)
+        full.build(x, hv, 3.0)
+        walls_fluid.build(x, hv, 3.0, SimpleNamespace(kind=kind.copy()))
+        kinds = full.halo.append("kind", kind)
+        for i in range(len(x)):
+            row = full.nbr_j[full.nbr_start[i] : full.nbr_start[i + 1]]
+            want = row[kinds[row] == 0] if kind[i] else row
+            got = walls_fluid.nbr_j[walls_fluid.nbr_start[i] : walls_fluid.nbr_start[i + 1]]
+            np.testing.assert_array_equal(got, want)
+        wall_rows = np.repeat(kind == 1, np.diff(full.nbr_start))
+        assert (kinds[full.nbr_j][wall_rows] == 1).sum() > 0  # there were wall pairs to drop
+
+
+@pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize(
     "periodic", [(False, False, False), (True, False, True), (True, True, True)]
 )

@@ -119,25 +119,35 @@ import sys
 import numpy as np
 from smoothflow.cases import CASES
 from smoothflow.params import make
-from smoothflow.parallel import distribute, world
+from smoothflow.parallel import cost, distribute, world
 
 steps, out, case, resolution, push, *extra = sys.argv[1:]
 module, cls = CASES[case]
 keys = {k: json.loads(v) if v[:1].isdigit() else v for k, v in (e.split("=") for e in extra)}
+balance = keys.pop("balance", "counted")
 sim = module.build(make(cls, {"resolution": int(resolution), "end_time": 10.0, **keys}), out=None)
 sim.particles.v[sim.particles.fluid] += float(push)  # the fluid thrown along every axis
 comm = world()
 if comm.Get_size() > 1:
-    distribute(sim, comm)
+    distribute(sim, comm, balance=balance)
 sim.model.rates()
 for _ in range(int(steps)):
     sim.step()
 groups = sim.model.state()[0]["particles"]  # sorted by id over several processes
 order = np.argsort(groups["id"])
 groups = {k: a[order] for k, a in groups.items()}
-migrations = 0 if sim.model.parallel is None else sim.model.parallel.migrations
+par = sim.model.parallel
+counts = {"migrations": 0, "rebalances": 0}
+if par is not None:
+    counts = {"migrations": par.migrations, "rebalances": par.rebalances}
+    # each process's work in its measured milliseconds per step (timed), or counted
+    counted = float(cost(sim.particles, sim.model.neighbours).sum())
+    work = comm.gather((float(par.work().sum()), par.busy_ms_per_step, par._steps, counted))
+    if comm.Get_rank() == 0:
+        names = ("work", "busy_ms", "busy_steps", "counted")
+        counts.update(zip(names, np.array(work).T))
 if comm.Get_rank() == 0:
-    np.savez(out, t=sim.t, migrations=migrations, **groups)
+    np.savez(out, t=sim.t, **counts, **groups)
 """
 
 
@@ -169,6 +179,36 @@ def test_four_processes_on_two_cores_conserve_particles_mass_and_momentum(tmp_pa
     p1, p4 = ((r["m"][fluid, None] * r["v"][fluid]).sum(0) for r in (one, four))
     assert np.abs(p1 - p4).max() <= TOL["v"] * one["m"].sum()
     assert_round_off(one, four)
+
+
+def test_cuts_by_measured_time_on_four_processes_keep_the_state_of_one(tmp_path):
+    """``balance = timed``: each process's particles weigh its measured busy
+    milliseconds per step (outside exchanges and reductions) once it has
+    counted TIMED_STEPS; the run with the cuts that this moves (four
+    processes on two cores, the dam break's column thrown as above) is
+    within round-off of one process's, every particle once."""
+    from smoothflow.parallel import TIMED_STEPS
+
+    one = run_script(tmp_path, 1, 150, "dam_break", 16, 3.0)
+    four = run_script(tmp_path, 4, 150, "dam_break", 16, 3.0, "balance=timed")
+    assert four["migrations"] > 0
+    timed = four["busy_steps"] >= TIMED_STEPS  # counted as long as that since the last cut
+    assert np.all(four["busy_ms"][timed] > 0)
+    np.testing.assert_allclose(four["work"][timed], four["busy_ms"][timed], rtol=1e-9)
+    np.testing.assert_array_equal(four["work"][~timed], four["counted"][~timed])
+    assert np.array_equal(one["id"], four["id"])
+    assert_round_off(one, four)
+
+
+def test_a_bad_balance_is_refused_naming_the_choices():
+    from smoothflow.cases import CASES
+    from smoothflow.parallel import distribute
+    from smoothflow.params import make
+
+    module, cls = CASES["dam_break"]
+    sim = module.build(make(cls, {"resolution": 8, "output_interval": 0.0}))
+    with pytest.raises(ValueError, match="balance = 'fast': allowed: counted, timed"):
+        distribute(sim, None, balance="fast")
 
 
 def test_a_periodic_taylor_green_on_two_processes_matches_one(tmp_path):
@@ -372,12 +412,13 @@ def test_a_process_that_hangs_makes_the_others_abort_after_the_timeout(tmp_path)
 
 def test_the_work_of_a_particle_is_its_neighbour_count_weighted_by_kind():
     """The cuts balance the pair passes' work: each particle's cost is its
-    neighbour count in the current list (walls times WALL_COST), so a
-    particle at the dam's free surface, with part of its support empty,
-    costs less than one in the bulk; without a list of these rows, the
-    weights alone."""
+    neighbour count in the current list (walls, whose rows list their fluid
+    neighbours, times WALL_COST) plus ROW_COST, so a particle at the dam's
+    free surface, with part of its support empty, costs less than one in
+    the bulk, and a wall particle far from the fluid the row alone; without
+    a list of these rows, the weights alone."""
     from smoothflow.cases import CASES
-    from smoothflow.parallel import WALL_COST, cost
+    from smoothflow.parallel import ROW_COST, WALL_COST, cost
     from smoothflow.params import make
 
     module, cls = CASES["dam_break"]
@@ -386,13 +427,17 @@ def test_the_work_of_a_particle_is_its_neighbour_count_weighted_by_kind():
     assert np.array_equal(cost(pa), np.where(pa.fluid, 1.0, WALL_COST))
     sim.model.rates()  # builds the list
     counts = np.diff(nbrs.nbr_start)
-    assert np.array_equal(cost(pa, nbrs), np.where(pa.fluid, 1.0, WALL_COST) * counts)
+    weight = np.where(pa.fluid, 1.0, WALL_COST)
+    assert np.array_equal(cost(pa, nbrs), weight * counts + ROW_COST)
     y = np.where(pa.fluid, pa.x[:, 1], -np.inf)
     top, bulk = (
         np.argmax(y),
         np.argmin(np.abs(pa.x[:, 1] - 0.5) + np.abs(pa.x[:, 0] - 0.5) + ~pa.fluid),
     )
-    assert cost(pa, nbrs)[top] < 0.8 * cost(pa, nbrs)[bulk]
+    pairs = cost(pa, nbrs) - ROW_COST  # the pair passes' part
+    assert pairs[top] < 0.8 * pairs[bulk]
+    far = ~pa.fluid & (pa.x[:, 0] > 3.0)  # the far wall, the water 2 m away
+    assert far.any() and np.all(cost(pa, nbrs)[far] == ROW_COST)
 
 
 def test_walls_of_their_own_slip_on_two_processes_match_one(tmp_path):

@@ -52,7 +52,12 @@ def _rss_bytes() -> int:
 
 
 def measure(
-    case: str, resolution: int, steps: int | None, threads: int | None, t_spawn: float
+    case: str,
+    resolution: int,
+    steps: int | None,
+    threads: int | None,
+    t_spawn: float,
+    balance: str = "counted",
 ) -> dict:
     """Build the workload, time ``steps`` steps after :data:`WARMUP`; the
     dict described in the module docstring."""
@@ -73,7 +78,7 @@ def measure(
     n, fluid = pa.n, int(pa.fluid.sum())
     comm = world() if launched() > 1 else None
     if comm is not None:  # over several processes (bench --processes)
-        distribute(sim, comm)
+        distribute(sim, comm, balance=balance)
     sim.step()
     first_step_s = time.time() - t_spawn
     for _ in range(WARMUP - 1):
@@ -101,6 +106,10 @@ def measure(
             # exchanges of image rows and particles between processes, inside the stages
             halo_ms_per_step=round(ms.get("halo", 0.0), 4),
             migrate_ms_per_step=round(ms.get("migrate", 0.0), 4),
+            # reductions (time step, extremes, guard, list validity), waits included
+            reduce_ms_per_step=round(ms.get("reduce", 0.0), 4),
+            rebalances=sim.model.parallel.rebalances,
+            balance=balance,
             images_per_process=round(comm.allreduce(images) / steps / comm.Get_size()),
             migrations_per_step=sim.model.parallel.migrations / steps,
         )
@@ -136,7 +145,9 @@ def _mpi_max():
     return MPI.MAX
 
 
-def _spawn(case: str, resolution: int, steps, threads, env=None, processes=1) -> dict:
+def _spawn(
+    case: str, resolution: int, steps, threads, env=None, processes=1, balance="counted"
+) -> dict:
     """:func:`measure` in a fresh interpreter (``processes`` > 1: under
     mpiexec, each with ``threads`` or one thread); its JSON line back."""
     launch = []
@@ -158,6 +169,7 @@ def _spawn(case: str, resolution: int, steps, threads, env=None, processes=1) ->
         str(steps or 0),
         str(threads or 0),
         repr(time.time()),
+        balance,
     ]
     done = subprocess.run(args, capture_output=True, text=True, env=env)
     if done.returncode != 0:
@@ -188,6 +200,7 @@ def run(
     start_up=True,
     echo=print,
     processes=1,
+    balance="counted",
 ) -> list[dict]:
     """Every requested workload (and, with ``start_up``, the start-up
     times: a compilation from an empty cache, some 40 s); prints a table."""
@@ -209,7 +222,7 @@ def run(
     for dim in dims:
         for size in sizes:
             case, res, _ = WORKLOADS[(dim, size)]
-            r = _spawn(case, res, steps, threads, processes=processes)
+            r = _spawn(case, res, steps, threads, processes=processes, balance=balance)
             r.update(starts, workload=f"{dim}D {size}", load_avg=os.getloadavg()[0])
             rows.append(r)
             echo(
@@ -225,7 +238,8 @@ def run(
             if processes > 1:
                 echo(
                     f"    {processes} processes: exchanges {r['halo_ms_per_step']:.2f} ms/step "
-                    f"(within the stages), migration {r['migrate_ms_per_step']:.2f} ms/step, "
+                    f"(within the stages), reductions {r['reduce_ms_per_step']:.2f} ms/step, "
+                    f"migration {r['migrate_ms_per_step']:.2f} ms/step, {r['rebalances']} rebalances, "
                     f"{r['images_per_process']} image rows per process, "
                     f"{r['migrations_per_step']:.2f} migrations per step"
                 )
@@ -242,8 +256,8 @@ def run(
     return rows
 
 
-if __name__ == "__main__":  # the worker: case resolution steps threads t_spawn
-    case, res, steps, threads, t_spawn = sys.argv[1:6]
-    out = measure(case, int(res), int(steps) or None, int(threads) or None, float(t_spawn))
+if __name__ == "__main__":  # the worker: case resolution steps threads t_spawn balance
+    case, res, steps, threads, t_spawn, balance = sys.argv[1:7]
+    out = measure(case, int(res), int(steps) or None, int(threads) or None, float(t_spawn), balance)
     if out:  # over several processes only the first reports
         print(json.dumps(out))

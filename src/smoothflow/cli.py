@@ -212,7 +212,7 @@ def cmd_run(args) -> int:
         if saved is not None:
             sim.restore(*saved)
         if comm is not None:
-            parallel.distribute(sim, comm)
+            parallel.distribute(sim, comm, balance=args.balance)
     except (
         ValueError,
         CheckpointError,
@@ -359,6 +359,7 @@ def cmd_bench(args) -> int:
         json_path=args.json,
         start_up=not args.no_start_up,
         processes=args.processes,
+        balance=args.balance,
     )
     return 0
 
@@ -441,6 +442,14 @@ def main(argv=None) -> int:
     )
     run.add_argument("--retries", type=int, help="rollbacks allowed before giving up (default 3)")
     run.add_argument(
+        "--balance",
+        choices=parallel.BALANCES,
+        default=parallel.BALANCES[0],
+        help="under mpiexec: weigh each particle by its counted work (counted, the default: "
+        "the same cuts, so the same round-off, in every run) or by that scaled by its "
+        "process's measured time per step (timed)",
+    )
+    run.add_argument(
         "-h",
         "--help",
         dest="help_params",
@@ -492,6 +501,12 @@ def main(argv=None) -> int:
         "--no-start-up",
         action="store_true",
         help="skip the cold and warm start-up timings (a compilation from an empty cache)",
+    )
+    bench.add_argument(
+        "--balance",
+        choices=parallel.BALANCES,
+        default=parallel.BALANCES[0],
+        help="with --processes: how the cuts weigh the particles (as for run)",
     )
     rend = sub.add_parser("render", help="movie or pictures of a run's snapshots")
     rend.add_argument("run_dir", metavar="RUN_DIR", help="run folder written by 'smoothflow run'")

@@ -300,8 +300,11 @@ class Model:
 
     def _build_neighbours(self, x: np.ndarray) -> None:
         """The neighbour build, with the particles' own smoothing lengths
-        in a variable-resolution run."""
-        self.neighbours.build(x, particle_h(self.particles, None), self.scheme.W.kappa)
+        in a variable-resolution run; wall rows without their wall
+        neighbours where no stage reads them (:attr:`.Scheme.walls_list_walls`)."""
+        pa = self.particles
+        kinds = None if self.scheme.walls_list_walls else pa
+        self.neighbours.build(x, particle_h(pa, None), self.scheme.W.kappa, kinds)
 
     def in_box(self) -> Particles:
         """The particles with positions wrapped into the box on periodic axes

@@ -97,15 +97,20 @@ class CellList:
         self.build(x)
         return True
 
-    def build(self, x: np.ndarray, h: np.ndarray | None = None, kappa: float = 0.0) -> None:
+    def build(
+        self, x: np.ndarray, h: np.ndarray | None = None, kappa: float = 0.0, kinds=None
+    ) -> None:
         """Rebuild for the owned positions ``x`` (N, dim), inside the box on
         periodic axes: select the images, then the lists of the N owned rows
         over the owned and image rows. With per-particle smoothing lengths
         ``h`` (N,) (variable resolution) a pair is kept within ``kappa h_ij +
         skin`` (``h_ij = (h_i + h_j) / 2``, at most the list's radius), and
-        :attr:`h` holds them with the image rows for the pair passes."""
+        :attr:`h` holds them with the image rows for the pair passes. With
+        ``kinds`` (the particles: the owner of the ``kind`` field) a wall
+        particle's row lists its fluid neighbours only."""
         n = x.shape[0]
         self.halo.select(x)
+        kind = None if kinds is None else self.halo.extended(kinds, "kind")[0]
         x = self.halo.append("x", x)
         self.h = None if h is None else self.halo.append("h", h)
         if h is not None and kappa * h.max(initial=0.0) + self.skin > self.radius * (1 + 1e-12):
@@ -134,6 +139,7 @@ class CellList:
             self.h,
             kappa,
             self.skin,
+            kind,
         )
         self._x0 = x[:n].copy() if self.skin > 0 else None
         self.builds += 1

@@ -55,30 +55,42 @@ EXIT_TIMEOUT = 4
 STATEFUL = ("refine",)
 #: the groups of a model's state with one row per particle
 ROW_GROUPS = ("particles", "rates")
-#: rebalance the boxes at a neighbour build when the largest holds this many
-#: times the mean count
+#: rebalance the boxes at a neighbour build when the largest work is this
+#: many times the mean
 REBALANCE = 1.1
 #: the bins per support radius of the cost histogram the cuts come from
 BINS_PER_SUPPORT = 4
-#: the work of a wall particle per neighbour relative to a fluid one's: its
-#: wall-pressure sum over the fluid near it, no velocity-gradient or
-#: momentum pass (estimated from the passes' work, not timed on its own)
-WALL_COST = 0.2
+#: the work of a wall particle per listed (fluid) neighbour relative to a
+#: fluid particle's: one wall-pressure sum against a fluid particle's
+#: velocity-gradient and momentum passes (3D bench case, one thread: 27 ns
+#: per wall pair in ``eos_walls``, 44 ns per fluid pair in the two passes)
+WALL_COST = 0.6
+#: the work of any particle's row in fluid neighbours' worth: the neighbour
+#: builds scan its 3^dim cells whatever its kind, the updates touch it (3D
+#: bench case, one thread: builds 7.7 ms per step over 15,876 rows, 11 fluid
+#: pairs' worth each)
+ROW_COST = 10.0
+#: how the work of each particle is reckoned (:func:`distribute`): its
+#: counted :func:`cost` alone (the default: the same cuts in every run, so
+#: the same round-off), or scaled by its process's measured busy time per
+#: step (:meth:`Distributed.work`)
+BALANCES = ("counted", "timed")
+#: the steps a process's busy time is measured over before it counts
+TIMED_STEPS = 20
 
 
 def cost(pa, nbrs=None) -> np.ndarray:
-    """Each particle's share of a step's work: its neighbour count in the
-    list ``nbrs`` (the pair passes' work: a particle at a free surface or
-    in a thin jet has half the neighbours of one in the bulk), times 1 for
-    fluid and :data:`WALL_COST` for a wall particle; without a list of
-    these rows (the first cut), the weights alone. Counted, not timed:
-    timings would make the cuts, and so a run's round-off, differ from one
-    run to the next."""
+    """Each particle's share of a step's work, counted: its neighbour count
+    in the list ``nbrs`` (the pair passes' work: a particle at a free
+    surface or in a thin jet has half the neighbours of one in the bulk),
+    times 1 for fluid and :data:`WALL_COST` for a wall particle (whose row
+    lists its fluid neighbours), plus :data:`ROW_COST`; without a list of
+    these rows (the first cut), the weights alone."""
     weight = np.where(pa.fluid, 1.0, WALL_COST)
     start = getattr(nbrs, "nbr_start", None)
     if start is None or start.shape[0] != pa.n + 1:
         return weight
-    return weight * np.diff(start)
+    return weight * np.diff(start) + ROW_COST
 
 
 #: environment variables in which MPI launchers pass the process count:
@@ -253,12 +265,16 @@ class Distributed:
     """A model's particles spread over the processes of ``comm``
     (:func:`distribute` makes it)."""
 
-    def __init__(self, comm, model, boxes: Boxes):
+    def __init__(self, comm, model, boxes: Boxes, balance: str = "counted"):
         self.comm = comm
         self.boxes = boxes
         self.model = model
+        self.balance = balance
         self.migrations = 0
         self.rebalances = 0
+        # this process's busy seconds and steps since the last cut (timed balance),
+        # and the clock's readings they were last counted from
+        self._busy, self._steps, self._read = 0.0, 0, None
         self._bin = model.scheme.support / BINS_PER_SUPPORT
         self.rank = comm.Get_rank()
         #: the :class:`Watchdog` that a step ending resets (None: none)
@@ -273,7 +289,8 @@ class Distributed:
         over the processes, as floats."""
         mine = np.asarray(values, float)
         out = np.empty_like(mine)
-        self.comm.Allreduce(mine, out, op=getattr(self._mpi, op))
+        with self.model.clock("reduce"):
+            self.comm.Allreduce(mine, out, op=getattr(self._mpi, op))
         return out
 
     def sum(self, value):
@@ -331,6 +348,7 @@ class Distributed:
         model = self.model
         if self.watchdog is not None:
             self.watchdog.reset()
+        self._count_busy()
         nbrs, pa = model.neighbours, model.particles
         rows = model.extremes_rows  # |u|^2, |a|^2 of this state (the step's diagnosis)
         drift = dt * (
@@ -349,9 +367,10 @@ class Distributed:
         rows it then owns (:meth:`Model.restore_own`), or, where no particle
         changes process, from the rows it has (the lists built anew)."""
         model, comm = self.model, self.comm
-        costs = comm.allgather(float(cost(model.particles, model.neighbours).sum()))
-        if max(costs) > REBALANCE * np.mean(costs):
-            self.rebalance()
+        work = self.work()
+        loads = comm.allgather(float(work.sum()))
+        if max(loads) > REBALANCE * np.mean(loads):
+            self.rebalance(work)
         model.wrap(model.particles.x)  # owned by the box of its position in the domain
         owner = self.boxes.owner(model.particles.x)
         leaving = owner != self.rank
@@ -376,12 +395,46 @@ class Distributed:
         model.restore_own(moved, attrs)
         self.migrations += 1
 
-    def rebalance(self) -> None:
+    def _count_busy(self) -> None:
+        """Add the seconds of this process's steps since the last call that
+        it spent outside exchanges and reductions (the model's clock:
+        ``step`` less ``halo`` and ``reduce``) to the timed balance's count."""
+        s = self.model.clock.seconds
+        read = (s.get("step", 0.0) - s.get("halo", 0.0) - s.get("reduce", 0.0), s.get("step", 0.0))
+        last, self._read = self._read, read
+        if last is not None and read[1] > last[1]:  # (a clock reset starts anew)
+            self._busy += read[0] - last[0]
+            self._steps += 1
+
+    def work(self) -> np.ndarray:
+        """Each owned particle's share of a step's work: its counted
+        :func:`cost`, with the timed balance scaled so that this process's
+        total is its measured busy milliseconds per step (once every process
+        has :data:`TIMED_STEPS` since the last cut): a process whose rows
+        cost more than counted (more walls, a slower core) then gives up
+        particles, whatever the reason."""
+        counted = cost(self.model.particles, self.model.neighbours)
+        timed = self.balance == "timed" and self._steps >= TIMED_STEPS
+        if not timed or counted.sum() <= 0.0:
+            return counted
+        return counted * (self.busy_ms_per_step / counted.sum())
+
+    @property
+    def busy_ms_per_step(self) -> float:
+        """This process's milliseconds per step outside exchanges and
+        reductions since the last cut (NaN before a step is counted)."""
+        return 1e3 * self._busy / self._steps if self._steps else float("nan")
+
+    def rebalance(self, work: np.ndarray | None = None) -> None:
+        """Cut the boxes anew for the owned particles' ``work`` (default
+        :meth:`work`), and start the busy-time count again."""
         pa = self.model.particles
         nbrs = self.model.neighbours
-        new = Boxes.balanced(self.comm, pa.x, cost(pa, nbrs), nbrs.radius, self._bin)
+        work = self.work() if work is None else work
+        new = Boxes.balanced(self.comm, pa.x, work, nbrs.radius, self._bin)
         self.boxes.lo[:], self.boxes.hi[:] = new.lo, new.hi  # the halo holds the same Boxes
         self.rebalances += 1
+        self._busy, self._steps = 0.0, 0
 
     # ----------------------------------------------------------- whole state
     def gather(self, groups: dict) -> dict:
@@ -513,7 +566,7 @@ def refusals(sim) -> list[str]:
     return why
 
 
-def distribute(sim, comm, timeout: float = TIMEOUT):
+def distribute(sim, comm, timeout: float = TIMEOUT, balance: str = "counted"):
     """Spread a simulation built alike on every process of ``comm`` (the same
     case and parameters) over them: each keeps the particles of its box
     (:class:`Boxes`, a recursive bisection balanced by work) and
@@ -522,10 +575,13 @@ def distribute(sim, comm, timeout: float = TIMEOUT):
     the checkpoints (as a run on one process would). A process whose step
     has not ended ``timeout`` seconds after its last (another process died
     or hangs) aborts them all, saying so (:class:`Watchdog`; 0: never).
-    Returns ``sim``. Raises ValueError naming what a distributed run does
-    not do yet."""
+    ``balance`` (:data:`BALANCES`) is how the cuts weigh the particles
+    (:meth:`Distributed.work`). Returns ``sim``. Raises ValueError naming
+    what a distributed run does not do yet, or a bad ``balance``."""
     from .measure import Forces
 
+    if balance not in BALANCES:
+        raise ValueError(f"balance = {balance!r}: allowed: {', '.join(BALANCES)}")
     if why := refusals(sim):
         raise ValueError("with several processes: not yet with " + "; ".join(why))
     model, size, rank = sim.model, comm.Get_size(), comm.Get_rank()
@@ -537,7 +593,7 @@ def distribute(sim, comm, timeout: float = TIMEOUT):
     groups, attrs = model.state()
     model.neighbours.halo = MPIHalo(comm, boxes, width, model.domain)
     model.neighbours.halo.clock = model.clock
-    par = model.parallel = Distributed(comm, model, boxes)
+    par = model.parallel = Distributed(comm, model, boxes, balance)
     if timeout > 0:
         par.watchdog = Watchdog(comm, timeout)
     model.restore(groups, attrs)

@@ -373,6 +373,14 @@ class Scheme:
             return self.wall_av
         return "wall_velocity" if self.no_slip and not self.slip_per_wall else "mirror"
 
+    @property
+    def walls_list_walls(self) -> bool:
+        """Whether a wall particle's neighbour row needs its wall neighbours:
+        for the continuity of dynamic walls (a moving wall's particles
+        compress against a fixed one's) and the wall normals of the mirror
+        viscosity; otherwise the wall passes read its fluid neighbours only."""
+        return self.wall == "dynamic" or self.wall_av_used == "mirror"
+
     @cached_property
     def W(self) -> Kernel:
         """The kernel (made once: every stage of every step asks for it)."""

@@ -1,7 +1,8 @@
 """Cell-linked-list neighbour search into a compressed (CSR) neighbour list.
 
 The list for particle ``i`` is ``nbr_j[nbr_start[i]:nbr_start[i+1]]``: every
-``j != i`` with ``|x_ij| < radius``, in ascending cell order (until the
+``j != i`` with ``|x_ij| < radius`` (for a wall row, if asked, every
+fluid one), in ascending cell order (until the
 Adami wall model puts a wall particle's fluid neighbours first), for the first
 ``n`` rows of the positions; ``j`` runs over all rows (the owned particles
 and the images after them, :mod:`smoothflow.halo`: separations are plain
@@ -128,9 +129,40 @@ def _reach2(radius2, hv, kappa, skin, i, j):
     return r * r
 
 
+#: the particle kind whose rows list every neighbour (:func:`build_neighbour_list`)
+FLUID = 0
+
+
+@nb.njit(cache=True)
+def _fluid_in_cell_order(x, kind, cell_of, cell_particles, ncells):
+    """The fluid rows in cell order (the order of ``cell_particles``):
+    ``(start, rows, xs)``, ``start`` (ncells + 1) their offsets per cell,
+    ``xs`` (dim, nf) their positions; empty without ``kind``."""
+    dim = x.shape[1]
+    start = np.zeros(ncells + 1 if kind is not None else 1, np.int64)
+    if kind is None:
+        return start, np.zeros(0, np.int64), np.zeros((dim, 0))
+    for j in range(x.shape[0]):
+        if kind[j] == FLUID:
+            start[cell_of[j] + 1] += 1
+    for c in range(ncells):
+        start[c + 1] += start[c]
+    rows = np.empty(start[ncells], np.int64)
+    xs = np.empty((dim, start[ncells]))
+    w = 0
+    for k in range(cell_particles.shape[0]):
+        j = cell_particles[k]
+        if kind[j] == FLUID:
+            rows[w] = j
+            for d in range(dim):
+                xs[d, w] = x[j, d]
+            w += 1
+    return start, rows, xs
+
+
 @nb.njit(cache=True, parallel=True)
 def build_neighbour_list(
-    x, n, radius, ncell, cell_of, cell_start, cell_particles, nbr_start, hv, kappa, skin
+    x, n, radius, ncell, cell_of, cell_start, cell_particles, nbr_start, hv, kappa, skin, kind
 ):
     """Count pass and fill pass over the first ``n`` rows; returns ``nbr_j``
     and fills ``nbr_start`` (n + 1). ``ncell`` always has 3 entries (1 on
@@ -140,6 +172,14 @@ def build_neighbour_list(
     pair is kept within its own support plus skin, ``kappa h_ij + skin``
     with ``h_ij = (h_i + h_j) / 2``; ``radius`` (the cell width) must then
     be at least the largest of these.
+
+    With ``kind`` (all rows; None: every row lists every neighbour) the row
+    of a particle that is not fluid (a wall particle) lists its fluid
+    neighbours only, found among the fluid rows alone (copied in cell order
+    too): the wall passes sum over those, and the scan of a wall particle
+    far from the fluid is empty. On the 3D bench case (12 across, 78 % of
+    the particles walls) the wall-wall pairs were 70 % of the list (955k of
+    1.24M pairs at 10 across) and the wall rows' scans most of a build.
 
     The positions are first copied in cell order, one array per axis, so
     that the candidates in a row of neighbouring cells are one contiguous
@@ -159,13 +199,24 @@ def build_neighbour_list(
         j = cell_particles[k]
         for d in range(dim):
             xs[d, k] = x[j, d]
+    f_start, f_rows, f_xs = _fluid_in_cell_order(
+        x, kind, cell_of, cell_particles, cell_start.shape[0] - 1
+    )
     nrows = 3 ** (dim - 1)
     counts = np.zeros(n, np.int64)
     for i in nb.prange(n):
         rows = np.empty((nrows, 2), np.int64)
-        r = _rows(cell_of[i], ncell, cell_start, rows)
         xi0, xi1, xi2 = _position(x, i, dim)
         found = 0
+        if kind is not None and kind[i] != FLUID:  # among the fluid rows (i is not one)
+            r = _rows(cell_of[i], ncell, f_start, rows)
+            for b in range(r):
+                for k in range(rows[b, 0], rows[b, 1]):
+                    reach2 = _reach2(radius2, hv, kappa, skin, i, f_rows[k])
+                    found += _r2(f_xs, k, xi0, xi1, xi2, dim) < reach2
+            counts[i] = found
+            continue
+        r = _rows(cell_of[i], ncell, cell_start, rows)
         for b in range(r):
             for k in range(rows[b, 0], rows[b, 1]):
                 reach2 = _reach2(radius2, hv, kappa, skin, i, cell_particles[k])
@@ -177,17 +228,22 @@ def build_neighbour_list(
     nbr_j = np.empty(nbr_start[n], np.int32)
     for i in nb.prange(n):
         rows = np.empty((nrows, 2), np.int64)
-        r = _rows(cell_of[i], ncell, cell_start, rows)
         xi0, xi1, xi2 = _position(x, i, dim)
         w = nbr_start[i]
+        fluid_only = kind is not None and kind[i] != FLUID
+        if fluid_only:
+            r = _rows(cell_of[i], ncell, f_start, rows)
+        else:
+            r = _rows(cell_of[i], ncell, cell_start, rows)
         for b in range(r):
             for k in range(rows[b, 0], rows[b, 1]):
-                r2 = _r2(xs, k, xi0, xi1, xi2, dim)
-                if r2 < _reach2(radius2, hv, kappa, skin, i, cell_particles[k]):
-                    j = cell_particles[k]
-                    if j != i:
-                        nbr_j[w] = j
-                        w += 1
+                if fluid_only:
+                    j, r2 = f_rows[k], _r2(f_xs, k, xi0, xi1, xi2, dim)
+                else:
+                    j, r2 = cell_particles[k], _r2(xs, k, xi0, xi1, xi2, dim)
+                if r2 < _reach2(radius2, hv, kappa, skin, i, j) and j != i:
+                    nbr_j[w] = j
+                    w += 1
     return nbr_j
 
 
