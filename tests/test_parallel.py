@@ -416,15 +416,15 @@ def test_the_work_of_a_particle_is_its_neighbour_count_weighted_by_kind():
     neighbours, times WALL_COST) plus ROW_COST, so a particle at the dam's
     free surface, with part of its support empty, costs less than one in
     the bulk, and a wall particle far from the fluid the row alone; without
-    a list of these rows, the weights alone."""
+    a list of these rows, 1 per fluid and WALL_SHARE per wall particle."""
     from smoothflow.cases import CASES
-    from smoothflow.parallel import ROW_COST, WALL_COST, cost
+    from smoothflow.parallel import ROW_COST, WALL_COST, WALL_SHARE, cost
     from smoothflow.params import make
 
     module, cls = CASES["dam_break"]
     sim = module.build(make(cls, {"resolution": 16, "output_interval": 0.0}))
     pa, nbrs = sim.particles, sim.model.neighbours
-    assert np.array_equal(cost(pa), np.where(pa.fluid, 1.0, WALL_COST))
+    assert np.array_equal(cost(pa), np.where(pa.fluid, 1.0, WALL_SHARE))
     sim.model.rates()  # builds the list
     counts = np.diff(nbrs.nbr_start)
     weight = np.where(pa.fluid, 1.0, WALL_COST)
@@ -438,6 +438,13 @@ def test_the_work_of_a_particle_is_its_neighbour_count_weighted_by_kind():
     assert pairs[top] < 0.8 * pairs[bulk]
     far = ~pa.fluid & (pa.x[:, 0] > 3.0)  # the far wall, the water 2 m away
     assert far.any() and np.all(cost(pa, nbrs)[far] == ROW_COST)
+    # put in cell order (the list is void until its next build): each keeps its cost
+    before = pa.id.copy()
+    by_id = dict(zip(pa.id.tolist(), cost(pa, nbrs)))
+    sim.model.reorder()
+    pa = sim.particles
+    assert not np.array_equal(pa.id, before)  # another order
+    assert np.array_equal(cost(pa, nbrs), [by_id[i] for i in pa.id.tolist()])
 
 
 def test_walls_of_their_own_slip_on_two_processes_match_one(tmp_path):

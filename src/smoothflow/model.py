@@ -552,7 +552,7 @@ class Model:
             self._tau_rates = self._tau_rates[order]
         for term in self.terms:
             term.reset()
-        self.neighbours.invalidate()
+        self.neighbours.invalidate(order)
         if self.integrator.rates is not None:
             self.integrator.rates = self.work.rates()
 

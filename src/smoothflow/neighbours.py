@@ -47,6 +47,9 @@ class CellList:
         self.nbr_start = np.zeros(1, np.int64)
         self.nbr_j = np.zeros(0, np.int32)
         self.order = np.zeros(0, np.int64)
+        #: each owned row's neighbour count at the last build, in the rows'
+        #: current order (a reordering permutes it; empty once the rows changed)
+        self.counts = np.zeros(0, np.int64)
 
     def _grid(self, x):
         dim = x.shape[1]
@@ -66,11 +69,14 @@ class CellList:
         of the last build while the list is being reused (empty otherwise)."""
         return {"x0": self._x0.copy()} if self._x0 is not None else {}
 
-    def invalidate(self) -> None:
-        """Force a rebuild at the next :meth:`update` (after a reordering);
-        :attr:`order` is void until then."""
+    def invalidate(self, order: np.ndarray | None = None) -> None:
+        """Force a rebuild at the next :meth:`update`; :attr:`order` is void
+        until then. With the ``order`` the rows were put in (a reordering),
+        :attr:`counts` follows them; without (other rows), it is dropped."""
         self._x0 = None
         self.order = np.zeros(0, np.int64)
+        same = order is not None and len(order) == len(self.counts)
+        self.counts = self.counts[order] if same else np.zeros(0, np.int64)
 
     def valid(self, x: np.ndarray) -> bool:
         """Whether the list still holds every pair closer than ``radius``
@@ -142,6 +148,7 @@ class CellList:
             kind,
         )
         self._x0 = x[:n].copy() if self.skin > 0 else None
+        self.counts = np.diff(self.nbr_start)
         self.builds += 1
 
 

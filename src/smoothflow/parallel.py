@@ -7,7 +7,7 @@ process does not own reaches it through the halo (:mod:`smoothflow.halo`):
 
 - the particles are cut into one box per process by recursive coordinate
   bisection: each cut halves the work (:func:`cost`: each particle's
-  neighbour count, walls weighted by :data:`WALL_COST`) across the axis
+  neighbour count, walls weighted by :data:`WALL_COST`, plus :data:`ROW_COST`) across the axis
   where the fewest particles lie near it (:class:`Boxes`), and the boxes
   are cut anew at a neighbour build when the largest one's work is
   :data:`REBALANCE` times the mean;
@@ -61,15 +61,20 @@ REBALANCE = 1.1
 #: the bins per support radius of the cost histogram the cuts come from
 BINS_PER_SUPPORT = 4
 #: the work of a wall particle per listed (fluid) neighbour relative to a
-#: fluid particle's: one wall-pressure sum against a fluid particle's
-#: velocity-gradient and momentum passes (3D bench case, one thread: 27 ns
-#: per wall pair in ``eos_walls``, 44 ns per fluid pair in the two passes)
-WALL_COST = 0.6
-#: the work of any particle's row in fluid neighbours' worth: the neighbour
-#: builds scan its 3^dim cells whatever its kind, the updates touch it (3D
-#: bench case, one thread: builds 7.7 ms per step over 15,876 rows, 11 fluid
-#: pairs' worth each)
-ROW_COST = 10.0
+#: fluid particle's: two wall-pressure sums a step (one per evaluation)
+#: against a fluid particle's velocity-gradient and momentum passes (3D
+#: bench case, one thread, timed pass by pass: 48-51 ns per wall pair, 34-36
+#: ns per fluid pair, a step)
+WALL_COST = 1.4
+#: the work of any particle's row in fluid neighbours' worth: the rest of a
+#: step (neighbour builds, equation of state, updates, checks) per row, in
+#: the same runs 7.3-8.1 fluid pairs' worth (the neighbour stage alone
+#: 3.3-3.9)
+ROW_COST = 8.0
+#: the first cut's weight of a wall particle, before any neighbour list (a
+#: fluid particle's is 1): a wall particle's counted work relative to a
+#: fluid one's on the 3D bench case (15.9 against 129.7)
+WALL_SHARE = 0.12
 #: how the work of each particle is reckoned (:func:`distribute`): its
 #: counted :func:`cost` alone (the default: the same cuts in every run, so
 #: the same round-off), or scaled by its process's measured busy time per
@@ -81,16 +86,17 @@ TIMED_STEPS = 20
 
 def cost(pa, nbrs=None) -> np.ndarray:
     """Each particle's share of a step's work, counted: its neighbour count
-    in the list ``nbrs`` (the pair passes' work: a particle at a free
+    at the last build of the list ``nbrs`` (:attr:`.CellList.counts`, which
+    follows a reordering; the pair passes' work: a particle at a free
     surface or in a thin jet has half the neighbours of one in the bulk),
     times 1 for fluid and :data:`WALL_COST` for a wall particle (whose row
     lists its fluid neighbours), plus :data:`ROW_COST`; without a list of
-    these rows (the first cut), the weights alone."""
-    weight = np.where(pa.fluid, 1.0, WALL_COST)
-    start = getattr(nbrs, "nbr_start", None)
-    if start is None or start.shape[0] != pa.n + 1:
-        return weight
-    return weight * np.diff(start) + ROW_COST
+    these rows (the first cut), 1 for fluid and :data:`WALL_SHARE` for a
+    wall particle."""
+    counts = getattr(nbrs, "counts", None)  # (in the rows' order since a reordering)
+    if counts is None or counts.shape[0] != pa.n:
+        return np.where(pa.fluid, 1.0, WALL_SHARE)
+    return np.where(pa.fluid, 1.0, WALL_COST) * counts + ROW_COST
 
 
 #: environment variables in which MPI launchers pass the process count:
@@ -122,7 +128,9 @@ def world():
 def _cut(comm, xa: np.ndarray, cost: np.ndarray, fraction: float, bin_width: float) -> float:
     """Where along one axis the given ``fraction`` of the cost of all
     processes' coordinates ``xa`` lies, from a histogram of bins
-    ``bin_width`` wide over their extent (summed over the processes)."""
+    ``bin_width`` wide over their extent (summed over the processes): the
+    bin edge whose share is nearest the fraction (a layer of particles lies
+    in one bin, so the cut can miss by up to half a layer's cost)."""
     from mpi4py import MPI
 
     lo = comm.allreduce(float(xa.min(initial=np.inf)), op=MPI.MIN)
@@ -132,8 +140,11 @@ def _cut(comm, xa: np.ndarray, cost: np.ndarray, fraction: float, bin_width: flo
     nbins = max(int(np.ceil((hi - lo) / bin_width)), 1)
     edges = np.linspace(lo, hi, nbins + 1)
     total = np.cumsum(comm.allreduce(np.histogram(xa, bins=edges, weights=cost)[0]))
-    k = int(np.searchsorted(total, fraction * total[-1], side="left"))
-    return float(edges[min(k + 1, nbins)])
+    target = fraction * total[-1]
+    k = min(int(np.searchsorted(total, target, side="left")), nbins - 1)
+    # the edge after bin k (the first to reach the target) or before it, whichever is nearer
+    before = total[k - 1] if k > 0 else 0.0
+    return float(edges[k] if target - before < total[k] - target else edges[k + 1])
 
 
 class Boxes:
@@ -275,6 +286,9 @@ class Distributed:
         # this process's busy seconds and steps since the last cut (timed balance),
         # and the clock's readings they were last counted from
         self._busy, self._steps, self._read = 0.0, 0, None
+        # the imbalance of the work that the last rebalance left (None: not seen
+        # yet; the first cut, made without neighbour counts, sets no floor)
+        self._left = 1.0
         self._bin = model.scheme.support / BINS_PER_SUPPORT
         self.rank = comm.Get_rank()
         #: the :class:`Watchdog` that a step ending resets (None: none)
@@ -363,13 +377,19 @@ class Distributed:
     def migrate(self) -> None:
         """Send every particle outside this process's box, with its kept
         rates, to the owner of its box (the boxes balanced anew first when
-        the costs are :data:`REBALANCE` apart); the model goes on from the
-        rows it then owns (:meth:`Model.restore_own`), or, where no particle
-        changes process, from the rows it has (the lists built anew)."""
+        the largest work is :data:`REBALANCE` times the mean and more than
+        2 % above what the last cut left: a cut falls between layers of
+        particles, so a few processes may not get closer); the model goes on
+        from the rows it then owns (:meth:`Model.restore_own`), or, where no
+        particle changes process, from the rows it has (the lists built
+        anew)."""
         model, comm = self.model, self.comm
         work = self.work()
         loads = comm.allgather(float(work.sum()))
-        if max(loads) > REBALANCE * np.mean(loads):
+        imbalance = max(loads) / max(np.mean(loads), 1e-300)
+        if self._left is None:  # the first migration since a cut: what it left
+            self._left = imbalance
+        if imbalance > max(REBALANCE, 1.02 * self._left):
             self.rebalance(work)
         model.wrap(model.particles.x)  # owned by the box of its position in the domain
         owner = self.boxes.owner(model.particles.x)
@@ -435,6 +455,7 @@ class Distributed:
         self.boxes.lo[:], self.boxes.hi[:] = new.lo, new.hi  # the halo holds the same Boxes
         self.rebalances += 1
         self._busy, self._steps = 0.0, 0
+        self._left = None
 
     # ----------------------------------------------------------- whole state
     def gather(self, groups: dict) -> dict:

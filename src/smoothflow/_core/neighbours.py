@@ -177,9 +177,11 @@ def build_neighbour_list(
     of a particle that is not fluid (a wall particle) lists its fluid
     neighbours only, found among the fluid rows alone (copied in cell order
     too): the wall passes sum over those, and the scan of a wall particle
-    far from the fluid is empty. On the 3D bench case (12 across, 78 % of
-    the particles walls) the wall-wall pairs were 70 % of the list (955k of
-    1.24M pairs at 10 across) and the wall rows' scans most of a build.
+    far from the fluid is empty. On the 3D bench case (78 % of the
+    particles walls) the wall-wall pairs were 70 % of the list (669k of
+    954k pairs at 10 across); at 12 across, two threads, back to back with
+    the full lists, the neighbour stage took 2.9-3.3 ms a step against
+    4.5-4.7 (the step's total within the host's noise).
 
     The positions are first copied in cell order, one array per axis, so
     that the candidates in a row of neighbouring cells are one contiguous
