@@ -169,9 +169,16 @@ def run_script(
 def test_four_processes_on_two_cores_conserve_particles_mass_and_momentum(tmp_path):
     """Four processes (more than this machine's cores) over 150 steps of the
     dam break's column thrown up and along at 3 m/s each way (0.13 m, two
-    spacings, in that time, across any cut): every particle id once, the mass exactly and the state
-    within round-off of one process's; particles changed process on the way."""
-    one, four = (run_script(tmp_path, n, 150, "dam_break", 16, push=3.0) for n in (1, 4))
+    spacings, in that time, across any cut), cut by measured time
+    (``balance = timed``: each process's particles weigh its busy
+    milliseconds per step outside exchanges and reductions, once it has
+    counted TIMED_STEPS since the last cut; the counted work before): every
+    particle id once, the mass exactly and the state within round-off of one
+    process's; particles changed process on the way."""
+    from smoothflow.parallel import TIMED_STEPS
+
+    one = run_script(tmp_path, 1, 150, "dam_break", 16, 3.0)
+    four = run_script(tmp_path, 4, 150, "dam_break", 16, 3.0, "balance=timed")
     assert four["migrations"] > 0
     assert np.array_equal(one["id"], four["id"]) and len(set(four["id"])) == len(four["id"])
     assert one["m"].sum() == four["m"].sum()
@@ -179,25 +186,10 @@ def test_four_processes_on_two_cores_conserve_particles_mass_and_momentum(tmp_pa
     p1, p4 = ((r["m"][fluid, None] * r["v"][fluid]).sum(0) for r in (one, four))
     assert np.abs(p1 - p4).max() <= TOL["v"] * one["m"].sum()
     assert_round_off(one, four)
-
-
-def test_cuts_by_measured_time_on_four_processes_keep_the_state_of_one(tmp_path):
-    """``balance = timed``: each process's particles weigh its measured busy
-    milliseconds per step (outside exchanges and reductions) once it has
-    counted TIMED_STEPS; the run with the cuts that this moves (four
-    processes on two cores, the dam break's column thrown as above) is
-    within round-off of one process's, every particle once."""
-    from smoothflow.parallel import TIMED_STEPS
-
-    one = run_script(tmp_path, 1, 150, "dam_break", 16, 3.0)
-    four = run_script(tmp_path, 4, 150, "dam_break", 16, 3.0, "balance=timed")
-    assert four["migrations"] > 0
     timed = four["busy_steps"] >= TIMED_STEPS  # counted as long as that since the last cut
     assert np.all(four["busy_ms"][timed] > 0)
     np.testing.assert_allclose(four["work"][timed], four["busy_ms"][timed], rtol=1e-9)
     np.testing.assert_array_equal(four["work"][~timed], four["counted"][~timed])
-    assert np.array_equal(one["id"], four["id"])
-    assert_round_off(one, four)
 
 
 def test_a_bad_balance_is_refused_naming_the_choices():
