@@ -117,15 +117,20 @@ SCRIPT = """
 import json
 import sys
 import numpy as np
+from smoothflow import scene
 from smoothflow.cases import CASES
 from smoothflow.params import make
 from smoothflow.parallel import cost, distribute, world
 
 steps, out, case, resolution, push, *extra = sys.argv[1:]
-module, cls = CASES[case]
 keys = {k: json.loads(v) if v[:1].isdigit() else v for k, v in (e.split("=") for e in extra)}
 balance = keys.pop("balance", "counted")
-sim = module.build(make(cls, {"resolution": int(resolution), "end_time": 10.0, **keys}), out=None)
+if case.endswith(".toml"):  # a scene
+    sim = scene.build(scene.load(case, [f"{k}={v}" for k, v in keys.items()]))
+else:
+    module, cls = CASES[case]
+    params = make(cls, {"resolution": int(resolution), "end_time": 10.0, **keys})
+    sim = module.build(params, out=None)
 sim.particles.v[sim.particles.fluid] += float(push)  # the fluid thrown along every axis
 comm = world()
 if comm.Get_size() > 1:
@@ -136,10 +141,13 @@ for _ in range(int(steps)):
 groups = sim.model.state()[0]["particles"]  # sorted by id over several processes
 order = np.argsort(groups["id"])
 groups = {k: a[order] for k, a in groups.items()}
+sim.model.wrap(groups["x"])  # (into the box on periodic axes: the lists were built at other steps)
 par = sim.model.parallel
+st = sim.stats
 counts = {"migrations": 0, "rebalances": 0}
+counts.update({k: getattr(st, k) for k in ("substeps", "wakeups", "splits", "merges")})
 if par is not None:
-    counts = {"migrations": par.migrations, "rebalances": par.rebalances}
+    counts.update(migrations=par.migrations, rebalances=par.rebalances)
     # each process's work in its measured milliseconds per step (timed), or counted
     counted = float(cost(sim.particles, sim.model.neighbours).sum())
     work = comm.gather((float(par.work().sum()), par.busy_ms_per_step, par._steps, counted))
@@ -311,22 +319,90 @@ def test_a_blow_up_on_one_process_stops_all_with_its_diagnosis(tmp_path):
 
 
 def test_what_several_processes_do_not_do_yet_is_refused_before_the_run(tmp_path):
-    """Variable resolution under mpiexec stops before the run with the
-    reason, printed once (by the first process), exit code 2."""
-    done = smoothflow(
-        2,
-        "run",
-        "taylor_green",
-        "--set",
-        "band_level=1",
-        "--set",
-        "resolution=16",
-        "--out",
-        str(tmp_path),
-        "--quiet",
-    )
+    """A neighbour list without a skin (rebuilt every step) under mpiexec
+    stops before the run with the reason, printed once (by the first
+    process), exit code 2."""
+    done = smoothflow(2, "run", *CASE, "--set", "skin=0", "--out", str(tmp_path))
     assert done.returncode == 2
-    assert done.stderr.count("with several processes: not yet with variable resolution") == 1
+    assert done.stderr.count("with several processes: not yet with skin = 0") == 1
+
+
+def test_a_refined_band_on_time_levels_with_splits_on_two_processes_matches_one(tmp_path):
+    """The Taylor-Green vortices with a band of level 2 (h_slope 0.2: its
+    particles reach the fine h) on time levels 1, 2 and 4, 60 steps: the
+    particles that the flow carries into the band split on the first
+    process's events (every process's particles), and the state, the
+    particle ids, the splits and the finest steps are one process's within
+    round-off (the levels limited over pairs within their support, not over
+    the list's skin, which each run builds at other steps)."""
+    keys = ("band_level=2", "time_levels=2", "h_slope=0.2", "viscosity=morris", "c0=20.0")
+    one, two = (run_script(tmp_path, n, 60, "taylor_green", 32, 0.0, *keys) for n in (1, 2))
+    assert one["splits"] > 0 and two["splits"] == one["splits"]
+    assert one["substeps"] == 4 * 60 and two["substeps"] == one["substeps"]
+    assert two["migrations"] > 0
+    assert_round_off(one, two)
+
+
+def test_a_moving_zone_splitting_and_merging_on_three_processes_matches_one(tmp_path):
+    """The zone crossing the tank, 160 steps (to t = 0.064 s) on three
+    processes, particles changing process on the way (the zone's clock
+    with them: it places the zone): the same splits and merges (measured
+    14 and 6), mass exact and the state within round-off of one process's."""
+    from test_refinement import MOVING  # a circle of level 1 at 2 m/s: splits ahead, merges behind
+
+    path = tmp_path / "moving.toml"
+    path.write_text(MOVING)
+    one, three = (run_script(tmp_path, n, 160, str(path), 0, 0.0) for n in (1, 3))
+    assert one["splits"] > 0 and one["merges"] > 0 and three["migrations"] > 0
+    assert (three["splits"], three["merges"]) == (one["splits"], one["merges"])
+    assert one["m"].sum() == three["m"].sum()
+    assert_round_off(one, three)
+
+
+WAKE_SCRIPT = """
+import sys
+import numpy as np
+from smoothflow import scene
+from smoothflow.model import WAKE
+from smoothflow.parallel import distribute, world
+
+path, out = sys.argv[1:]
+sim = scene.build(scene.load(path))
+comm = world()
+distribute(sim, comm)
+u, a = sim.diagnose()
+limits = sim.step_limits(u, a)
+dt, _ = sim.policy(limits)
+tau = sim.model.time_levels(limits, 1, dt)
+pa = sim.particles
+mine = pa.id == 0  # the first fluid particle: on one process
+woken = []
+for speed in (0.0, 0.5 * (WAKE - 1) * sim.scheme.c0, 1.5 * (WAKE - 1) * sim.scheme.c0):
+    wake = sim.model.wake(u, a, dt, tau, sim.policy.cfl)
+    pa.v[mine] = [speed, 0.0]
+    woken.append(wake(1))
+seen = comm.gather((int(mine.sum()), tau is not None, woken))
+if comm.Get_rank() == 0:
+    np.save(out, np.array([[n, levels, *w] for n, levels, w in seen]))
+"""
+
+
+def test_one_fast_particle_wakes_the_step_on_every_process(tmp_path):
+    """The tank with a refined zone on two time levels, on two processes:
+    one particle made fast on its process wakes the step on both, at the
+    speed that wakes it on one (the acoustic limit h / (c0 + |u|) shortened
+    by more than the factor WAKE), and not below it."""
+    from test_time_levels import TANK
+
+    path, script, out = tmp_path / "tank.toml", tmp_path / "wake.py", tmp_path / "woken.npy"
+    path.write_text(TANK)
+    script.write_text(WAKE_SCRIPT)
+    done = mpirun(2, str(script), str(path), str(out))
+    assert done.returncode == 0, done.stderr
+    seen = np.load(out)
+    assert seen[:, 0].sum() == 1  # the particle on one process
+    assert np.all(seen[:, 1] == 1)  # on levels on both
+    assert np.all(seen[:, 2:] == [0, 0, 1])
 
 
 def _processes_writing_to(out: Path) -> list[int]:

@@ -62,16 +62,24 @@ def test_levels_from_each_particles_h_powers_of_two_up_to_the_cap():
 
 
 def test_the_limiter_keeps_neighbours_within_a_factor_two():
-    """A chain 0-1-2-3-4 with levels 4 4 1 4 4: after the limiter the
-    neighbours of the fine particle take 2, the next ones 4 again."""
-    tau = np.array([4.0, 4.0, 1.0, 4.0, 4.0])
+    """A chain 0-1-2-3-4 (spacing 1, h = 1, support 2) with levels 4 4 1 4
+    4: after the limiter the neighbours of the fine particle take 2, the
+    next ones 4 again; listed pairs beyond their support (a Verlet list's
+    skin: 0-2 and 2-4 at 2, or 3-4 with particle 4 moved away) limit nothing."""
     fluid = np.ones(5, np.bool_)
-    start = np.array([0, 1, 3, 5, 7, 8])
-    nbr = np.array([1, 0, 2, 1, 3, 2, 4, 3])
-    out = np.empty(5)
-    while limit_levels(tau, fluid, start, nbr, out):
+    start = np.array([0, 2, 4, 8, 10, 12])
+    nbr = np.array([1, 2, 0, 2, 0, 1, 3, 4, 2, 4, 2, 3])
+    h = np.ones(5)
+    x = np.arange(5.0)[:, None]
+    tau, out = np.array([4.0, 4.0, 1.0, 4.0, 4.0]), np.empty(5)
+    while limit_levels(tau, fluid, x, h, 2.0, start, nbr, out):
         tau = out.copy()
     assert out.tolist() == [4.0, 2.0, 1.0, 2.0, 4.0]
+    x[4] = 6.5
+    tau = np.array([4.0, 4.0, 4.0, 1.0, 4.0])  # the fine particle 3: 4 beyond its support
+    while limit_levels(tau, fluid, x, h, 2.0, start, nbr, out):
+        tau = out.copy()
+    assert out.tolist() == [4.0, 4.0, 2.0, 1.0, 4.0]
 
 
 def _level_lists(w, start, nbr):

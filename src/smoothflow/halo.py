@@ -41,6 +41,9 @@ class Halo:
     """
 
     n_images = 0
+    #: filling images is an exchange every process takes part in (over
+    #: several processes), so :meth:`append` fills even where none come
+    collective = False
 
     def __init__(self):
         self._buffers: dict[str, np.ndarray] = {}
@@ -114,8 +117,9 @@ class Halo:
 
     def append(self, name: str, a: np.ndarray) -> np.ndarray:
         """``a`` (N rows) with its image rows, in a new array (``a`` itself
-        when there are none): for neighbour builds and one-off searches."""
-        if self.n_images == 0:
+        when there are none, unless :attr:`collective`): for neighbour builds
+        and one-off searches."""
+        if self.n_images == 0 and not self.collective:
             return a
         buf = np.empty((a.shape[0] + self.n_images, *a.shape[1:]), a.dtype)
         buf[: a.shape[0]] = a

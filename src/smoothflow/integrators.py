@@ -96,7 +96,15 @@ class KickDriftKick(_Integrator):
         self._kick(state, 0.5 * dt, everyone)
 
     def step_levels(
-        self, state, rhs, constrain, dt: float, tau: np.ndarray, drift=None, wake=None
+        self,
+        state,
+        rhs,
+        constrain,
+        dt: float,
+        tau: np.ndarray,
+        drift=None,
+        wake=None,
+        n_sub: int | None = None,
     ) -> int:
         """One step of ``dt`` on power-of-two time levels: particle i is
         kicked every ``tau[i]`` finest steps ``dt_f = dt / max(tau)``
@@ -129,11 +137,12 @@ class KickDriftKick(_Integrator):
         The half kicks at the start were those of the whole step, so the
         woken particles took a first-order step; the next step starts on
         fresh levels. The state at the end is synchronised, as after
-        :meth:`step`. Returns the finest steps taken (``max(tau)`` unless
-        woken)."""
+        :meth:`step`. ``n_sub`` is the finest steps in the step (default
+        ``max(tau)``; over several processes that of all). Returns the finest
+        steps taken (``n_sub`` unless woken)."""
         _, density = self._split(state)
         everyone = self._everyone(state)
-        n_sub = int(tau.max())
+        n_sub = int(tau.max()) if n_sub is None else n_sub
         dt_f = dt / n_sub
         rates = self.rates
         for s in range(n_sub + 1):

@@ -154,9 +154,11 @@ class Model:
         #: processes (None: one)
         self.parallel = None
         self._forget_levels()
-        #: the last levels made: (neighbour build, levels before the limiter, after)
-        self._levels = None
         self._level_buffers = None
+        self._h_min = None
+        #: the finest steps in a step on the last :meth:`time_levels` (the
+        #: largest ``tau`` over every process)
+        self.n_sub = 1
         self.terms = terms_for(scheme, extra=terms)
         for term in self.terms:
             for group in term.groups:
@@ -250,7 +252,8 @@ class Model:
         the neighbour list is built anew; with every row kicked, the full
         list serves as the first."""
         nb = self.neighbours
-        key = w.tobytes()
+        w_all = nb.halo.append("tau", w)  # (an exchange over processes: every call)
+        key = w_all.tobytes()
         if self._level_buffers is None or self._level_buffers[0] != nb.builds:
             self._level_buffers = (nb.builds, {})
         kept = self._level_buffers[1]
@@ -259,7 +262,7 @@ class Model:
             start_now, start_coarser = np.empty(n, np.int64), np.empty(n, np.int64)
             j_now, unit = np.empty_like(nb.nbr_j), np.empty(n - 1)
             used, j_coarser = level_lists(
-                nb.halo.append("tau", w),
+                w_all,
                 nb.nbr_start,
                 nb.nbr_j,
                 start_now,
@@ -360,9 +363,23 @@ class Model:
     def h_min(self) -> float:
         """The smallest smoothing length [m]: the scheme's ``h``, or the
         finest particle's in a variable-resolution run (the step limits
-        scale with it)."""
+        scale with it; over several processes, the finest of all, kept
+        until the particles change)."""
         pa = self.particles
-        return float(pa.h.min()) if "refine" in pa.groups and pa.n else self.scheme.h
+        if "refine" not in pa.groups:
+            return self.scheme.h
+        if self._h_min is None:
+            h = self._over_all(float(pa.h.min(initial=np.inf)), "MIN")
+            self._h_min = h if np.isfinite(h) else self.scheme.h
+        return self._h_min
+
+    def _over_all(self, value, op: str):
+        """``value`` (a number or a flag), or over several processes its
+        ``op`` (``MAX``: the largest, or any flag; ``MIN``: the smallest, or
+        every flag) over them all."""
+        if self.parallel is None:
+            return value
+        return type(value)(self.parallel.reduce([value], op)[0])
 
     def step_limits(self, u_max: float, a_max: float) -> dict[str, float]:
         """Every time-step limit by name [s], before the safety factor: the
@@ -392,32 +409,47 @@ class Model:
         if why:
             raise ValueError(f"time_levels = {levels}: not with " + "; ".join(why))
 
-    def time_levels(self, limits: dict[str, float], levels: int) -> np.ndarray | None:
+    def time_levels(
+        self, limits: dict[str, float], levels: int, dt: float = 0.0
+    ) -> np.ndarray | None:
         """Each row's step as a multiple ``tau`` of the finest, for a step
         with the ``limits`` (:meth:`step_limits`) on up to ``levels`` time
         levels: from the particle's own h (:func:`smoothflow.timestep.time_levels`),
-        then limited so that no fluid neighbours' steps differ by more than a
-        factor 2 (:func:`~smoothflow._core.update.limit_levels`, repeated
+        then limited so that no fluid neighbours (pairs within their support)
+        have steps differing by more than a factor 2
+        (:func:`~smoothflow._core.update.limit_levels`, repeated
         until it holds); 1 on wall rows. None when every particle takes the
-        finest step (no time levels asked for, or uniform resolution)."""
-        pa = self.particles
-        if levels == 0 or "refine" not in pa.groups or not pa.fluid.any():
+        finest step (no time levels asked for, or uniform resolution);
+        :attr:`n_sub` is then 1, else the largest ``tau``. Over several
+        processes the particles first move to their boxes' owners for a
+        step of up to ``2^levels dt`` (``dt`` the finest step:
+        :meth:`~smoothflow.parallel.Distributed.before_step`), and every
+        decision is taken over all of them."""
+        pa, par = self.particles, self.parallel
+        self.n_sub = 1
+        if levels == 0 or "refine" not in pa.groups:
             return None
+        if par is not None:
+            par.before_step(dt * 2.0**levels)
+            pa = self.particles
         tau = np.where(pa.fluid, time_levels(limits, pa.h, self.h_min, levels), 1.0)
-        if tau.max() == 1.0:
+        if self._over_all(float(tau.max(initial=1.0)), "MAX") == 1.0:
             return None
         self.update_neighbours()
-        key = self.neighbours.builds
-        if self._levels is not None and self._levels[0] == key and (self._levels[1] == tau).all():
-            return self._levels[2]  # the same levels on the same neighbour list
-        halo = self.neighbours.halo
-        fluid = halo.append("fluid", pa.fluid)
-        lists = self.neighbours.nbr_start, self.neighbours.nbr_j
-        raw, out = tau, np.empty_like(tau)
-        while limit_levels(halo.append("tau", tau), fluid, *lists, out):
+        nb = self.neighbours
+        pairs = (
+            nb.halo.append("fluid", pa.fluid),
+            nb.halo.append("x", pa.x),
+            nb.halo.append("h", pa.h),
+            self.scheme.W.kappa,
+            nb.nbr_start,
+            nb.nbr_j,
+        )
+        out = np.empty_like(tau)
+        while self._over_all(limit_levels(nb.halo.append("tau", tau), *pairs, out), "MAX"):
             tau = out.copy()
-        self._levels = (key, raw, None if out.max() == 1.0 else out)
-        return self._levels[2]
+        self.n_sub = int(self._over_all(float(out.max(initial=1.0)), "MAX"))
+        return None if self.n_sub == 1 else out
 
     def wake(self, u_max: float, a_max: float, dt_f: float, tau: np.ndarray, cfl: float):
         """The wake-up test of a step on time levels ``tau`` of finest step
@@ -431,20 +463,24 @@ class Model:
         acceleration of each row at its last kick). The levels come from the
         global ``|u|max`` and ``|a|max``, so a fast particle shortens every level's
         step; the integrator then ends the step for all
-        (:meth:`~smoothflow.integrators.KickDriftKick.step_levels`)."""
-        pa, work = self.particles, self.work
+        (:meth:`~smoothflow.integrators.KickDriftKick.step_levels`). Over
+        several processes the longest steps and the speeds are those of all."""
+        pa, work, par = self.particles, self.work, self.parallel
         f = pa.fluid
         r = pa.h[f] / self.h_min
         longest = {
-            k: float((tau[f] / r ** H_POWER.get(k, 0.0)).max())
+            k: float((tau[f] / r ** H_POWER.get(k, 0.0)).max(initial=0.0))
             for k in self.step_limits(u_max, a_max)
         }
+        if par is not None:
+            longest = dict(zip(longest, par.max_each(list(longest.values()))))
         seen = [u_max, a_max]
 
         def wake(s: int) -> bool:
-            seen[0] = max(seen[0], float(np.sqrt((pa.v[f] ** 2).sum(1).max())))
             a = work.dv_dt[f] + work.dv_level[f]
-            seen[1] = max(seen[1], float(np.sqrt((a**2).sum(1).max())))
+            now = [(pa.v[f] ** 2).sum(1).max(initial=0.0), (a**2).sum(1).max(initial=0.0)]
+            now = np.sqrt(now if par is None else par.max_each(now))
+            seen[:] = np.maximum(seen, now).tolist()
             limits = self.step_limits(*seen)
             return any(dt_f * longest[k] > WAKE * cfl * lim for k, lim in limits.items())
 
@@ -493,9 +529,12 @@ class Model:
             self.integrator.step(self.particles, self.rhs, self.constrain, dt)
             self._tau_rates = None  # the kept rates have no dv_level now
         else:
-            if self.integrator.rates is None or not np.array_equal(tau, self._tau_rates):
-                # the first kick's rates, with the pair weights of these levels
-                names = ("dv_dt",) if self._gradients_everywhere else ("drho_dt", "dv_dt")
+            stale = self.integrator.rates is None or not np.array_equal(tau, self._tau_rates)
+            partial = not self._gradients_everywhere
+            if self.parallel is not None:  # (every process evaluates, or none)
+                stale, partial = map(bool, self.parallel.max_each([stale, partial]))
+            if stale:  # the first kick's rates, with the pair weights of these levels
+                names = ("drho_dt", "dv_dt") if partial else ("dv_dt",)
                 self.integrator.rates = self.rhs(names, tau)
             drifts = [t for t in after if t.drifts]
 
@@ -503,9 +542,9 @@ class Model:
                 for term in drifts:
                     term.after_step(self, dt_f)
 
-            n_sub = int(tau.max())
+            n_sub = self.n_sub
             taken = self.integrator.step_levels(
-                self.particles, self.rhs, self.constrain, dt, tau, drift, wake
+                self.particles, self.rhs, self.constrain, dt, tau, drift, wake, n_sub
             )
             # woken: the kept rates have the pair weights of the shortened steps
             self._tau_rates = tau if taken == n_sub else None
@@ -533,6 +572,7 @@ class Model:
         self.integrator.invalidate()
         self.neighbours.invalidate()
         self._forget_levels()
+        self._h_min = None
 
     def _forget_levels(self) -> None:
         #: the time levels the kept rates were evaluated with (their ``dv_level``)

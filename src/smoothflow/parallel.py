@@ -51,8 +51,6 @@ from .timing import Stopwatch
 TIMEOUT = 600.0
 #: the exit code of a run aborted by the :class:`Watchdog`
 EXIT_TIMEOUT = 4
-#: the physics terms that keep a state of their own
-STATEFUL = ("refine",)
 #: the groups of a model's state with one row per particle
 ROW_GROUPS = ("particles", "rates")
 #: rebalance the boxes at a neighbour build when the largest work is this
@@ -205,6 +203,8 @@ class MPIHalo(Halo):
     length (:class:`~smoothflow.halo.PeriodicImages`), that lie within
     ``width`` of the receiving process's box; in process order."""
 
+    collective = True
+
     def __init__(self, comm, boxes: Boxes, width: float, domain):
         super().__init__()
         self.comm = comm
@@ -289,6 +289,8 @@ class Distributed:
         # the imbalance of the work that the last rebalance left (None: not seen
         # yet; the first cut, made without neighbour counts, sets no floor)
         self._left = 1.0
+        # the step and particles that :meth:`before_step` last readied
+        self._ready = (None, None)
         self._bin = model.scheme.support / BINS_PER_SUPPORT
         self.rank = comm.Get_rank()
         #: the :class:`Watchdog` that a step ending resets (None: none)
@@ -298,7 +300,7 @@ class Distributed:
         self._mpi = MPI
 
     # ------------------------------------------------------------ reductions
-    def _reduce(self, values, op: str) -> np.ndarray:
+    def reduce(self, values, op: str) -> np.ndarray:
         """The element-wise ``op`` (``MAX``, ``MIN``, ``SUM``) of ``values``
         over the processes, as floats."""
         mine = np.asarray(values, float)
@@ -312,21 +314,25 @@ class Distributed:
         return self.comm.allreduce(value)
 
     def any(self, flag: bool) -> bool:
-        return bool(self._reduce([flag], "MAX")[0])
+        return bool(self.reduce([flag], "MAX")[0])
 
     def all(self, flag: bool) -> bool:
-        return bool(self._reduce([flag], "MIN")[0])
+        return bool(self.reduce([flag], "MIN")[0])
+
+    def max_each(self, values) -> list[float]:
+        """Each of ``values``, the largest over the processes (one reduction)."""
+        return self.reduce(values, "MAX").tolist()
 
     def min_each(self, limits: dict[str, float]) -> dict[str, float]:
         """Each time-step limit, the smallest over the processes (one
         reduction)."""
-        return dict(zip(limits, self._reduce(list(limits.values()), "MIN").tolist()))
+        return dict(zip(limits, self.reduce(list(limits.values()), "MIN").tolist()))
 
     def extremes(self, local: tuple) -> tuple:
         """:meth:`Model.extremes` over all processes (two reductions)."""
         u, a, err, ke, finite, outside = local
-        u, a, err, broken = self._reduce([u, a, err, not finite], "MAX").tolist()
-        ke, outside = self._reduce([ke, outside], "SUM").tolist()
+        u, a, err, broken = self.reduce([u, a, err, not finite], "MAX").tolist()
+        ke, outside = self.reduce([ke, outside], "SUM").tolist()
         return u, a, err, ke, not broken, int(outside)
 
     def agree(self, fn):
@@ -358,8 +364,12 @@ class Distributed:
         collision moving a particle further), every process builds anew
         there without moving particles (:meth:`Model.update_neighbours`
         agrees on it), which the halo's width allows: a particle is then at
-        most about half the skin outside its box."""
+        most about half the skin outside its box. Once a step: a second
+        call for the same step and particles (:meth:`Model.time_levels`
+        readies the step before the levels are made) returns at once."""
         model = self.model
+        if self._ready[0] == model.steps and self._ready[1] is model.particles:
+            return
         if self.watchdog is not None:
             self.watchdog.reset()
         self._count_busy()
@@ -368,11 +378,11 @@ class Distributed:
         drift = dt * (
             np.sqrt(rows[:, 0].max(initial=0.0)) + dt * np.sqrt(rows[:, 1].max(initial=0.0))
         )
-        if self.all(nbrs.moved(pa.x) + drift < 0.5 * nbrs.skin):
-            return
-        with model.clock("migrate"):
-            self.migrate()
-        model.update_neighbours()
+        if not self.all(nbrs.moved(pa.x) + drift < 0.5 * nbrs.skin):
+            with model.clock("migrate"):
+                self.migrate()
+            model.update_neighbours()
+        self._ready = (model.steps, model.particles)
 
     def migrate(self) -> None:
         """Send every particle outside this process's box, with its kept
@@ -412,6 +422,7 @@ class Distributed:
             for g in ROW_GROUPS
             if g in groups
         }
+        moved.update((g, a) for g, a in groups.items() if g.startswith("term_"))  # (not per row)
         model.restore_own(moved, attrs)
         self.migrations += 1
 
@@ -575,16 +586,9 @@ class WholeView:
 
 def refusals(sim) -> list[str]:
     """What a run over several processes does not do yet, found in ``sim``."""
-    model = sim.model
-    why = []
-    if model.neighbours.skin <= 0:
-        why.append("skin = 0 (particles change process at neighbour builds of a Verlet list)")
-    if "refine" in model.particles.groups:
-        why.append("variable resolution")
-    if sim.policy.levels:
-        why.append("time levels")
-    why += [f"the physics term {t.name!r}" for t in model.terms if t.name in STATEFUL]
-    return why
+    if sim.model.neighbours.skin <= 0:
+        return ["skin = 0 (particles change process at neighbour builds of a Verlet list)"]
+    return []
 
 
 def distribute(sim, comm, timeout: float = TIMEOUT, balance: str = "counted"):

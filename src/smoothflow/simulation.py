@@ -539,13 +539,14 @@ class Simulation:
                 if self.out is not None and self.step_count % BACKUP_EVERY == 0:
                     self._backup = self.state()
                 # time levels: dt is the finest step, the step taken the coarsest
-                tau = self.model.time_levels(limits, self.policy.levels)
+                tau = self.model.time_levels(limits, self.policy.levels, dt)
             t_next = self._next_event()
-            self.dt = clip_to(self.t, dt if tau is None else dt * tau.max(), t_next)
+            n_sub = self.model.n_sub
+            self.dt = clip_to(self.t, dt * n_sub, t_next)
             self.dt_limit = limit
             wake = None
             if tau is not None and limit != "fixed":
-                wake = self.model.wake(u, a, self.dt / tau.max(), tau, self.policy.cfl)
+                wake = self.model.wake(u, a, self.dt / n_sub, tau, self.policy.cfl)
             with self._unstable_is_blow_up():
                 taken = self.model.step(self.dt, tau, wake)
             # land exactly on scheduled times

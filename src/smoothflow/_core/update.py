@@ -42,12 +42,17 @@ def axpy_levels(y, a, tau, x, mask):
 
 
 @nb.njit(cache=True, parallel=True)
-def limit_levels(tau, fluid, nbr_start, nbr_j, out):
+def limit_levels(tau, fluid, x, h, kappa, nbr_start, nbr_j, out):
     """One pass of the time-level limiter: ``out[i]`` = ``min(tau[i], 2
-    tau[j])`` over the fluid neighbours j of fluid particle i (``tau``
-    with image rows; ``out`` owned rows). Returns how many rows changed;
-    repeated until none does, neighbours' steps differ by a factor 2 at most."""
+    tau[j])`` over the fluid neighbours j of fluid particle i within the
+    support of their pair, ``|x_ij| < kappa (h_i + h_j) / 2`` (those it
+    interacts with, whatever the list's skin holds besides: the levels do
+    not depend on when the list was built). ``tau``, ``fluid``, ``x`` and
+    ``h`` with image rows; ``out`` owned rows. Returns how many rows
+    changed; repeated until none does, neighbours' steps differ by a factor
+    2 at most."""
     n = nbr_start.shape[0] - 1
+    dim = x.shape[1]
     changed = np.zeros(n, np.int64)
     for i in nb.prange(n):
         t = tau[i]
@@ -55,7 +60,11 @@ def limit_levels(tau, fluid, nbr_start, nbr_j, out):
             for k in range(nbr_start[i], nbr_start[i + 1]):
                 j = nbr_j[k]
                 if fluid[j] and 2.0 * tau[j] < t:
-                    t = 2.0 * tau[j]
+                    r2 = 0.0
+                    for d in range(dim):
+                        r2 += (x[i, d] - x[j, d]) ** 2
+                    if r2 < (0.5 * kappa * (h[i] + h[j])) ** 2:
+                        t = 2.0 * tau[j]
         out[i] = t
         changed[i] = t != tau[i]
     return changed.sum()

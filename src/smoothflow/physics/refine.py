@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..particles import Particles
 from ..refinement import Vorticity, adapt, vorticity
 from .term import Term
 
@@ -19,9 +20,12 @@ class Refine(Term):
     (:func:`~smoothflow.refinement.adapt`); zones move with their
     velocity, and a :class:`~smoothflow.refinement.Vorticity` criterion
     reads the vorticity of the last evaluation; ``cap`` limits the particle
-    count. A split or merge starts the integrator afresh (the rates are
-    evaluated for the new particles) and is counted in ``stats.splits`` and
-    ``stats.merges``."""
+    count. The events are found among the particles in id order (the same
+    events, new ids and rows whatever order a run keeps them in); over
+    several processes the first finds them among every process's particles
+    and each goes on with its box's share. A split or merge starts the
+    integrator afresh (the rates are evaluated for the new particles) and is
+    counted in ``stats.splits`` and ``stats.merges``."""
 
     name = "refine"
     groups = ("refine",)
@@ -42,10 +46,15 @@ class Refine(Term):
             return
         with model.clock("refine"):
             omega = vorticity(model.work.grad_v) if self._follows else None
-            pa, splits, merges = adapt(
-                model.particles, self.zones, self.t, model.scheme, model.domain, omega, self.cap
-            )
-            if pa is not model.particles:
+            pa, omega = _by_id(model, omega)
+            if model.parallel is None or model.parallel.rank == 0:
+                found = adapt(pa, self.zones, self.t, model.scheme, model.domain, omega, self.cap)
+            if model.parallel is not None:  # one process's events for all (the same rows)
+                found = model.parallel.comm.bcast(found if model.parallel.rank == 0 else None)
+            pa, splits, merges = found
+            if splits or merges:
+                if model.parallel is not None:
+                    pa = Particles(**model.parallel.share({"particles": pa.arrays()})["particles"])
                 model.replace(pa)
                 model.stats.splits += splits
                 model.stats.merges += merges
@@ -55,3 +64,19 @@ class Refine(Term):
 
     def restore(self, state: dict[str, np.ndarray]) -> None:
         self.t = float(state["t"][0]) if "t" in state else 0.0
+
+
+def _by_id(model, omega):
+    """The particles in id order, over several processes every process's
+    (:meth:`~smoothflow.parallel.Distributed.gather`), with their vorticity
+    ``omega`` (or None)."""
+    rows = model.particles.arrays()
+    if omega is not None:
+        rows["omega"] = omega
+    if model.parallel is None:
+        order = np.argsort(rows["id"], kind="stable")
+        rows = {k: a[order] for k, a in rows.items()}
+    else:
+        rows = model.parallel.gather({"particles": rows})["particles"]
+    omega = rows.pop("omega", None)
+    return Particles(**rows), omega
