@@ -408,20 +408,10 @@ class Distributed:
             model.neighbours.invalidate()
             return
         groups, attrs = model.own_state()
-        stay = ~leaving
-        moved = {
-            g: {
-                name: np.concatenate(
-                    [a[stay]]
-                    + comm.alltoall(
-                        [a[owner == q] if q != self.rank else a[:0] for q in range(comm.Get_size())]
-                    )
-                )
-                for name, a in groups[g].items()
-            }
-            for g in ROW_GROUPS
-            if g in groups
-        }
+        names = [(g, k) for g in ROW_GROUPS if g in groups for k in groups[g]]
+        moved = {g: {} for g, _ in names}
+        for (g, k), a in zip(names, send_rows(comm, [groups[g][k] for g, k in names], owner)):
+            moved[g][k] = a
         moved.update((g, a) for g, a in groups.items() if g.startswith("term_"))  # (not per row)
         model.restore_own(moved, attrs)
         self.migrations += 1
@@ -525,6 +515,35 @@ class Distributed:
             for g in ROW_GROUPS
             if g in groups
         }
+
+
+def send_rows(comm, arrays: list[np.ndarray], owner: np.ndarray) -> list[np.ndarray]:
+    """Each of ``arrays`` (the same rows) with its rows whose ``owner`` is
+    another process sent there and those other processes sent here appended
+    after the rows that stay (in process order, each in its sender's order):
+    one exchange of the rows' bytes for all the arrays, every process taking
+    part (collective)."""
+    rank, size = comm.Get_rank(), comm.Get_size()
+    go = np.flatnonzero(owner != rank)
+    go = go[np.argsort(owner[go], kind="stable")]  # by destination
+    sent = np.bincount(owner[go], minlength=size)
+    got = np.empty_like(sent)
+    comm.Alltoall(sent, got)
+    widths = [a.dtype.itemsize * int(np.prod(a.shape[1:], dtype=np.int64)) for a in arrays]
+    edges = np.concatenate([[0], np.cumsum(widths)])
+    row = int(edges[-1])
+    out = np.empty((go.size, row), np.uint8)
+    for a, lo, hi in zip(arrays, edges[:-1], edges[1:]):
+        out[:, lo:hi] = np.ascontiguousarray(a[go]).view(np.uint8).reshape(go.size, hi - lo)
+    into = np.empty((int(got.sum()), row), np.uint8)
+    comm.Alltoallv([out, sent * row], [into, got * row])
+    stay = owner == rank
+    return [
+        np.concatenate(
+            [a[stay], np.ascontiguousarray(into[:, lo:hi]).view(a.dtype).reshape(-1, *a.shape[1:])]
+        )
+        for a, lo, hi in zip(arrays, edges[:-1], edges[1:])
+    ]
 
 
 class Watchdog:
