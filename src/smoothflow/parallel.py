@@ -289,8 +289,10 @@ class Distributed:
         # the imbalance of the work that the last rebalance left (None: not seen
         # yet; the first cut, made without neighbour counts, sets no floor)
         self._left = 1.0
-        # the step and particles that :meth:`before_step` last readied
+        # the step and particles that :meth:`before_step` last readied, and
+        # the neighbour build it last made
         self._ready = (None, None)
+        self._built = None
         self._bin = model.scheme.support / BINS_PER_SUPPORT
         self.rank = comm.Get_rank()
         #: the :class:`Watchdog` that a step ending resets (None: none)
@@ -363,8 +365,10 @@ class Distributed:
         |a|)``). Should a list still fall invalid within the step (a wall
         collision moving a particle further), every process builds anew
         there without moving particles (:meth:`Model.update_neighbours`
-        agrees on it), which the halo's width allows: a particle is then at
-        most about half the skin outside its box. Once a step: a second
+        agrees on it), which the halo's width allows for the rest of that
+        step (a particle is then about half the skin outside its box, and
+        the pairs that can close in within one step are listed); the next
+        step moves them and builds again. Once a step: a second
         call for the same step and particles (:meth:`Model.time_levels`
         readies the step before the levels are made) returns at once."""
         model = self.model
@@ -378,10 +382,13 @@ class Distributed:
         drift = dt * (
             np.sqrt(rows[:, 0].max(initial=0.0)) + dt * np.sqrt(rows[:, 1].max(initial=0.0))
         )
-        if not self.all(nbrs.moved(pa.x) + drift < 0.5 * nbrs.skin):
+        # (a list built within a step, without moving particles, is not kept past it)
+        fresh = nbrs.builds == self._built
+        if not self.all(fresh and nbrs.moved(pa.x) + drift < 0.5 * nbrs.skin):
             with model.clock("migrate"):
                 self.migrate()
             model.update_neighbours()
+            self._built = nbrs.builds
         self._ready = (model.steps, model.particles)
 
     def migrate(self) -> None:
