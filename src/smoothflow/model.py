@@ -277,11 +277,14 @@ class Model:
             kept[key] = (lists, None if np.all(scale[unit > 0] == 1.0) else scale[:, None])
         return kept[key]
 
-    def update_neighbours(self) -> None:
+    def update_neighbours(self, ahead: float = 0.0) -> None:
         """Make the neighbour list valid for the current positions. A
         rebuild first wraps the positions on periodic axes into the box and
         selects the images; between rebuilds the images follow their
-        particles (so the lists stay valid across a periodic face)."""
+        particles (so the lists stay valid across a periodic face). With
+        ``ahead``, a rebuild lists the pairs at the positions a step of
+        that length will drift the particles to (:meth:`drifted`; the list
+        then lasts as long from there as one built there would)."""
         pa = self.particles
         with self.clock("neighbours"):
             valid = self.neighbours.valid(pa.x)
@@ -289,7 +292,7 @@ class Model:
                 return
             self.wrap(pa.x)
             try:
-                self._build_neighbours(pa.x)
+                self._build_neighbours(self.drifted(ahead) if ahead else pa.x)
             except ValueError:  # the search grid would be huge: particles have flown off
                 dim = self.domain.dim
                 away = ((pa.x < self._lo_box[:dim]) | (pa.x > self._hi_box[:dim])).any(1)
@@ -300,6 +303,16 @@ class Model:
                     np.linalg.norm(pa.v, axis=1),
                     "|u| [m/s]",
                 ) from None
+
+    def drifted(self, dt: float) -> np.ndarray:
+        """Where a kick-drift-kick step of ``dt`` drifts the particles, from
+        this state's velocities and accelerations: ``x + dt (v + dt / 2
+        a)`` for fluid particles (before wall collisions; ``a`` = 0 until
+        the rates are evaluated), ``x`` for walls."""
+        pa = self.particles
+        a = self.work.dv_dt if self.integrator.rates is not None else 0.0
+        step = dt * (pa.v + 0.5 * dt * a)
+        return pa.x + np.where(pa.fluid[:, None], step, 0.0)
 
     def _build_neighbours(self, x: np.ndarray) -> None:
         """The neighbour build, with the particles' own smoothing lengths
