@@ -74,6 +74,12 @@ class Halo:
         """Write the image rows ``a[N:]`` of field ``name`` from its owned
         rows ``a[:N]`` (positions are shifted to the image's place)."""
 
+    def fill_all(self, fields: dict[str, np.ndarray]) -> None:
+        """:meth:`fill` each of ``fields`` (name: buffer); over several
+        processes in one exchange."""
+        for name, a in fields.items():
+            self.fill(name, a)
+
     @property
     def sources(self) -> np.ndarray:
         """The owned row each image copies (M,), for solves that iterate
@@ -88,9 +94,9 @@ class Halo:
         :data:`STATIC_FIELDS` are filled once per selection and buffer, the
         held ones (:meth:`hold`) once per hold."""
         m = self.n_images
-        if m == 0:
+        if m == 0 and not self.collective:
             return tuple(getattr(owner, name) for name in names)
-        out = []
+        out, stale = [], {}
         for name in names:
             a = getattr(owner, name)
             n = a.shape[0]
@@ -101,10 +107,11 @@ class Halo:
                 setattr(owner, name, buf[:n])
                 self._buffers[name] = buf
             if self._static.get(name) is not buf:
-                self.fill(name, buf)
+                stale[name] = buf
                 if name in STATIC_FIELDS or name in self._holding:
                     self._static[name] = buf
             out.append(buf)
+        self.fill_all(stale)
         return tuple(out)
 
     def _check_rows(self, name: str, a: np.ndarray, n: int) -> None:

@@ -260,16 +260,27 @@ class MPIHalo(Halo):
         self._m = int(sum(self._got))
 
     def fill(self, name: str, a: np.ndarray) -> None:
-        n = self._n
-        self._check_rows(name, a, n)
-        out = a[self._src[self._rows]]
-        if name == "x":
-            out += self._shift[self._rows]
-        row = int(np.prod(a.shape[1:], dtype=np.int64))  # values per particle
+        self.fill_all({name: a})
+
+    def fill_all(self, fields: dict[str, np.ndarray]) -> None:
+        """Every field's image rows in one exchange of the rows' bytes
+        (every process takes part, with the same names)."""
+        if not fields:
+            return
+        n, rows = self._n, self._src[self._rows]
+        sent = []
+        for name, a in fields.items():
+            self._check_rows(name, a, n)
+            sent.append(a[rows] + self._shift[self._rows] if name == "x" else a[rows])
+        out, edges = _as_bytes(sent)
+        row = int(edges[-1])
+        into = np.empty((self._m, row), np.uint8)
         with self.clock("halo"):
             self.comm.Alltoallv(
-                [out, [c * row for c in self._sent]], [a[n:], [c * row for c in self._got]]
+                [out, [c * row for c in self._sent]], [into, [c * row for c in self._got]]
             )
+        for a, got in zip(fields.values(), _from_bytes(into, edges, sent)):
+            a[n:] = got
 
 
 class Distributed:
@@ -541,20 +552,36 @@ def send_rows(comm, arrays: list[np.ndarray], owner: np.ndarray) -> list[np.ndar
     sent = np.bincount(owner[go], minlength=size)
     got = np.empty_like(sent)
     comm.Alltoall(sent, got)
-    widths = [a.dtype.itemsize * int(np.prod(a.shape[1:], dtype=np.int64)) for a in arrays]
-    edges = np.concatenate([[0], np.cumsum(widths)])
+    leaving = [a[go] for a in arrays]
+    out, edges = _as_bytes(leaving)
     row = int(edges[-1])
-    out = np.empty((go.size, row), np.uint8)
-    for a, lo, hi in zip(arrays, edges[:-1], edges[1:]):
-        out[:, lo:hi] = np.ascontiguousarray(a[go]).view(np.uint8).reshape(go.size, hi - lo)
     into = np.empty((int(got.sum()), row), np.uint8)
     comm.Alltoallv([out, sent * row], [into, got * row])
     stay = owner == rank
     return [
-        np.concatenate(
-            [a[stay], np.ascontiguousarray(into[:, lo:hi]).view(a.dtype).reshape(-1, *a.shape[1:])]
-        )
-        for a, lo, hi in zip(arrays, edges[:-1], edges[1:])
+        np.concatenate([a[stay], came])
+        for a, came in zip(arrays, _from_bytes(into, edges, leaving))
+    ]
+
+
+def _as_bytes(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The rows of ``arrays`` (as many each) side by side as bytes, one row
+    per particle, and the edges of each array's columns."""
+    k = arrays[0].shape[0]
+    widths = [a.dtype.itemsize * int(np.prod(a.shape[1:], dtype=np.int64)) for a in arrays]
+    edges = np.concatenate([[0], np.cumsum(widths)]).astype(np.int64)
+    out = np.empty((k, int(edges[-1])), np.uint8)
+    for a, lo, hi in zip(arrays, edges[:-1], edges[1:]):
+        out[:, lo:hi] = np.ascontiguousarray(a).view(np.uint8).reshape(k, hi - lo)
+    return out, edges
+
+
+def _from_bytes(b: np.ndarray, edges: np.ndarray, like: list[np.ndarray]) -> list[np.ndarray]:
+    """The arrays of :func:`_as_bytes`'s rows ``b``, each of its ``like``'s
+    dtype and row shape."""
+    return [
+        np.ascontiguousarray(b[:, lo:hi]).view(a.dtype).reshape(-1, *a.shape[1:])
+        for a, lo, hi in zip(like, edges[:-1], edges[1:])
     ]
 
 
