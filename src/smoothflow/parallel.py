@@ -215,10 +215,12 @@ class MPIHalo(Halo):
         self.clock = Stopwatch()
         self._send: list[np.ndarray] = []  # per process: the candidate rows it gets
         self._rows = np.zeros(0, np.int64)
-        self._sent: list[int] = []
-        self._got: list[int] = []
+        self._sent = np.zeros(0, np.int64)  # image rows sent to each process, got from each
+        self._got = np.zeros(0, np.int64)
+        self._take = np.zeros(0, np.int64)
         self._src = np.zeros(0, np.int64)
         self._shift = np.zeros((0, domain.dim))
+        self._shift_rows = self._shift
         self._n = 0
         self._m = 0
 
@@ -254,10 +256,13 @@ class MPIHalo(Halo):
         self._n = n
         self._static.clear()
         self._rows = np.concatenate(self._send)  # what this process sends, by process
-        self._sent = [k.size for k in self._send]
+        self._take = self._src[self._rows]  # the owned rows these copy
+        self._shift_rows = self._shift[self._rows]
+        self._sent = np.array([k.size for k in self._send])
+        self._got = np.empty_like(self._sent)
         with self.clock("halo"):
-            self._got = comm.alltoall(self._sent)
-        self._m = int(sum(self._got))
+            comm.Alltoall(self._sent, self._got)
+        self._m = int(self._got.sum())
 
     def fill(self, name: str, a: np.ndarray) -> None:
         self.fill_all({name: a})
@@ -267,20 +272,18 @@ class MPIHalo(Halo):
         (every process takes part, with the same names)."""
         if not fields:
             return
-        n, rows = self._n, self._src[self._rows]
+        n, m, rows = self._n, self._m, self._take
         sent = []
         for name, a in fields.items():
             self._check_rows(name, a, n)
-            sent.append(a[rows] + self._shift[self._rows] if name == "x" else a[rows])
+            sent.append(a[rows] + self._shift_rows if name == "x" else a[rows])
         out, edges = _as_bytes(sent)
         row = int(edges[-1])
-        into = np.empty((self._m, row), np.uint8)
+        into = np.empty((m, row), np.uint8)
         with self.clock("halo"):
-            self.comm.Alltoallv(
-                [out, [c * row for c in self._sent]], [into, [c * row for c in self._got]]
-            )
-        for a, got in zip(fields.values(), _from_bytes(into, edges, sent)):
-            a[n:] = got
+            self.comm.Alltoallv([out, self._sent * row], [into, self._got * row])
+        for a, lo, hi in zip(fields.values(), edges[:-1], edges[1:]):
+            a[n:].view(np.uint8).reshape(m, hi - lo)[:] = into[:, lo:hi]
 
 
 class Distributed:
@@ -565,15 +568,12 @@ def send_rows(comm, arrays: list[np.ndarray], owner: np.ndarray) -> list[np.ndar
 
 
 def _as_bytes(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """The rows of ``arrays`` (as many each) side by side as bytes, one row
-    per particle, and the edges of each array's columns."""
+    """The rows of ``arrays`` (as many each, contiguous) side by side as
+    bytes, one row per particle, and the edges of each array's columns."""
     k = arrays[0].shape[0]
-    widths = [a.dtype.itemsize * int(np.prod(a.shape[1:], dtype=np.int64)) for a in arrays]
-    edges = np.concatenate([[0], np.cumsum(widths)]).astype(np.int64)
-    out = np.empty((k, int(edges[-1])), np.uint8)
-    for a, lo, hi in zip(arrays, edges[:-1], edges[1:]):
-        out[:, lo:hi] = np.ascontiguousarray(a).view(np.uint8).reshape(k, hi - lo)
-    return out, edges
+    cols = [a.view(np.uint8).reshape(k, a.itemsize * int(np.prod(a.shape[1:]))) for a in arrays]
+    edges = np.cumsum([0] + [c.shape[1] for c in cols])
+    return np.concatenate(cols, axis=1), edges
 
 
 def _from_bytes(b: np.ndarray, edges: np.ndarray, like: list[np.ndarray]) -> list[np.ndarray]:
