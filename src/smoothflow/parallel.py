@@ -380,8 +380,9 @@ class Distributed:
         the particles to (:meth:`Model.drifted`), where a run on one
         process, which rebuilds once a list has fallen invalid, builds its
         list: as many builds (42 in the first 400 steps of the 3D bench
-        case, against 49 with lists of the positions before the drift). Should a list still fall invalid within the step (a wall
-        collision moving a particle further), every process builds anew
+        case, against 49 with lists of the positions before the drift).
+        Should a list still fall invalid within the step (a wall collision
+        moving a particle further), every process builds anew
         there without moving particles (:meth:`Model.update_neighbours`
         agrees on it), which the halo's width allows for the rest of that
         step (a particle is then about half the skin outside its box, and
