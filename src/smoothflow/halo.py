@@ -42,7 +42,8 @@ class Halo:
 
     n_images = 0
     #: filling images is an exchange every process takes part in (over
-    #: several processes), so :meth:`append` fills even where none come
+    #: several processes), so :meth:`append` and :meth:`extended` fill even
+    #: where none come
     collective = False
 
     def __init__(self):

@@ -47,14 +47,16 @@ class Refine(Term):
         with model.clock("refine"):
             omega = vorticity(model.work.grad_v) if self._follows else None
             pa, omega = _by_id(model, omega)
-            if model.parallel is None or model.parallel.rank == 0:
+            par = model.parallel
+            if par is None or par.rank == 0:
                 found = adapt(pa, self.zones, self.t, model.scheme, model.domain, omega, self.cap)
-            if model.parallel is not None:  # one process's events for all (the same rows)
-                found = model.parallel.comm.bcast(found if model.parallel.rank == 0 else None)
+            if par is not None:  # the first process's events for all (no particles: none)
+                mine = found if par.rank == 0 and (found[1] or found[2]) else (None, 0, 0)
+                found = par.comm.bcast(mine)
             pa, splits, merges = found
             if splits or merges:
-                if model.parallel is not None:
-                    pa = Particles(**model.parallel.share({"particles": pa.arrays()})["particles"])
+                if par is not None:
+                    pa = Particles(**par.share({"particles": pa.arrays()})["particles"])
                 model.replace(pa)
                 model.stats.splits += splits
                 model.stats.merges += merges
