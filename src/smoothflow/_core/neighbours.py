@@ -209,21 +209,18 @@ def build_neighbour_list(
     for i in nb.prange(n):
         rows = np.empty((nrows, 2), np.int64)
         xi0, xi1, xi2 = _position(x, i, dim)
-        found = 0
+        start, src, pos = cell_start, cell_particles, xs
+        itself = 1  # i is among its own candidates
         if kind is not None and kind[i] != FLUID:  # among the fluid rows (i is not one)
-            r = _rows(cell_of[i], ncell, f_start, rows)
-            for b in range(r):
-                for k in range(rows[b, 0], rows[b, 1]):
-                    reach2 = _reach2(radius2, hv, kappa, skin, i, f_rows[k])
-                    found += _r2(f_xs, k, xi0, xi1, xi2, dim) < reach2
-            counts[i] = found
-            continue
-        r = _rows(cell_of[i], ncell, cell_start, rows)
+            start, src, pos = f_start, f_rows, f_xs
+            itself = 0
+        r = _rows(cell_of[i], ncell, start, rows)
+        found = 0
         for b in range(r):
             for k in range(rows[b, 0], rows[b, 1]):
-                reach2 = _reach2(radius2, hv, kappa, skin, i, cell_particles[k])
-                found += _r2(xs, k, xi0, xi1, xi2, dim) < reach2
-        counts[i] = found - 1  # i itself
+                reach2 = _reach2(radius2, hv, kappa, skin, i, src[k])
+                found += _r2(pos, k, xi0, xi1, xi2, dim) < reach2
+        counts[i] = found - itself
     nbr_start[0] = 0
     for i in range(n):
         nbr_start[i + 1] = nbr_start[i] + counts[i]
@@ -231,19 +228,18 @@ def build_neighbour_list(
     for i in nb.prange(n):
         rows = np.empty((nrows, 2), np.int64)
         xi0, xi1, xi2 = _position(x, i, dim)
+        start, src, pos = cell_start, cell_particles, xs
+        if kind is not None and kind[i] != FLUID:
+            start, src, pos = f_start, f_rows, f_xs
+        r = _rows(cell_of[i], ncell, start, rows)
         w = nbr_start[i]
-        fluid_only = kind is not None and kind[i] != FLUID
-        if fluid_only:
-            r = _rows(cell_of[i], ncell, f_start, rows)
-        else:
-            r = _rows(cell_of[i], ncell, cell_start, rows)
         for b in range(r):
             for k in range(rows[b, 0], rows[b, 1]):
-                if fluid_only:
-                    j, r2 = f_rows[k], _r2(f_xs, k, xi0, xi1, xi2, dim)
-                else:
-                    j, r2 = cell_particles[k], _r2(xs, k, xi0, xi1, xi2, dim)
-                if r2 < _reach2(radius2, hv, kappa, skin, i, j) and j != i:
+                j = src[k]
+                if (
+                    _r2(pos, k, xi0, xi1, xi2, dim) < _reach2(radius2, hv, kappa, skin, i, j)
+                    and j != i
+                ):
                     nbr_j[w] = j
                     w += 1
     return nbr_j
