@@ -94,24 +94,32 @@ class Halo:
         rebound since, by a reorder or a restore, is copied in again). The
         :data:`STATIC_FIELDS` are filled once per selection and buffer, the
         held ones (:meth:`hold`) once per hold."""
+        return self.extended_groups((owner, names))
+
+    def extended_groups(self, *groups) -> tuple[np.ndarray, ...]:
+        """:meth:`extended` of each ``(owner, names)`` of ``groups`` (the
+        particles' fields and the workspace's, say), in that order, with the
+        images filled in one :meth:`fill_all` (over several processes one
+        exchange: a pass asks for what it reads at once)."""
         m = self.n_images
         if m == 0 and not self.collective:
-            return tuple(getattr(owner, name) for name in names)
+            return tuple(getattr(owner, name) for owner, names in groups for name in names)
         out, stale = [], {}
-        for name in names:
-            a = getattr(owner, name)
-            n = a.shape[0]
-            buf = self._buffers.get(name)
-            if buf is None or a.base is not buf or buf.shape[0] != n + m:
-                buf = np.empty((n + m, *a.shape[1:]), a.dtype)
-                buf[:n] = a
-                setattr(owner, name, buf[:n])
-                self._buffers[name] = buf
-            if self._static.get(name) is not buf:
-                stale[name] = buf
-                if name in STATIC_FIELDS or name in self._holding:
-                    self._static[name] = buf
-            out.append(buf)
+        for owner, names in groups:
+            for name in names:
+                a = getattr(owner, name)
+                n = a.shape[0]
+                buf = self._buffers.get(name)
+                if buf is None or a.base is not buf or buf.shape[0] != n + m:
+                    buf = np.empty((n + m, *a.shape[1:]), a.dtype)
+                    buf[:n] = a
+                    setattr(owner, name, buf[:n])
+                    self._buffers[name] = buf
+                if self._static.get(name) is not buf:
+                    stale[name] = buf
+                    if name in STATIC_FIELDS or name in self._holding:
+                        self._static[name] = buf
+                out.append(buf)
         self.fill_all(stale)
         return tuple(out)
 

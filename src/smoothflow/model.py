@@ -220,9 +220,6 @@ class Model:
         changes in between: the integrators take the acceleration at the
         state of the last density rate, the density alone updated)."""
         if "drho_dt" in names:
-            finite = np.isfinite(pa.x).all()
-            if not (finite if self.parallel is None else self.parallel.all(finite)):
-                raise Unstable("non-finite", "non-finite positions", ~np.isfinite(pa.x).all(1))
             self.update_neighbours()
             self.neighbours.halo.hold(("x", "v"))
             self.scheme.density_rate(pa, self.neighbours, self.period, self.work, self.clock, tau)
@@ -284,11 +281,17 @@ class Model:
         particles (so the lists stay valid across a periodic face). With
         ``ahead``, a rebuild lists the pairs at the positions a step of
         that length will drift the particles to (:meth:`drifted`; the list
-        then lasts as long from there as one built there would)."""
+        then lasts as long from there as one built there would). Raises
+        :class:`Unstable` for non-finite positions (over several processes,
+        on every one; one reduction with the list's validity)."""
         pa = self.particles
         with self.clock("neighbours"):
-            valid = self.neighbours.valid(pa.x)
-            if valid if self.parallel is None else self.parallel.all(valid):
+            finite, valid = bool(np.isfinite(pa.x).all()), self.neighbours.valid(pa.x)
+            if self.parallel is not None:
+                finite, valid = (not bad for bad in self.parallel.max_each([not finite, not valid]))
+            if not finite:
+                raise Unstable("non-finite", "non-finite positions", ~np.isfinite(pa.x).all(1))
+            if valid:
                 return
             self.wrap(pa.x)
             try:

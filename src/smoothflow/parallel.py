@@ -345,10 +345,17 @@ class Distributed:
         return dict(zip(limits, self.reduce(list(limits.values()), "MIN").tolist()))
 
     def extremes(self, local: tuple) -> tuple:
-        """:meth:`Model.extremes` over all processes (two reductions)."""
+        """:meth:`Model.extremes` over all processes: the largest speed,
+        acceleration and density error, the kinetic energy and particles
+        outside summed (in process order, the same on every process), from
+        one gather."""
         u, a, err, ke, finite, outside = local
-        u, a, err, broken = self.reduce([u, a, err, not finite], "MAX").tolist()
-        ke, outside = self.reduce([ke, outside], "SUM").tolist()
+        mine = np.array([u, a, err, not finite, ke, outside], float)
+        every = np.empty((self.comm.Get_size(), mine.size))
+        with self.model.clock("reduce"):
+            self.comm.Allgather(mine, every)
+        u, a, err, broken = every[:, :4].max(0).tolist()
+        ke, outside = every[:, 4:].sum(0).tolist()
         return u, a, err, ke, not broken, int(outside)
 
     def agree(self, fn):

@@ -492,18 +492,18 @@ class Scheme:
         adami, mirror = self.wall == "adami", self.wall_av_used == "mirror"
         surface = momentum and self.tension == "bulk"
         halo = nbrs.halo
-        if adami or mirror or surface:
-            x, m, rho, kind = halo.extended(pa, "x", "m", "rho", "kind")
         if surface:
+            x, m, kind = halo.extended(pa, "x", "m", "kind")
             core.surface_pressure(
                 x, m, kind, *self.pair_lists(nbrs), self.rho0, SURFACE_W_SUM, pa.p, work.w_sum
             )
-        if adami or mirror:
+        if adami or mirror:  # what the wall model reads, in one fill
+            read = ("x", "m", "rho", "kind") + (("p",) + ("v",) * (v is None) if adami else ())
+            x, m, rho, kind, *pv = halo.extended(pa, *read)
             if work.wall_geometry_build != (id(nbrs), nbrs.builds):  # a new neighbour list
                 self._wall_geometry(x, m, rho, kind, nbrs, work)
         if adami:
-            (p,) = halo.extended(pa, "p")
-            (v,) = halo.extended(pa, "v") if v is None else (halo.append("v", v),)
+            p, v = pv if v is None else (pv[0], halo.append("v", v))
             core.adami_wall(
                 x,
                 v,
@@ -569,8 +569,9 @@ class Scheme:
         with clock("eos_walls"):
             self.pressure_and_walls(pa, nbrs, period, work)
         with clock("velocity_gradient"):
-            x, v, m, rho, kind = nbrs.halo.extended(pa, "x", "v", "m", "rho", "kind")
-            (v_visc,) = nbrs.halo.extended(work, "v_visc")
+            x, v, m, rho, kind, v_visc = nbrs.halo.extended_groups(
+                (pa, ("x", "v", "m", "rho", "kind")), (work, ("v_visc",))
+            )
             PASSES[self.dim].velocity_gradient(
                 x,
                 v,
@@ -649,8 +650,11 @@ class Scheme:
         velocities and stresses of the last evaluation; over the pairs of
         fluid particles with a wall body it gives the force on the body
         (:class:`~smoothflow.measure.Forces`)."""
-        x, v, m, rho, p, kind = nbrs.halo.extended(pa, "x", "v", "m", "rho", "p", "kind")
-        v_visc, sigma, mu = nbrs.halo.extended(work, "v_visc", "sigma", "mu")
+        mirror = self.wall_av_used == "mirror"
+        x, v, m, rho, p, kind, v_visc, sigma, mu, *n_wall = nbrs.halo.extended_groups(
+            (pa, ("x", "v", "m", "rho", "p", "kind")),
+            (work, ("v_visc", "sigma", "mu") + ("n_wall",) * mirror),
+        )
         phase = self.phase_rows(pa, nbrs)
         PASSES[self.dim].momentum(
             x,
@@ -672,10 +676,9 @@ class Scheme:
         if self.tension == "bulk":
             kernel_args = self.pair_lists(nbrs)[2:]
             core.wall_pairs_without_tension(x, m, rho, p, kind, *lists, *kernel_args, out)
-        if self.wall_av_used == "mirror":
-            (n_wall,) = nbrs.halo.extended(work, "n_wall")
+        if mirror:
             core.mirror_wall_viscosity(
-                x, v, m, rho, kind, *lists, nbrs.h, n_wall, self.pair_params, out
+                x, v, m, rho, kind, *lists, nbrs.h, *n_wall, self.pair_params, out
             )
 
 
