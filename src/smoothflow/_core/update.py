@@ -27,6 +27,26 @@ def copy_rows(a, n, src):
             af[n + k, d] = af[src[k], d]
 
 
+@nb.njit(cache=True)
+def pack_rows(a, rows, out, col):
+    """``out[k, col:col + w] = a[rows[k]]`` (a: (N, w), out: (K, W), 8-byte
+    words): a field's rows side by side with other fields' in one buffer
+    (the halo over processes, :meth:`smoothflow.parallel.MPIHalo.fill_all`)."""
+    for k in range(rows.shape[0]):
+        r = rows[k]
+        for d in range(a.shape[1]):
+            out[k, col + d] = a[r, d]
+
+
+@nb.njit(cache=True)
+def unpack_rows(into, col, a, n):
+    """``a[n + k] = into[k, col:col + w]``: :func:`pack_rows` undone into
+    the rows from ``n`` on (the image rows)."""
+    for k in range(into.shape[0]):
+        for d in range(a.shape[1]):
+            a[n + k, d] = into[k, col + d]
+
+
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
 def axpy_levels(y, a, tau, x, mask):
     """``y[i] += a * tau[i] * x[i]`` for rows with ``mask[i]`` true and
