@@ -276,7 +276,7 @@ class MPIHalo(Halo):
         (every process takes part, with the same names)."""
         if not fields:
             return
-        if all(a.itemsize == 8 for a in fields.values()):
+        if all(a.itemsize == 8 and a.flags.c_contiguous for a in fields.values()):
             self._fill_words(fields)
             return
         n, m, rows = self._n, self._m, self._take
