@@ -405,6 +405,62 @@ def test_one_fast_particle_wakes_the_step_on_every_process(tmp_path):
     assert np.all(seen[:, 2:] == [0, 0, 1])
 
 
+COUNT_SCRIPT = """
+import sys
+import numpy as np
+from smoothflow.cases import CASES
+from smoothflow.params import make
+from smoothflow.parallel import Distributed, MPIHalo, distribute, world
+
+out = sys.argv[1]
+module, cls = CASES["dam_break"]
+sim = module.build(make(cls, {"resolution": 16, "end_time": 10.0}), out=None)
+comm = world()
+distribute(sim, comm)
+calls = {"fills": 0, "collectives": 0}
+fill, reduce, extremes = MPIHalo.fill_all, Distributed.reduce, Distributed.extremes
+
+
+def counted(key, f):
+    def g(self, *args):
+        calls[key] += key != "fills" or bool(args[0])  # (a fill of nothing exchanges nothing)
+        return f(self, *args)
+    return g
+
+
+MPIHalo.fill_all = counted("fills", fill)
+Distributed.reduce = counted("collectives", reduce)
+Distributed.extremes = counted("collectives", extremes)
+nbrs, seen = sim.model.neighbours, []
+for _ in range(60):
+    before, builds = dict(calls), nbrs.builds
+    sim.step()
+    seen.append([calls[k] - before[k] for k in ("fills", "collectives")] + [nbrs.builds - builds])
+if comm.Get_rank() == 0:
+    np.save(out, np.array(seen))
+"""
+
+
+def test_a_step_on_two_processes_exchanges_once_per_pass_and_reduces_five_times(tmp_path):
+    """The dam break (Adami walls) on two processes: a step without a
+    neighbour build fills the image rows 4 times, each pass's fields in one
+    exchange (the wall model's x, v, rho, p; the velocity gradient's rho and
+    ghost velocities; the acceleration's wall model's rho, p; the momentum
+    pass's rho, p, ghost velocities, stresses and viscosities), and takes 5
+    collectives (the step's rebuild test, the positions' check with the
+    list's, the extremes, the checks' verdict, the time-step limits): each
+    more would be another wait for the slower process."""
+    script, out = tmp_path / "count.py", tmp_path / "count.npy"
+    script.write_text(COUNT_SCRIPT)
+    done = mpirun(2, str(script), str(out))
+    assert done.returncode == 0, done.stderr
+    fills, collectives, builds = np.load(out).T
+    quiet = builds == 0
+    assert quiet.sum() >= 30 and (~quiet).sum() >= 1  # steps of both kinds seen
+    assert np.all(fills[quiet] == 4)
+    assert np.all(collectives[quiet] == 5)
+
+
 def _processes_writing_to(out: Path) -> list[int]:
     """The pids of this interpreter's ``-m smoothflow run ... --out OUT``
     processes (not mpiexec's own), from /proc."""
