@@ -124,12 +124,15 @@ class Halo:
         return tuple(out)
 
     def _check_rows(self, name: str, a: np.ndarray, n: int) -> None:
-        """Raise ValueError unless ``a`` has the ``n`` owned rows and the images."""
+        """Raise ValueError unless ``a`` has the ``n`` owned rows and the
+        images, in one C-contiguous block (the image rows are written in place)."""
         if a.shape[0] != n + self.n_images:
             raise ValueError(
                 f"field {name!r} has {a.shape[0]} rows; the halo serves {n} owned particles "
                 f"and {self.n_images} images"
             )
+        if not a.flags.c_contiguous:
+            raise ValueError(f"field {name!r} is not C-contiguous (a view of a larger array?)")
 
     def append(self, name: str, a: np.ndarray) -> np.ndarray:
         """``a`` (N rows) with its image rows, in a new array (``a`` itself

@@ -222,8 +222,7 @@ class MPIHalo(Halo):
         self._src = np.zeros(0, np.int64)
         self._shift = np.zeros((0, domain.dim))
         self._shift_rows = self._shift
-        self._shifted = False
-        self._words = None  # the kept buffers of _fill_words
+        self._words = None  # the kept buffers of fill_all
         self._n = 0
         self._m = 0
 
@@ -261,7 +260,6 @@ class MPIHalo(Halo):
         self._rows = np.concatenate(self._send)  # what this process sends, by process
         self._take = self._src[self._rows]  # the owned rows these copy
         self._shift_rows = self._shift[self._rows]
-        self._shifted = bool(self._shift_rows.any())
         self._sent = np.array([k.size for k in self._send])
         self._got = np.empty_like(self._sent)
         with self.clock("halo"):
@@ -272,50 +270,30 @@ class MPIHalo(Halo):
         self.fill_all({name: a})
 
     def fill_all(self, fields: dict[str, np.ndarray]) -> None:
-        """Every field's image rows in one exchange of the rows' bytes
-        (every process takes part, with the same names)."""
+        """Every field's image rows in one exchange (every process takes
+        part, with the same names): each field's rows packed side by side
+        into one buffer of 8-byte words by compiled loops (a field of
+        smaller items, the particle kinds at a build, as bytes in whole
+        words), unpacked into the image rows (five fields' 1,620 image rows
+        on the 3D bench case, two processes, alternating: 191-222 us a fill
+        against 380-459 us with numpy's indexing and concatenation)."""
         if not fields:
             return
-        if all(a.itemsize == 8 and a.flags.c_contiguous for a in fields.values()):
-            self._fill_words(fields)
-            return
-        n, m, rows = self._n, self._m, self._take
-        sent = []
-        for name, a in fields.items():
-            self._check_rows(name, a, n)
-            sent.append(a[rows] + self._shift_rows if name == "x" else a[rows])
-        out, edges = _as_bytes(sent)
-        row = int(edges[-1])
-        into = np.empty((m, row), np.uint8)
-        with self.clock("halo"):
-            self.comm.Alltoallv([out, self._sent * row], [into, self._got * row])
-        for a, lo, hi in zip(fields.values(), edges[:-1], edges[1:]):
-            a[n:].view(np.uint8).reshape(m, hi - lo)[:] = into[:, lo:hi]
-
-    def _fill_words(self, fields: dict[str, np.ndarray]) -> None:
-        """:meth:`fill_all` of fields of 8-byte items (every field that
-        changes within a step), packed and unpacked as words by compiled
-        loops into kept buffers (five fields' 1,620 image rows on the 3D
-        bench case, two processes, alternating: 191-222 us a fill against
-        380-459 us with numpy's indexing and concatenation)."""
         n = self._n
         for name, a in fields.items():
             self._check_rows(name, a, n)
-        words = [a.view(np.uint64).reshape(a.shape[0], -1) for a in fields.values()]
-        cols = np.cumsum([0] + [w.shape[1] for w in words])
-        out, into = self._buffers_of(int(cols[-1]))
-        for w, col in zip(words, cols):
-            pack_rows(w, self._take, out, col)
-        if "x" in fields and self._shifted:
+        rows, cols = _word_rows(fields.values())
+        out, into = self._buffers_of(cols[-1])
+        _pack(rows, cols, self._take, out)
+        if "x" in fields:  # an image across a periodic face: shifted by the box length
             col = cols[list(fields).index("x")]
             out[:, col : col + self._shift_rows.shape[1]].view(np.float64)[:] += self._shift_rows
         with self.clock("halo"):
             self.comm.Alltoallv([out, self._sent * out.shape[1]], [into, self._got * out.shape[1]])
-        for w, col in zip(words, cols):
-            unpack_rows(into, col, w, n)
+        _unpack(into, rows, cols, n)
 
     def _buffers_of(self, width: int) -> tuple[np.ndarray, np.ndarray]:
-        """The send and receive buffers of :meth:`_fill_words` for rows of
+        """The send and receive buffers of :meth:`fill_all` for rows of
         ``width`` words, views of two kept ones grown as needed (fresh
         buffers of this size cost more in first touches than the copies)."""
         k, m = self._take.size * width, self._m * width
@@ -591,45 +569,58 @@ class Distributed:
 
 
 def send_rows(comm, arrays: list[np.ndarray], owner: np.ndarray) -> list[np.ndarray]:
-    """Each of ``arrays`` (the same rows) with its rows whose ``owner`` is
-    another process sent there and those other processes sent here appended
-    after the rows that stay (in process order, each in its sender's order):
-    one exchange of the rows' bytes for all the arrays, every process taking
-    part (collective)."""
+    """Each of ``arrays`` (the same rows, C-contiguous) with its rows whose
+    ``owner`` is another process sent there and those other processes sent
+    here appended after the rows that stay (in process order, each in its
+    sender's order): one exchange of the rows' words for all the arrays,
+    every process taking part (collective)."""
     rank, size = comm.Get_rank(), comm.Get_size()
     go = np.flatnonzero(owner != rank)
     go = go[np.argsort(owner[go], kind="stable")]  # by destination
     sent = np.bincount(owner[go], minlength=size)
     got = np.empty_like(sent)
     comm.Alltoall(sent, got)
-    leaving = [a[go] for a in arrays]
-    out, edges = _as_bytes(leaving)
-    row = int(edges[-1])
-    into = np.empty((int(got.sum()), row), np.uint8)
-    comm.Alltoallv([out, sent * row], [into, got * row])
+    rows, cols = _word_rows(arrays)
+    out = np.empty((go.size, cols[-1]), np.uint64)
+    _pack(rows, cols, go, out)
+    into = np.empty((int(got.sum()), cols[-1]), np.uint64)
+    comm.Alltoallv([out, sent * cols[-1]], [into, got * cols[-1]])
     stay = owner == rank
-    return [
-        np.concatenate([a[stay], came])
-        for a, came in zip(arrays, _from_bytes(into, edges, leaving))
-    ]
+    kept = int(stay.sum())
+    result = [np.empty((kept + into.shape[0], *a.shape[1:]), a.dtype) for a in arrays]
+    for a, r in zip(arrays, result):
+        r[:kept] = a[stay]
+    _unpack(into, _word_rows(result)[0], cols, kept)
+    return result
 
 
-def _as_bytes(arrays: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """The rows of ``arrays`` (as many each, contiguous) side by side as
-    bytes, one row per particle, and the edges of each array's columns."""
-    k = arrays[0].shape[0]
-    cols = [a.view(np.uint8).reshape(k, a.itemsize * int(np.prod(a.shape[1:]))) for a in arrays]
-    edges = np.cumsum([0] + [c.shape[1] for c in cols])
-    return np.concatenate(cols, axis=1), edges
+def _word_rows(arrays) -> tuple[list[np.ndarray], list[int]]:
+    """Each of ``arrays`` (C-contiguous) as rows of 8-byte words (of bytes,
+    for smaller items), and the first column of each in a buffer of all of
+    them side by side, in whole words (the last: the buffer's width)."""
+    rows, cols = [], [0]
+    for a in arrays:
+        unit = np.uint64 if a.itemsize == 8 else np.uint8
+        width = a.itemsize * int(np.prod(a.shape[1:], dtype=np.int64)) // np.dtype(unit).itemsize
+        r = a.view(unit).reshape(a.shape[0], width)  # (with no rows too)
+        rows.append(r)
+        cols.append(cols[-1] + -(-r.shape[1] * r.itemsize // 8))
+    return rows, cols
 
 
-def _from_bytes(b: np.ndarray, edges: np.ndarray, like: list[np.ndarray]) -> list[np.ndarray]:
-    """The arrays of :func:`_as_bytes`'s rows ``b``, each of its ``like``'s
-    dtype and row shape."""
-    return [
-        np.ascontiguousarray(b[:, lo:hi]).view(a.dtype).reshape(-1, *a.shape[1:])
-        for a, lo, hi in zip(like, edges[:-1], edges[1:])
-    ]
+def _pack(rows: list[np.ndarray], cols: list[int], take: np.ndarray, out: np.ndarray) -> None:
+    """``out``'s rows (words) from the rows ``take`` of each of ``rows``
+    (:func:`_word_rows`), side by side."""
+    for r, col in zip(rows, cols):
+        pack_rows(r, take, out if r.itemsize == 8 else out.view(np.uint8), col * 8 // r.itemsize)
+
+
+def _unpack(into: np.ndarray, rows: list[np.ndarray], cols: list[int], n: int) -> None:
+    """:func:`_pack` undone: ``into``'s rows into the rows from ``n`` on of
+    each of ``rows``."""
+    for r, col in zip(rows, cols):
+        i = into if r.itemsize == 8 else into.view(np.uint8)
+        unpack_rows(i, col * 8 // r.itemsize, r, n)
 
 
 class Watchdog:
