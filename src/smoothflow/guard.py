@@ -29,6 +29,8 @@ CAUSES = {
     "impact really compresses the fluid this much, raise guard_density",
     "energy jump": "an instability is growing: lower cfl (or a fixed dt), raise alpha, or check the initial "
     "state for overlapping particles",
+    "pressure solve": "the incompressible pressure solve did not reach ppe_tol within ppe_max_iter sweeps: "
+    "raise ppe_max_iter or ppe_tol, or lower cfl (a shorter step changes the pressure less per step)",
     "dt floor": "a few particles feel a huge force (usually particles pushed almost onto each other or into a "
     "wall): check the initial spacing and wall distance; lower cfl",
 }

@@ -25,6 +25,7 @@ from ._core.update import fluid_extremes, limit_levels, wrap_periodic
 from .diagnostics import particle_h
 from .domain import Domain
 from .fields import of_role
+from .incompressible import Projection
 from .integrators import INTEGRATORS
 from .neighbours import CellList
 from .particles import Particles
@@ -68,6 +69,8 @@ class Stats:
     rhs_evaluations: int = 0
     #: conjugate-gradient iterations of the implicit viscous solves (viscosity = implicit)
     cg_iterations: int = 0
+    #: Jacobi sweeps of the pressure solves (method = incompressible)
+    ppe_iterations: int = 0
     #: refinement events: particles split, pairs merged (``[[refine]]`` zones)
     splits: int = 0
     merges: int = 0
@@ -185,6 +188,17 @@ class Model:
                 self._lo_box[d], self._hi_box[d] = domain.lo[d], domain.hi[d]
         self._lo_wrap = np.zeros(3)
         self._lo_wrap[: domain.dim] = domain.lo
+        #: the incompressible scheme's step (None: the integrator's)
+        self.projection = None
+        if scheme.incompressible:
+            if "refine" in particles.groups or any(t.name == "refine" for t in self.terms):
+                raise ValueError(
+                    "method = 'incompressible' does not take variable resolution yet "
+                    "([[refine]] zones, particles with their own h): allowed with "
+                    "method = 'weakly_compressible'"
+                )
+            self.projection = Projection(scheme.ppe_tol, scheme.ppe_max_iter)
+            Projection.start(particles, scheme)
         self._allocate()
 
     def _allocate(self) -> None:
@@ -401,9 +415,14 @@ class Model:
         """Every time-step limit by name [s], before the safety factor: the
         scheme's (acoustic, force) and the terms' (viscous, thermal, ...),
         at the smallest smoothing length :attr:`h_min`; the acoustic one at
-        the particles' largest sound speed (:meth:`Scheme.sound_speed`)."""
+        the particles' largest sound speed (:meth:`Scheme.sound_speed`). The
+        incompressible scheme has the flow's instead of the scheme's
+        (:meth:`~smoothflow.incompressible.Projection.limits`)."""
         sc = self.scheme
-        limits = sc.step_limits(u_max, a_max, self.h_min, sc.sound_speed(self.particles))
+        if self.projection is not None:
+            limits = self.projection.limits(self, u_max, a_max)
+        else:
+            limits = sc.step_limits(u_max, a_max, self.h_min, sc.sound_speed(self.particles))
         for term in self._hooks["limits"]:
             limits.update(term.limits(self))
         return limits if self.parallel is None else self.parallel.min_each(limits)
@@ -541,7 +560,9 @@ class Model:
         after = self._hooks["after_step"]
         if self.parallel is not None:
             self.parallel.before_step(dt)
-        if tau is None:
+        if self.projection is not None:
+            self.projection.step(self, dt)
+        elif tau is None:
             self.integrator.step(self.particles, self.rhs, self.constrain, dt)
             self._tau_rates = None  # the kept rates have no dv_level now
         else:

@@ -19,6 +19,7 @@ from .scheme import (
     DIFFUSION,
     EOS,
     H_SLOPE,
+    METHODS,
     SHIFTING,
     TENSION,
     VISCOSITY,
@@ -203,6 +204,27 @@ class MethodParams:
 
     A scene's ``[method]`` table."""
 
+    scheme: str = param(
+        SCHEME["method"],
+        "how the pressure is found: the equation of state (weakly compressible, the time step"
+        " from the sound speed) or a pressure projection each step (incompressible, the time"
+        " step from the flow; no density diffusion)",
+        choices=METHODS,
+    )
+    ppe_tol: float = param(
+        SCHEME["ppe_tol"],
+        "incompressible: the pressure solve stops when its mean residual leaves at most this"
+        " density error per step",
+        lo=0.0,
+        hi=0.1,
+        lo_open=True,
+    )
+    ppe_max_iter: int = param(
+        SCHEME["ppe_max_iter"],
+        "incompressible: sweeps of the pressure solve allowed before the run stops with the"
+        " residual",
+        lo=1,
+    )
     kernel: str = param(SCHEME["kernel"], "smoothing kernel", choices=tuple(KERNELS))
     h_factor: float = param(1.0, "smoothing length h / dx", lo=0.8, hi=3.0)
     alpha: float = param(

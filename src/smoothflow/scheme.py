@@ -39,6 +39,10 @@ NO_SLIP_ROWS = np.zeros(0, np.int8)
 ZERO3 = np.zeros(3)
 
 EOS = {"tait": core.TAIT, "linear": core.LINEAR}
+#: how the pressure is found: from the density by the equation of state (seed
+#: eq. 14), or by a projection that keeps the flow incompressible
+#: (:mod:`smoothflow.incompressible`)
+METHODS = ("weakly_compressible", "incompressible")
 #: viscous term -> what the explicit passes compute (``implicit``: none; the
 #: Morris term is solved after each kick instead, :class:`~smoothflow.physics.ImplicitViscosity`)
 VISCOSITY = {
@@ -166,6 +170,18 @@ class Scheme:
     one_way_ratio : float
         With phases: a phase at least this many times denser than another
         leaves it out of its continuity sum (:attr:`coupling`); 0: none does.
+    method : str
+        ``weakly_compressible`` (the pressure from the equation of state,
+        seed eq. 14; the time step from the sound speed ``c0``) or
+        ``incompressible`` (a pressure projection each step,
+        :mod:`smoothflow.incompressible`; the time step from the flow, no
+        density diffusion; ``c0`` then only sets the wall particles'
+        density from their pressure).
+    ppe_tol : float
+        The incompressible scheme's solve tolerance: the mean density error
+        its residual leaves per step.
+    ppe_max_iter : int
+        Its sweeps allowed before the run stops with the residual.
     """
 
     dim: int
@@ -198,6 +214,9 @@ class Scheme:
     phases: tuple[Phase, ...] = ()
     p_background: float = 0.0
     one_way_ratio: float = 0.0
+    method: str = "weakly_compressible"
+    ppe_tol: float = 1e-4
+    ppe_max_iter: int = 1000
 
     def __post_init__(self):
         for key, value, allowed in (
@@ -208,6 +227,7 @@ class Scheme:
             ("wall_av", self.wall_av, WALL_AV),
             ("tension", self.tension, TENSION),
             ("shifting", self.shifting, SHIFTING),
+            ("method", self.method, METHODS),
         ):
             if value not in allowed:
                 raise ValueError(f"{key}: unknown {value!r}; allowed: {', '.join(allowed)}")
@@ -234,6 +254,30 @@ class Scheme:
             raise ValueError(f"{what} needs viscosity = stress or implicit")
         if self.phases:
             self._check_phases()
+        if self.incompressible:
+            self._check_incompressible()
+
+    def _check_incompressible(self) -> None:
+        """The parts of the method the projection works with."""
+        problems = []
+        if self.multiphase:
+            problems.append("several phases: allowed with method = 'weakly_compressible' only")
+        if self.wall != "adami":
+            problems.append(
+                f"wall = {self.wall!r}: method = 'incompressible' takes wall = 'adami' (the wall "
+                "pressure is extrapolated inside the solve)"
+            )
+        if not self.ppe_tol > 0.0:
+            problems.append(f"ppe_tol = {self.ppe_tol!r}; allowed: > 0")
+        if not self.ppe_max_iter >= 1:
+            problems.append(f"ppe_max_iter = {self.ppe_max_iter!r}; allowed: >= 1")
+        if problems:
+            raise ValueError("; ".join(problems))
+
+    @property
+    def incompressible(self) -> bool:
+        """Whether the pressure comes from a projection (:mod:`smoothflow.incompressible`)."""
+        return self.method == "incompressible"
 
     def _check_phases(self) -> None:
         """Phases go with the parts of the method that know them."""
@@ -308,7 +352,9 @@ class Scheme:
             rho0, c0 = self.phase_table[:, 0], self.phase_table[:, 1]
         else:
             rho0, c0 = np.array([self.rho0]), np.array([self.c0])
-        fourtakas, on = self.diffusion == "fourtakas", self.diffusion != "none"
+        # (the incompressible scheme's density records the compression its solve corrects)
+        fourtakas = self.diffusion == "fourtakas"
+        on = self.diffusion != "none" and not self.incompressible
         return np.column_stack([fourtakas * rho0 / c0**2, on * self.delta * self.h * c0])
 
     @cached_property
@@ -480,12 +526,15 @@ class Scheme:
         return nbrs.nbr_start, nbrs.nbr_j, self.h, nbrs.h, W.id, W.sigma
 
     def pressure_and_walls(self, pa: Particles, nbrs, period, work, v=None, momentum=False) -> None:
-        """EOS (seed eq. 14), then the wall model's pressure and ghost
-        velocity, from the velocities ``v`` (default ``pa.v``). For the
-        ``momentum`` equation with ``tension = bulk``, free-surface particles
-        get no tension (:func:`~smoothflow._core.physics.surface_pressure`)."""
+        """EOS (seed eq. 14; the incompressible scheme keeps the pressure of
+        its last solve), then the wall model's pressure and ghost velocity,
+        from the velocities ``v`` (default ``pa.v``). For the ``momentum``
+        equation with ``tension = bulk``, free-surface particles get no
+        tension (:func:`~smoothflow._core.physics.surface_pressure`)."""
         eos = EOS[self.eos]
-        if self.multiphase:
+        if self.incompressible:
+            pass
+        elif self.multiphase:
             core.pressure_phases(pa.rho, pa.phase, self.phase_table, eos, pa.p)
         else:
             core.pressure(pa.rho, eos, self.rho0, self.c0, self.gamma, pa.p)

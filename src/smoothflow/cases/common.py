@@ -96,6 +96,9 @@ def scheme_for(
         phases=phases,
         p_background=params.p_background,
         one_way_ratio=params.one_way_ratio,
+        method=params.scheme,
+        ppe_tol=params.ppe_tol,
+        ppe_max_iter=params.ppe_max_iter,
     )
 
 
