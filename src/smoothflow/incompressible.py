@@ -125,7 +125,9 @@ class Projection:
         }
 
     def step(self, model, dt: float) -> None:
-        """Advance ``model`` by ``dt`` (module docstring)."""
+        """Advance ``model`` by ``dt`` (module docstring; ``dt = 0``: nothing)."""
+        if not dt > 0.0:
+            return
         pa, sc, work, clock = model.particles, model.scheme, model.work, model.clock
         fluid = pa.fluid
         v_n = pa.v.copy()
