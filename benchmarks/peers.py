@@ -3,7 +3,7 @@
 Geometry of PySPH's ``dam_break_2d`` example: a 1 x 2 water column in a
 4 x 4 tank, c0 = 10 sqrt(2 g 2). PySPH runs its stock WCSPH scheme
 (Wendland quintic, h = 1.3 dx, PEC integrator, alpha = 0.1); smoothflow
-its defaults. Both run to the same physical time with the same dx and no
+its defaults (``--scheme``: weakly compressible, incompressible or both). Both run to the same physical time with the same dx and no
 output. The stock PySPH example takes h and the particle mass from its
 default dx whatever ``--dx`` says; the driver below sets both from dx. Its
 fluid block has (1/dx + 1)(2/dx + 1) particles (lattice nodes on both
@@ -28,7 +28,8 @@ per second (total particles), the machine load, and the ratios.
 Usage::
 
     python benchmarks/peers.py [--dx 0.01[,0.005,...]] [--tf 0.1] [--threads 1,2]
-                               [--dim 2|3] [--pysph-python /path/to/python] [--pysph-openmp]
+                               [--dim 2|3] [--scheme weakly_compressible,incompressible]
+                               [--no-pysph] [--pysph-python /path/to/python] [--pysph-openmp]
                                [--splishsplash-python /path/to/python]
                                [--splishsplash-preload /path/to/libGLdispatch.so.0]
                                [--json rows.json] [--plot rows.png]
@@ -57,6 +58,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 from smoothflow.timestep import CFL
 
@@ -316,7 +319,13 @@ def find_gldispatch() -> str:
     return ""
 
 
-def run_smoothflow(dx: float, tf: float, threads: int, dim: int = 2) -> dict:
+def run_smoothflow(
+    dx: float, tf: float, threads: int, dim: int = 2, scheme: str = "weakly_compressible"
+) -> dict:
+    """smoothflow's ``dam_break`` (``dam_break_3d``) case with its defaults
+    and ``scheme``; besides the timing, the pressure solve's iterations per
+    step (incompressible) and the density error |rho / rho0 - 1| over the
+    fluid: its mean and largest at the end, and the largest of the run."""
     import numba
 
     from smoothflow.cases import CASES
@@ -332,6 +341,7 @@ def run_smoothflow(dx: float, tf: float, threads: int, dim: int = 2) -> dict:
         resolution=round(1.0 / dx),
         end_time=tf,
         output_interval=0.0,
+        scheme=scheme,
     )
     if dim == 3:
         overrides["depth"] = DEPTH_3D
@@ -342,8 +352,10 @@ def run_smoothflow(dx: float, tf: float, threads: int, dim: int = 2) -> dict:
     wall = time.perf_counter() - start
     n = sim.particles.n
     steps = sim.stats.steps - 1
+    pa = sim.particles
+    error = np.abs(pa.rho[pa.fluid] / sim.scheme.rho0 - 1.0)
     return dict(
-        code="smoothflow",
+        code="smoothflow" + (" ISPH" if scheme == "incompressible" else ""),
         threads=threads,
         fluid=int(sim.particles.fluid.sum()),
         particles=n,
@@ -351,6 +363,12 @@ def run_smoothflow(dx: float, tf: float, threads: int, dim: int = 2) -> dict:
         t_end=float(sim.t),
         wall_s=wall,
         psps=n * steps / wall,
+        pressure_iters=sim.stats.ppe_iterations / sim.stats.steps
+        if sim.stats.ppe_iterations
+        else None,
+        density_error_mean=float(error.mean()),
+        density_error_max=float(error.max()),
+        density_error_run_max=float(sim.stats.max_density_error),
     )
 
 
@@ -456,12 +474,21 @@ def print_table(rows: list, skipped: list) -> None:
     print(
         f"{'code':<20}{'threads':>8}{'fluid':>9}{'particles':>10}{'steps':>7}{'t end':>8}"
         f"{'run s':>9}{'M p-steps/s':>12}{'p-steps/s ratio':>16}{'time ratio':>11}"
+        f"{'it/step':>8}{'rho err mean/max/run max':>26}"
     )
     for r in rows:
+        it = r.get("pressure_iters")
+        err = (
+            f"{r['density_error_mean']:.1e}/{r['density_error_max']:.1e}"
+            f"/{r['density_error_run_max']:.1e}"
+            if "density_error_mean" in r
+            else "-"
+        )
         print(
             f"{r['code']:<20}{r['threads']:>8}{r['fluid']:>9}{r['particles']:>10}{r['steps']:>7}"
             f"{r['t_end']:>8.4f}{r['wall_s']:>9.2f}{r['psps'] / 1e6:>12.2f}"
             f"{r['psps'] / ref['psps']:>16.2f}{ref['wall_s'] / r['wall_s']:>11.2f}"
+            f"{'-' if it is None else f'{it:.1f}':>8}{err:>26}"
         )
     for code, why in skipped:
         print(f"{code:<20}  skipped: {why}")
@@ -531,6 +558,12 @@ def main(argv=None) -> int:
         default=gl,
         help=f"library put in LD_PRELOAD for SPlisHSPlasH (default: {gl or 'none found'})",
     )
+    ap.add_argument(
+        "--scheme",
+        default="weakly_compressible",
+        help="smoothflow's schemes, comma-separated (weakly_compressible, incompressible)",
+    )
+    ap.add_argument("--no-pysph", action="store_true", help="leave PySPH out")
     ap.add_argument("--json", help="write every row (with dx, dim, tf and load) to this file")
     ap.add_argument("--plot", help="write a log-log plot of run time against fluid particles (PNG)")
     a = ap.parse_args(argv)
@@ -546,7 +579,9 @@ def main(argv=None) -> int:
             f"load (1 min) {os.getloadavg()[0]:.2f}, {os.cpu_count()} cores"
         )
         runs, skipped = [], []
-        if a.dim == 2:
+        if a.no_pysph:
+            skipped.append(("PySPH", "--no-pysph"))
+        elif a.dim == 2:
             runs.append(lambda: run_pysph(a.pysph_python, dx, a.tf, 1, False))
             if a.pysph_openmp:
                 runs += [lambda t=t: run_pysph(a.pysph_python, dx, a.tf, t, True) for t in threads]
@@ -560,7 +595,11 @@ def main(argv=None) -> int:
                 for m in SPLISH_METHODS
                 for t in threads
             ]
-        runs += [lambda t=t: run_smoothflow(dx, a.tf, t, a.dim) for t in threads]
+        runs += [
+            lambda t=t, sc=sc: run_smoothflow(dx, a.tf, t, a.dim, sc)
+            for sc in a.scheme.split(",")
+            for t in threads
+        ]
         rows = []
         for run in runs:
             load = os.getloadavg()[0]

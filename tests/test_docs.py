@@ -77,5 +77,7 @@ def test_api_documents_the_numba_core(html):
         "smoothflow._core.kernels.kernel",
         "smoothflow.simulation.Simulation",
         "smoothflow.params.NumericsParams",
+        "smoothflow.incompressible.Projection",
+        "smoothflow._core.projection.ppe_product",
     ):
         assert f'id="{name}"' in text, name

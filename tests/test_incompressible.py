@@ -88,10 +88,8 @@ def test_projection_passes_match_reference(dim, periodic):
     assert np.allclose(w_sum[fluid], w_sum_ref[fluid], rtol=RTOL, atol=0)
 
     div = np.empty(n)
-    shift = np.array([0.3, -0.2, 0.1])
-    divergence(v, m, rho, kind, nb.nbr_start, nb.nbr_j, dW, shift, div)
-    u = pa.v + np.where(fluid, 0.0, 1.0)[:, None] * shift[:dim]
-    div_ref = np.einsum("j,ija,ija->i", V, u[None, :, :] - pa.v[:, None, :], dW_ref)
+    divergence(v, m, rho, kind, nb.nbr_start, nb.nbr_j, dW, div)
+    div_ref = np.einsum("j,ija,ija->i", V, pa.v[None, :, :] - pa.v[:, None, :], dW_ref)
     assert np.allclose(div[fluid], div_ref[fluid], rtol=RTOL, atol=RTOL * np.abs(div_ref).max())
 
     acc = np.zeros((n + halo.n_images, dim))

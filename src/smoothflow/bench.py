@@ -39,6 +39,8 @@ STAGES = (
     "eos_walls",
     "velocity_gradient",
     "momentum",
+    "pressure_solve",
+    "continuity",
     "boundaries",
     "shifting",
     "diagnose",
@@ -58,9 +60,11 @@ def measure(
     threads: int | None,
     t_spawn: float,
     balance: str = "counted",
+    overrides: dict | None = None,
 ) -> dict:
-    """Build the workload, time ``steps`` steps after :data:`WARMUP`; the
-    dict described in the module docstring."""
+    """Build the workload (its case's parameters changed by ``overrides``:
+    ``bench --set``), time ``steps`` steps after :data:`WARMUP`; the dict
+    described in the module docstring."""
     import numba
 
     from .cases import CASES
@@ -70,10 +74,11 @@ def measure(
     if threads:
         numba.set_num_threads(threads)
     module, cls = CASES[case]
-    tiny = module.build(make(cls, dict(resolution=6, output_interval=0.0, end_time=1e9)))
+    keys = dict(output_interval=0.0, end_time=1e9, **(overrides or {}))
+    tiny = module.build(make(cls, dict(keys, resolution=6)))
     tiny.step()  # loads the compiled code, so the memory baseline holds it
     base_rss = _rss_bytes()
-    sim = module.build(make(cls, dict(resolution=resolution, output_interval=0.0, end_time=1e9)))
+    sim = module.build(make(cls, dict(keys, resolution=resolution)))
     pa = sim.particles
     n, fluid = pa.n, int(pa.fluid.sum())
     comm = world() if launched() > 1 else None
@@ -85,7 +90,7 @@ def measure(
         sim.step()
     steps = steps or max(10, int(WORK / n))
     sim.clock.reset()
-    builds0, pairs = sim.model.neighbours.builds, 0
+    builds0, pairs, sweeps0 = sim.model.neighbours.builds, 0, sim.stats.ppe_iterations
     start = time.perf_counter()
     images = 0
     for _ in range(steps):
@@ -129,6 +134,9 @@ def measure(
         ms_per_step=round(per_step, 4),
         stages_ms=stages,
         builds_per_step=(sim.model.neighbours.builds - builds0) / steps,
+        # the incompressible scheme's BiCGSTAB iterations (0 otherwise)
+        pressure_iterations_per_step=(sim.stats.ppe_iterations - sweeps0) / steps,
+        scheme=sim.scheme.method,
         simulated_s=sim.t,
         peak_rss_mb=round(peak / 2**20, 1),
         bytes_per_particle=round((peak - base_rss) / n),
@@ -146,7 +154,14 @@ def _mpi_max():
 
 
 def _spawn(
-    case: str, resolution: int, steps, threads, env=None, processes=1, balance="counted"
+    case: str,
+    resolution: int,
+    steps,
+    threads,
+    env=None,
+    processes=1,
+    balance="counted",
+    overrides: dict | None = None,
 ) -> dict:
     """:func:`measure` in a fresh interpreter (``processes`` > 1: under
     mpiexec, each with ``threads`` or one thread); its JSON line back."""
@@ -170,6 +185,7 @@ def _spawn(
         str(threads or 0),
         repr(time.time()),
         balance,
+        json.dumps(overrides or {}),
     ]
     done = subprocess.run(args, capture_output=True, text=True, env=env)
     if done.returncode != 0:
@@ -201,9 +217,11 @@ def run(
     echo=print,
     processes=1,
     balance="counted",
+    overrides: dict | None = None,
 ) -> list[dict]:
     """Every requested workload (and, with ``start_up``, the start-up
-    times: a compilation from an empty cache, some 40 s); prints a table."""
+    times: a compilation from an empty cache, some 40 s), their cases'
+    parameters changed by ``overrides`` (``--set``); prints a table."""
     rows, starts = [], {}
     if start_up:
         starts = start_times(threads)
@@ -211,6 +229,8 @@ def run(
             f"start-up: cold {starts['cold_start_s']:.1f} s (empty compilation cache), "
             f"warm {starts['warm_start_s']:.1f} s, process start to end of first step"
         )
+    if overrides:
+        echo("parameters: " + ", ".join(f"{k} = {v}" for k, v in overrides.items()))
     echo(
         f"machine load (1, 5, 15 min): {' '.join(f'{x:.2f}' for x in os.getloadavg())}, cores {os.cpu_count()}"
     )
@@ -222,7 +242,9 @@ def run(
     for dim in dims:
         for size in sizes:
             case, res, _ = WORKLOADS[(dim, size)]
-            r = _spawn(case, res, steps, threads, processes=processes, balance=balance)
+            r = _spawn(
+                case, res, steps, threads, processes=processes, balance=balance, overrides=overrides
+            )
             r.update(starts, workload=f"{dim}D {size}", load_avg=os.getloadavg()[0])
             rows.append(r)
             echo(
@@ -231,6 +253,8 @@ def run(
                 f"{r['builds_per_step']:>12.2f}{r['peak_rss_mb']:>9.0f}{r['bytes_per_particle']:>11}"
                 f"{r['threads']:>4} {r['threading_layer']}"
             )
+            if r["pressure_iterations_per_step"]:
+                echo(f"    pressure solve: {r['pressure_iterations_per_step']:.1f} iterations/step")
             echo(
                 "    ms/step by stage: "
                 + ", ".join(f"{k} {v:.2f}" for k, v in r["stages_ms"].items())
@@ -256,8 +280,16 @@ def run(
     return rows
 
 
-if __name__ == "__main__":  # the worker: case resolution steps threads t_spawn balance
-    case, res, steps, threads, t_spawn, balance = sys.argv[1:7]
-    out = measure(case, int(res), int(steps) or None, int(threads) or None, float(t_spawn), balance)
+if __name__ == "__main__":  # the worker: case resolution steps threads t_spawn balance overrides
+    case, res, steps, threads, t_spawn, balance, overrides = sys.argv[1:8]
+    out = measure(
+        case,
+        int(res),
+        int(steps) or None,
+        int(threads) or None,
+        float(t_spawn),
+        balance,
+        json.loads(overrides),
+    )
     if out:  # over several processes only the first reports
         print(json.dumps(out))

@@ -351,6 +351,17 @@ def cmd_bench(args) -> int:
         return _bad_config([f"--steps {args.steps}: must be at least 1"])
     if args.processes < 1:
         return _bad_config([f"--processes {args.processes}: must be at least 1"])
+    overrides, problems = _parse_sets(args.set or [])
+    if problems:
+        return _bad_config(problems)
+    from .bench import WORKLOADS
+    from .cases import CASES
+
+    for case in sorted({c for c, _, _ in WORKLOADS.values()}):  # every problem before any run
+        try:
+            make(CASES[case][1], overrides)
+        except ConfigError as exc:
+            return _bad_config(exc.problems)
     run(
         sizes=args.size or ("S", "M"),
         dims=args.dim or (2, 3),
@@ -360,6 +371,7 @@ def cmd_bench(args) -> int:
         start_up=not args.no_start_up,
         processes=args.processes,
         balance=args.balance,
+        overrides=overrides,
     )
     return 0
 
@@ -490,6 +502,12 @@ def main(argv=None) -> int:
         "--steps", type=int, help="timed steps per workload (default: 2e7 particle-steps)"
     )
     bench.add_argument("--json", metavar="FILE", help="also write the results as a JSON list")
+    bench.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="change a parameter of every workload (e.g. scheme=incompressible)",
+    )
     bench.add_argument(
         "--processes",
         type=int,

@@ -3,38 +3,41 @@ step follows the flow, not the sound.
 
 The seed's Definition 1 is incompressibility, ``D rho / D t = 0``. With
 ``Scheme(method="incompressible")`` the pressure is no longer ``f(rho)``
-(seed eq. 14) but the field that keeps the velocity divergence-free and the
-density at ``rho0``: a projection in the manner of Cummins & Rudman (1999),
-with the wall pressure of Adami et al. (2012) extrapolated inside every
-iteration and ``p = 0`` at the free surface, as in the SISPH scheme of
-Muta, Ramachandran & Negi (2020). One step of ``dt`` (:meth:`Projection.step`)::
+(seed eq. 14) but the field that keeps every fluid particle's density at
+``rho0``. One step of ``dt`` (:meth:`Projection.step`)::
 
     at x_n, v_n:  <grad u>, sigma, the walls' ghost velocities   (the scheme's gradient pass)
     a*   = <div sigma / rho> + viscous and artificial terms + b  (the momentum pass with p = 0)
     v*   = v_n + dt a*                                           (then the implicit viscous solve, if any)
-    solve   <div (grad p / rho)>_i = <div v*>_i / dt + beta (rho0 - rho_i) / (rho_i dt^2)
-    v_n+1 = v* - dt <grad p / rho>                               (symmetric form, seed eq. 16)
-    rho_n+1 = rho_n - dt rho_n <div v_n+1>                        (continuity, seed eq. 12)
+    solve  rho_i - dt rho_i <div (v* + dt a_p)>_i = rho0 (+ s: the compression to take back)
+    v_n+1 = v* + dt a_p,  a_p = -sum_j m_j (p_i / rho_i^2 + p_j / rho_j^2) grad_i W_ij  (seed eq. 16)
+    rho_n+1 = rho_n - dt rho_n <div v_n+1>                       (continuity, seed eq. 12)
     x_n+1 = x_n + dt v_n+1,  then the wall collisions
 
-The density is still the continuity equation's (seed eq. 12): it records
-the compression the approximate projection leaves, and the source's second
-term (the density invariance of Shao & Lo 2003, relaxed by
-:data:`DENSITY_RELAXATION`) takes it back, so that the density error stays
-bounded instead of drifting. The Laplacian is the compact one of Cummins &
-Rudman (one kernel derivative per pair: :func:`~smoothflow._core.projection.ppe_system`),
-solved by relaxed Jacobi sweeps (:func:`~smoothflow._core.projection.ppe_jacobi`)
-warm-started from the last step's pressure, until the mean residual, as the
-density error it leaves per step, is below ``ppe_tol``. The time step is
-``C h / max(|u|max, |u_wall|max, sqrt(|g| h))`` and the force limit
-``C sqrt(h / |a|max)``, with the viscous and thermal limits of the terms.
+The density condition's operator is the continuity equation's own (an exact
+projection, as in IISPH, Ihmsen et al. 2014, and DFSPH, Bender & Koschier
+2015): the step's density error is the solve's residual. Its unknowns are the
+pressures of every row: fluid rows carry the condition, wall rows the
+pressure of Adami et al. (2012) extrapolated from their fluid neighbours (the
+wall pressure is part of every iteration), and where the free surface would
+pull, ``p = 0``: every row is solved for, then the surface rows whose
+pressure came out negative are set free and the rest solved again. BiCGSTAB
+(van der Vorst 1992) solves the non-symmetric system matrix-free
+(:mod:`smoothflow._core.projection`), warm-started from the last pressure,
+until the mean density error it leaves is at most ``ppe_tol``. Besides the
+step's divergence the condition takes back the particles' compression (the
+kernel sum above 1) over one flow time ``h / u``. The time step is ``C h /
+max(|u|max, |u_wall|max, sqrt(|g| h))`` and the force limit ``C sqrt(h /
+|a|max)``, with the viscous and thermal limits of the terms. The theory page
+("The incompressible scheme") gives what was measured and what was tried.
 
 References
 ----------
-S. J. Cummins, M. Rudman, J. Comput. Phys. 152 (1999) 584.
-S. Shao, E. Y. M. Lo, Adv. Water Resour. 26 (2003) 787.
+M. Ihmsen, J. Cornelis, B. Solenthaler, C. Horvath, M. Teschner, IEEE Trans.
+Vis. Comput. Graph. 20 (2014) 426.
+J. Bender, D. Koschier, Proc. ACM SIGGRAPH/Eurographics SCA (2015) 147.
 S. Adami, X. Y. Hu, N. A. Adams, J. Comput. Phys. 231 (2012) 7057.
-A. Muta, P. Ramachandran, P. Negi, J. Comput. Phys. 401 (2020) 109006.
+H. A. van der Vorst, SIAM J. Sci. Stat. Comput. 13 (1992) 631.
 """
 
 from __future__ import annotations
@@ -55,7 +58,6 @@ DENSITY_RELAXATION = 1.0
 #: solves per step at most: the first over every fluid row, each further one
 #: with the surface rows whose pressure came out negative set free
 SURFACE_PASSES = 3
-CAVITATION = False
 #: the largest density error a solve leaves in one row, in tolerances (the mean
 #: alone let a few rows at a wall gather 10 % over a dam break's first 0.6 s)
 PEAK = 100.0
@@ -67,8 +69,6 @@ STAGNATION = 1e4
 #: move nothing (a splash particle at t = 0.75 s of the default dam break had
 #: 6e-31 against 0.65, and made the system singular)
 DIAG_FLOOR = 1e-3
-#: no shift of the walls' velocity in the divergence
-NO_SHIFT = np.zeros(3)
 
 
 class Projection:
@@ -182,7 +182,7 @@ class Projection:
             (rho,) = halo.extended(pa, "rho")
             rho_n = rho[:n]
             div = np.empty(n)
-            divergence(v_star, m, rho, kind, nb.nbr_start, nb.nbr_j, system.dW, NO_SHIFT, div)
+            divergence(v_star, m, rho, kind, nb.nbr_start, nb.nbr_j, system.dW, div)
             # the density change of the step without pressure, and the compression to take back
             error = np.maximum(work.w_sum - 1.0, 0.0)
             # the error is taken back over DENSITY_RELAXATION flow times h / u (a share of it
@@ -199,7 +199,7 @@ class Projection:
             work.dv_dt[:] = np.where(fluid[:, None], (pa.v - v_n) / dt, 0.0)
         with clock("continuity"):
             (v_new,) = halo.extended(pa, "v")
-            divergence(v_new, m, rho, kind, nb.nbr_start, nb.nbr_j, system.dW, NO_SHIFT, div)
+            divergence(v_new, m, rho, kind, nb.nbr_start, nb.nbr_j, system.dW, div)
             work.drho_dt[:] = np.where(fluid, -rho_n * div, 0.0)
             everyone = np.ones(n, np.bool_)
             for f, rate in sc.evolved.items():
@@ -243,7 +243,7 @@ class Projection:
             b = np.where(fluid, b, system.c)
             x[:n][free] = 0.0
             self._bicgstab(model, system, free, b, x, dt)
-            release = (fluid if CAVITATION else surface) & ~free & (x[:n] < 0.0)
+            release = surface & ~free & (x[:n] < 0.0)
             if not model._over_all(bool(release.any()), "MAX"):
                 break
             free |= release

@@ -119,13 +119,11 @@ def ppe_system(
 
 
 @nb.njit(cache=True, parallel=True, fastmath=FAST)
-def divergence(v, m, rho, kind, nbr_start, nbr_j, dW, dv_wall, div):
+def divergence(v, m, rho, kind, nbr_start, nbr_j, dW, div):
     """``<div u>_i = sum_j (m_j / rho_j) (u_j - u_i) . grad_i W_ij`` of the
     fluid rows (seed eq. 13's trace; the continuity rate is ``-rho_i`` times
     it, seed eq. 12), with the kept gradients ``dW``; wall neighbours enter
-    with their own velocity plus ``dv_wall`` (the projection's source: the
-    ``dt g`` that the hydrostatic part of the walls' pressure takes back).
-    Wall rows get 0."""
+    with their own velocity. Wall rows get 0."""
     n, dim = nbr_start.shape[0] - 1, v.shape[1]
     for i in nb.prange(n):
         if kind[i] != FLUID:
@@ -135,9 +133,8 @@ def divergence(v, m, rho, kind, nbr_start, nbr_j, dW, dv_wall, div):
         for k in range(nbr_start[i], nbr_start[i + 1]):
             j = nbr_j[k]
             vj = m[j] / rho[j]
-            w = 0.0 if kind[j] == FLUID else 1.0
             for d in range(dim):
-                s += vj * (v[j, d] + w * dv_wall[d] - v[i, d]) * dW[k, d]
+                s += vj * (v[j, d] - v[i, d]) * dW[k, d]
         div[i] = s
 
 
