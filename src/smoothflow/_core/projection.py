@@ -11,7 +11,7 @@ rows carry the Poisson equation, free-surface rows ``p = 0``, wall rows the
 Adami et al. (2012) extrapolation from their fluid neighbours, so that the
 wall pressure is part of every iteration.
 
-Arrays as in :mod:`.physics`; ``dW (P, dim)`` holds ``grad_i W_ij`` of
+Arrays as in :mod:`smoothflow._core.physics`; ``dW (P, dim)`` holds ``grad_i W_ij`` of
 pair ``k`` of the list (``P = nbr_j.shape[0]``), ``a (P,)`` the pair's
 coefficient, ``kind`` 0 fluid and 1 wall, ``free`` 1 for a free-surface
 fluid row.
