@@ -31,6 +31,7 @@ Usage::
                                [--dim 2|3] [--scheme weakly_compressible,incompressible]
                                [--no-pysph] [--pysph-python /path/to/python] [--pysph-openmp]
                                [--splishsplash-python /path/to/python]
+                               [--splishsplash-methods WCSPH,DFSPH]
                                [--splishsplash-preload /path/to/libGLdispatch.so.0]
                                [--json rows.json] [--plot rows.png]
 
@@ -564,6 +565,11 @@ def main(argv=None) -> int:
         help="smoothflow's schemes, comma-separated (weakly_compressible, incompressible)",
     )
     ap.add_argument("--no-pysph", action="store_true", help="leave PySPH out")
+    ap.add_argument(
+        "--splishsplash-methods",
+        default=",".join(SPLISH_METHODS),
+        help=f"SPlisHSPlasH's methods, comma-separated (default {','.join(SPLISH_METHODS)})",
+    )
     ap.add_argument("--json", help="write every row (with dx, dim, tf and load) to this file")
     ap.add_argument("--plot", help="write a log-log plot of run time against fluid particles (PNG)")
     a = ap.parse_args(argv)
@@ -592,7 +598,7 @@ def main(argv=None) -> int:
                 lambda t=t, m=m: run_splishsplash(
                     a.splishsplash_python, dx, a.tf, m, a.dim, t, a.splishsplash_preload
                 )
-                for m in SPLISH_METHODS
+                for m in a.splishsplash_methods.split(",")
                 for t in threads
             ]
         runs += [

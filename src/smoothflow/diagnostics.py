@@ -9,14 +9,32 @@ from .kernels import Kernel
 from .particles import FLUID
 
 
-def front_position(pa, nbrs, min_neighbours: int = 3, liquid=None) -> float:
+def front_position(pa, support: float, min_neighbours: int = 3, liquid=None) -> float:
     """Largest x of the liquid's particles (default: the fluid's; a mask
     with several phases) with at least ``min_neighbours`` liquid
-    neighbours, so that isolated droplets ahead of the front do not count."""
+    neighbours within ``support``, so that isolated droplets ahead of the
+    front do not count. The neighbours are counted near the front only (a
+    k-d tree over the liquid within a few supports of its largest x, the
+    band widened until a particle qualifies): a neighbour list of the whole
+    set cost 128 ms a sample in the 3D dam break of the peers' benchmark,
+    1.9 s of its 13 steps."""
+    from scipy.spatial import cKDTree
+
     fluid = pa.kind == FLUID if liquid is None else liquid
-    counts = np.diff(np.concatenate([[0], np.cumsum(fluid[nbrs.nbr_j])])[nbrs.nbr_start])
-    attached = fluid & (counts >= min_neighbours)
-    return float(pa.x[attached, 0].max()) if attached.any() else float("nan")
+    x = pa.x[fluid]
+    if x.shape[0] == 0:
+        return float("nan")
+    x_max, width = float(x[:, 0].max()), 4.0 * support
+    while True:
+        lo = x_max - width
+        near = x[x[:, 0] >= lo - support]
+        counts = cKDTree(near).query_ball_point(near, support, return_length=True) - 1
+        attached = (counts >= min_neighbours) & (near[:, 0] >= lo)
+        if attached.any():
+            return float(near[attached, 0].max())
+        if near.shape[0] == x.shape[0]:
+            return float("nan")
+        width *= 2.0
 
 
 def particle_h(pa, h: float):

@@ -20,7 +20,6 @@ import numpy as np
 from ..diagnostics import front_position
 from ..geometry import lattice
 from ..measure import Table
-from ..neighbours import CellList
 from ..output import pyplot
 from ..params import NumericsParams, default, param
 from ..reference import martin_moyce
@@ -82,11 +81,7 @@ class FrontRecorder(Table):
         self.p = p
 
     def sample(self, sim) -> None:
-        # a neighbour list of its own, for this sample only: rebuilding the run's would
-        # change when the run rebuilds it, and keeping one would double its memory
-        nbrs = CellList(sim.domain, sim.scheme.support)
-        nbrs.update(sim.particles.x)
-        x = front_position(sim.particles, nbrs)
+        x = front_position(sim.particles, sim.scheme.support)
         self.add([sim.t, x, sim.t * np.sqrt(2 * self.p.g / self.p.a), x / self.p.a])
 
     def TZ(self) -> np.ndarray:

@@ -3033,7 +3033,6 @@ def air_water_dam_break(quick: bool, out: Path) -> list[Metric]:
     from ..cases.dam_break import TIME_SHIFT, front_error
     from ..diagnostics import front_position
     from ..guard import BlowUp
-    from ..neighbours import CellList
     from ..reference import martin_moyce
 
     rows, curves, nan = [], {}, float("nan")
@@ -3046,13 +3045,14 @@ def air_water_dam_break(quick: bool, out: Path) -> list[Metric]:
 
         def sample(sim, fronts=fronts, errors=errors):
             pa = sim.particles
-            nbrs = CellList(sim.domain, sim.scheme.support)
-            nbrs.update(pa.x)
             for k in (0, 1):
                 f = pa.fluid & (pa.phase == k)
                 errors[k] = max(errors[k], np.abs(pa.rho[f] / sim.scheme.phases[k].rho0 - 1).max())
             fronts.append(
-                (sim.t * scale, front_position(pa, nbrs, liquid=pa.fluid & (pa.phase == 0)))
+                (
+                    sim.t * scale,
+                    front_position(pa, sim.scheme.support, liquid=pa.fluid & (pa.phase == 0)),
+                )
             )
 
         sim.add_callback(sample, 0.01, name="front")
