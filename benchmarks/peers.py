@@ -349,7 +349,12 @@ def run_smoothflow(
     sim = module.build(make(cls, overrides))
     sim.step()  # compilation (or cache load) and first neighbour build, outside the timing
     start = time.perf_counter()
-    sim.run()
+    try:
+        sim.run()
+    except Exception as exc:
+        raise RuntimeError(
+            f"smoothflow {scheme} on {threads} thread(s) stopped at t = {sim.t:.4g} s: {exc}"
+        ) from exc
     wall = time.perf_counter() - start
     n = sim.particles.n
     steps = sim.stats.steps - 1
@@ -609,7 +614,12 @@ def main(argv=None) -> int:
         rows = []
         for run in runs:
             load = os.getloadavg()[0]
-            r = run()
+            try:
+                r = run()
+            except Exception as exc:  # a run that stopped (a blow-up): said, the others kept
+                skipped.append(("a run", str(exc).splitlines()[0]))
+                print(f"stopped: {exc}", file=sys.stderr)
+                continue
             r.update(dx=dx, dim=a.dim, tf=a.tf, load=load)
             rows.append(r)
         print_table(rows, skipped)

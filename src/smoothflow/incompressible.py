@@ -58,9 +58,11 @@ DENSITY_RELAXATION = 1.0
 #: solves per step at most: the first over every fluid row, each further one
 #: with the surface rows whose pressure came out negative set free
 SURFACE_PASSES = 3
-#: the largest density error a solve leaves in one row, in tolerances (the mean
-#: alone let a few rows at a wall gather 10 % over a dam break's first 0.6 s)
-PEAK = 100.0
+#: the largest density error a solve leaves in one row, in tolerances (with the
+#: mean alone a few rows at a wall gathered 10 % over a dam break's first 0.6 s;
+#: with 100 tolerances the 3D peers' dam break stopped on 10 % at t = 0.89 s,
+#: with 10 it ran to 1 s with 2.5 % at most, at 10 iterations a step against 5)
+PEAK = 10.0
 #: BiCGSTAB starts again from its best iterate when the residual has grown to
 #: this many times the best one
 STAGNATION = 1e4
