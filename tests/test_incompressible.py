@@ -195,11 +195,11 @@ def test_step_leaves_the_density_at_rho0():
 
 def test_hydrostatic_tank():
     """A tank at rest, H/dx = 20, to t = 2 s at the default C = 0.3 (dt =
-    0.3 sqrt(h / g) at rest, 21 ms: 94 steps, where the weakly compressible
-    scheme takes 2,000): the pressure on the centre line within 1 % of rho
-    g (H - y) below the top three points (measured 0.5 % at 4 s), the
-    bottom within 1 %, the largest speed below 0.05 sqrt(g H) (the weakly
-    compressible test's bounds, with 2 % there), every particle inside."""
+    0.3 sqrt(h / g) at rest, 21 ms: 101 steps, where the weakly compressible
+    scheme takes 5,907): the pressure on the centre line within 2 % of rho
+    g (H - y) below the top three points and at the bottom (the weakly
+    compressible test's bounds; measured 1.4 %), the largest speed below
+    0.05 sqrt(g H) (measured 0.01), every particle inside."""
     sim = _build("hydrostatic", resolution=20, end_time=2.0)
     p = make(CASES["hydrostatic"][1], dict(resolution=20))
     sim.run(progress=False)
@@ -215,12 +215,11 @@ def test_hydrostatic_tank():
 
 
 def test_dam_break_front_against_martin_moyce():
-    """The default dam break at a/dx = 25 to T = 2.5 (261 steps, against
-    the weakly compressible scheme's 3,800): with the stated time shift the
-    front is within 10 % of both digitisations for T in [0.5, 2.5]
-    (measured 5.6 and 6.1 %; the weakly compressible scheme 3.5 and 4.1 %),
-    raw within 20 % (measured 17 and 18 %); density error below 5 %
-    (measured 2.6 %)."""
+    """The default dam break at a/dx = 25 to T = 2.5 (260 steps): with the
+    stated time shift the front is within 10 % of both digitisations for T
+    in [0.5, 2.5] (measured 4.6 and 5.1 %; the weakly compressible scheme
+    3.5 and 4.1 %), raw within 20 % (measured 16 and 17 %); density error
+    below 5 % (measured 3.9 %)."""
     sim = _build("dam_break", resolution=25, end_time=(2.5 + TIME_SHIFT) / np.sqrt(2 * 9.81) + 0.02)
     sim.run(progress=False)
     TZ = sim.recorder.TZ()
