@@ -316,11 +316,10 @@ class Projection:
             return max(mean, peak)
 
         y, z = np.zeros_like(x), np.zeros_like(x)
-        it, restarts = 0, 0
+        it = 0
         best = (np.inf, x[:n].copy())
-        while (
-            True
-        ):  # BiCGSTAB, started again from its best iterate when it stagnates or breaks down
+        # BiCGSTAB, started again from its best iterate when it stagnates or breaks down
+        while True:
             x[:n] = best[1]
             r = b - product(x)
             res = residual(r)
@@ -358,7 +357,6 @@ class Projection:
                     best = (res, x[:n].copy())
                 if not np.isfinite(res) or res > STAGNATION * best[0] or omega == 0.0:
                     break
-            restarts += 1
             if res <= self.tol:
                 best = (res, x[:n].copy())
                 break
