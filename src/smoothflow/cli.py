@@ -257,7 +257,7 @@ def cmd_run(args) -> int:
         f"max |rho/rho0 - 1| = {stats.max_density_error:.2%}, wall collisions = {collisions}"
     )
     limits = ", ".join(f"{k} {v / stats.steps:.0%}" for k, v in sorted(stats.limit_counts.items()))
-    if stats.ppe_iterations:  # the incompressible scheme: its solves instead of rates
+    if sim.scheme.incompressible:  # its solves instead of rates
         work = f"{stats.ppe_iterations / max(stats.steps, 1):.1f} pressure-solve iterations a step"
     else:
         work = f"{stats.rhs_evaluations} right-hand-side evaluations"
