@@ -111,14 +111,18 @@ def test_kernels_run_without_jit(tmp_path):
     assert "3 steps" in r.stdout
 
 
-def test_hydrostatic_tank_pressure():
+@pytest.mark.parametrize("scheme", ["weakly_compressible", "incompressible"])
+def test_hydrostatic_tank_pressure(scheme):
     """H/dx = 20, after 2 s: pressure at the bottom (kernel-interpolated from
     fluid and wall particles) within 2 % of rho0 g H (the issue's target;
     weak compressibility and the wall extrapolation each contribute a few
     0.1 %; measured 0.8 %), the whole profile within 2 % of rho0 g H, the
     fluid nearly at rest and no particle outside the tank. (The case's
-    default H/dx = 40 took 43 s of the test run, against 6 s here.)"""
-    sim = _build("hydrostatic", resolution=20, end_time=2.0)
+    default H/dx = 40 took 43 s of the test run, against 6 s here.) The
+    incompressible scheme at the default C = 0.3 (dt = 0.3 sqrt(h / g) at
+    rest, 21 ms) takes 101 steps where the weakly compressible one takes
+    5,907 (profile measured within 1.4 %, largest speed 0.01 sqrt(g H))."""
+    sim = _build("hydrostatic", resolution=20, end_time=2.0, scheme=scheme)
     p = make(CASES["hydrostatic"][1], dict(resolution=20))
     sim.run()
     y, pr = profile(sim, p)
@@ -129,17 +133,23 @@ def test_hydrostatic_tank_pressure():
     fluid = sim.particles.fluid
     assert np.linalg.norm(sim.particles.v[fluid], axis=1).max() < 0.05 * np.sqrt(p.g * p.H)
     assert not sim.model.walls.outside(sim.particles.x[fluid]).any()
+    if scheme == "incompressible":
+        assert sim.stats.steps < 200
 
 
-def test_dam_break_front_against_martin_moyce():
+@pytest.mark.parametrize("scheme", ["weakly_compressible", "incompressible"])
+def test_dam_break_front_against_martin_moyce(scheme):
     """The default case's set-up at a/dx = 25 (its default, 50, is what
     ``smoothflow run`` runs: 54 s of the test run, against 10 s here). With
     the stated time shift (TIME_SHIFT = 0.175 in T, the correction Lethe
     applies to the same data) the front is within 10 % of both
     digitisations for T in [0.5, 2.5] (measured 3.5 and 4.1 %), the issue's
     target. Raw (unshifted) it runs ahead of the experiment, whose gate took
-    time to open; we only guard that it stays within 20 % (measured 15 %)."""
-    sim = _build("dam_break", resolution=25, end_time=(2.5 + TIME_SHIFT) / np.sqrt(2 * 9.81) + 0.02)
+    time to open; we only guard that it stays within 20 % (measured 15 %).
+    The incompressible scheme (260 steps): shifted 4.6 and 5.1 %, raw 16 and
+    17 %, its density error below 5 % (measured 3.9 %)."""
+    end = (2.5 + TIME_SHIFT) / np.sqrt(2 * 9.81) + 0.02
+    sim = _build("dam_break", resolution=25, end_time=end, scheme=scheme)
     sim.run()
     TZ = sim.recorder.TZ()
     for which in ("pysph", "lethe"):
@@ -147,7 +157,10 @@ def test_dam_break_front_against_martin_moyce():
         assert front_error(TZ, which).max() < 0.20, which
     fluid = sim.particles.fluid
     assert not sim.model.walls.outside(sim.particles.x[fluid]).any()
-    assert sim.stats.max_density_error < 0.1
+    if scheme == "incompressible":
+        assert sim.stats.max_density_error < 0.05 and sim.stats.ppe_iterations > 0
+    else:
+        assert sim.stats.max_density_error < 0.1
 
 
 def test_interrupt_finishes_the_step_and_keeps_the_state(tmp_path):

@@ -1,7 +1,8 @@
 """The incompressible scheme (:mod:`smoothflow.incompressible`): its passes
-against the NumPy oracle, the projection's density condition, the physics
-checks of the weakly compressible scheme at the flow's time step, and its
-refusals and diagnoses."""
+against the NumPy oracle, the projection's density condition, restarts, 3D
+and periodic runs, its refusals and diagnoses. (Its hydrostatic tank and
+dam-break front are the weakly compressible scheme's tests in test_cases.py,
+run with both schemes.)"""
 
 import numpy as np
 import pytest
@@ -16,8 +17,6 @@ from smoothflow._core.projection import (
     pressure_acceleration,
 )
 from smoothflow.cases import CASES
-from smoothflow.cases.dam_break import TIME_SHIFT, front_error
-from smoothflow.cases.hydrostatic import profile
 from smoothflow.domain import Domain
 from smoothflow.guard import BlowUp
 from smoothflow.incompressible import PEAK
@@ -191,45 +190,6 @@ def test_step_leaves_the_density_at_rho0():
     # the velocity field is projected: its divergent part is gone, the mean flow kept
     assert np.abs(pa.v[:, 0]).max() < 0.01 * 0.1
     assert abs(pa.v.mean(0)).max() < 1e-12
-
-
-def test_hydrostatic_tank():
-    """A tank at rest, H/dx = 20, to t = 2 s at the default C = 0.3 (dt =
-    0.3 sqrt(h / g) at rest, 21 ms: 101 steps, where the weakly compressible
-    scheme takes 5,907): the pressure on the centre line within 2 % of rho
-    g (H - y) below the top three points and at the bottom (the weakly
-    compressible test's bounds; measured 1.4 %), the largest speed below
-    0.05 sqrt(g H) (measured 0.01), every particle inside."""
-    sim = _build("hydrostatic", resolution=20, end_time=2.0)
-    p = make(CASES["hydrostatic"][1], dict(resolution=20))
-    sim.run(progress=False)
-    y, pr = profile(sim, p)
-    exact = p.rho0 * p.g * (p.H - y)
-    scale = p.rho0 * p.g * p.H
-    assert abs(pr[0] - scale) / scale < 0.02
-    assert np.nanmax(np.abs(pr[:-3] - exact[:-3])) / scale < 0.02
-    fluid = sim.particles.fluid
-    assert np.linalg.norm(sim.particles.v[fluid], axis=1).max() < 0.05 * np.sqrt(p.g * p.H)
-    assert not sim.model.walls.outside(sim.particles.x[fluid]).any()
-    assert sim.stats.steps < 200
-
-
-def test_dam_break_front_against_martin_moyce():
-    """The default dam break at a/dx = 25 to T = 2.5 (260 steps): with the
-    stated time shift the front is within 10 % of both digitisations for T
-    in [0.5, 2.5] (measured 4.6 and 5.1 %; the weakly compressible scheme
-    3.5 and 4.1 %), raw within 20 % (measured 16 and 17 %); density error
-    below 5 % (measured 3.9 %)."""
-    sim = _build("dam_break", resolution=25, end_time=(2.5 + TIME_SHIFT) / np.sqrt(2 * 9.81) + 0.02)
-    sim.run(progress=False)
-    TZ = sim.recorder.TZ()
-    for which in ("pysph", "lethe"):
-        assert front_error(TZ, which, shift=TIME_SHIFT).max() < 0.10, which
-        assert front_error(TZ, which).max() < 0.20, which
-    fluid = sim.particles.fluid
-    assert not sim.model.walls.outside(sim.particles.x[fluid]).any()
-    assert sim.stats.max_density_error < 0.05
-    assert sim.stats.ppe_iterations > 0
 
 
 def test_restart_is_bit_identical():
